@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = "bayesgrasp_ros"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="bayesgrasp developers",
+    maintainer_email="bayesgrasp@example.com",
+    description="ROS 2 adapters of bayesgrasp: conversions and the grasp-request client.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "request_grasp = bayesgrasp_ros.request_grasp:main",
+        ],
+    },
+)
