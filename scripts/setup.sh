@@ -24,13 +24,23 @@ mkdir -p "$LOG_DIR"
 say() { printf '[setup] %s\n' "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
 
+# Our own environment may be sourced already: never take the venv's Python as the base interpreter.
+clean_path=""
+IFS=':' read -r -a path_parts <<<"$PATH"
+for part in "${path_parts[@]}"; do
+  [[ "$part" == "$VENV/bin" || "$part" == "$ROOT/scripts/ros2_standin" ]] && continue
+  clean_path="${clean_path:+$clean_path:}$part"
+done
+export PATH="$clean_path"
+unset VIRTUAL_ENV PYTHONHOME
+
 # ---------------------------------------------------------------------------------------------- which ROS
-if [[ "${ROS_DISTRO:-}" == "jazzy" && -n "${AMENT_PREFIX_PATH:-}" ]] && python3 -c "import rclpy" 2>/dev/null; then
+if [[ "${BAYESGRASP_ROS_MODE:-}" != "pypi-ros" && "${ROS_DISTRO:-}" == "jazzy" && -n "${AMENT_PREFIX_PATH:-}" ]] && python3 -c "import rclpy" 2>/dev/null; then
   MODE="system-ros"
   SYSTEM_ROS_PREFIX="${AMENT_PREFIX_PATH%%:*}"
   BASE_PYTHON="$(command -v python3)"
 else
-  if [[ -n "${ROS_DISTRO:-}" && "${ROS_DISTRO}" != "jazzy" ]]; then
+  if [[ -n "${ROS_DISTRO:-}" && "${ROS_DISTRO}" != "jazzy" && -z "${BAYESGRASP_ROS_MODE:-}" ]]; then
     die "a ROS 2 '$ROS_DISTRO' environment is sourced; bayesgrasp targets Jazzy. Open a clean shell or source Jazzy."
   fi
   MODE="pypi-ros"
@@ -132,7 +142,7 @@ mv "$tmp_env" "$ENV_FILE"
 src_hash="$(cd "$ROOT" && find ros2_ws/src/ bayesgrasp_ros sim_bridge -type f \
   -not -path '*/__pycache__/*' -not -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)"
 build_stamp="$WS/install/.bayesgrasp-build-stamp"
-build_want="$src_hash $STAMP_WANT"
+build_want="$src_hash $STAMP_WANT $VENV"
 if [[ -f "$build_stamp" && "$(cat "$build_stamp")" == "$build_want" ]]; then
   say "workspace up to date: $WS/install"
 else

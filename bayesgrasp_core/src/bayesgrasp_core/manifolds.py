@@ -125,6 +125,13 @@ class Manifold(ABC):
         """Riemannian gradient (*, D) from the Euclidean gradient egrad (*, D) of an ambient extension."""
         return self.proj(h, egrad)
 
+    def feasible_direction(self, h: Tensor, v: Tensor) -> Tensor:
+        """v (*, D) without the components that push out of a boundary h lies on (identity without boundary).
+
+        Projected-gradient ascent in a box uses it so that a constrained optimum has a zero step direction.
+        """
+        return v
+
     def _check(self, h: Tensor) -> None:
         if h.shape[-1] != self.ambient_dim:
             raise ValueError(f"{type(self).__name__} expects a last axis of {self.ambient_dim}, got {tuple(h.shape)}")
@@ -185,6 +192,14 @@ class Euclidean(Manifold):
 
     def retr(self, h: Tensor, v: Tensor) -> Tensor:
         return self.project_point(h + v)
+
+    def feasible_direction(self, h: Tensor, v: Tensor) -> Tensor:
+        self._check(h)
+        if not self.bounded:
+            return v
+        lo, hi = self._bounds_like(h)
+        blocked = ((h <= lo) & (v < 0)) | ((h >= hi) & (v > 0))
+        return torch.where(blocked, torch.zeros_like(v), v)
 
     def log(self, h: Tensor, g: Tensor) -> Tensor:
         self._check(h)
@@ -330,6 +345,9 @@ class Product(Manifold):
 
     def retr(self, h: Tensor, v: Tensor) -> Tensor:
         return torch.cat(self._map("retr", h, v), dim=-1)
+
+    def feasible_direction(self, h: Tensor, v: Tensor) -> Tensor:
+        return torch.cat(self._map("feasible_direction", h, v), dim=-1)
 
     def log(self, h: Tensor, g: Tensor) -> Tensor:
         return torch.cat(self._map("log", h, g), dim=-1)

@@ -4,7 +4,8 @@ r"""MAP estimation by Riemannian gradient ascent, multi-start, batched (the seed
            h_{k+1} = R_{h_k}\big(\eta_k \, \pi_{h_k}(\nabla \log \hat p(h_k))\big),
 
 with :math:`R` the manifold's retraction (normalisation on spheres, so q stays exactly on S^1 / S^3; clipping to
-the box on a bounded Euclidean factor) and a per-start step :math:`\eta_k` from Armijo backtracking: a step is
+the box on a bounded Euclidean factor, where gradient components pushing out of an active wall are dropped:
+projected gradient) and a per-start step :math:`\eta_k` from Armijo backtracking: a step is
 taken only if :math:`f(h_{k+1}) \ge f(h_k) + c\,\eta_k \lVert g_k \rVert^2`; then :math:`\eta` grows by
 ``grow``, otherwise it shrinks by ``backtrack`` and the point stays. A start stops when its Riemannian gradient
 norm falls below ``grad_tol``, its step below ``min_step``, or after ``max_iters``. The best start is the MAP.
@@ -88,7 +89,7 @@ def riemannian_gradient_ascent(
         raise ValueError(f"h0 must have shape (C, D), got {tuple(h0.shape)}")
     h = manifold.project_point(h0.detach())
     value, egrad = value_and_grad(log_density, h)
-    rgrad = manifold.egrad2rgrad(h, egrad)
+    rgrad = manifold.feasible_direction(h, manifold.egrad2rgrad(h, egrad))
     step = torch.full_like(value, cfg.initial_step)
     active = torch.isfinite(value)
     iterations = 0
@@ -102,7 +103,8 @@ def riemannian_gradient_ascent(
         improved = active & torch.isfinite(cand_value) & (cand_value >= value + cfg.armijo_c * step * grad_sq)
         h = torch.where(improved[:, None], candidate, h)
         value = torch.where(improved, cand_value, value)
-        rgrad = torch.where(improved[:, None], manifold.egrad2rgrad(candidate, cand_egrad), rgrad)
+        cand_rgrad = manifold.feasible_direction(candidate, manifold.egrad2rgrad(candidate, cand_egrad))
+        rgrad = torch.where(improved[:, None], cand_rgrad, rgrad)
         step = torch.where(improved, step * cfg.grow, torch.where(active, step * cfg.backtrack, step))
     grad_norm = rgrad.square().sum(dim=-1).sqrt()
     finite_value = torch.where(torch.isfinite(value), value, torch.full_like(value, -torch.inf))

@@ -38,7 +38,7 @@ from tqdm.auto import tqdm
 
 from bayesgrasp_core.manifolds import Euclidean, Manifold
 
-__all__ = ["LogDensity", "GHMCConfig", "ChainResult", "geodesic_hmc", "hmc_box", "value_and_grad"]
+__all__ = ["LogDensity", "GHMCConfig", "ChainResult", "geodesic_hmc", "hmc_box", "integrate", "value_and_grad"]
 
 LogDensity = Callable[[Tensor], Tensor]
 """A log density: points (C, D) -> log values (C,). Chains must be independent (row c depends on h[c] only)."""
@@ -164,13 +164,7 @@ def geodesic_hmc(
     with torch.no_grad():
         for t in steps:
             v0 = manifold.proj(h, torch.randn(h.shape, generator=generator, dtype=h.dtype, device=h.device))
-            hk, vk, gk = h, v0, grad
-            for _ in range(cfg.num_steps):
-                vk = manifold.proj(hk, vk + 0.5 * eps * gk)
-                hk, vk = manifold.flow(hk, vk, eps)
-                hk = manifold.project_point(hk)
-                kick_value_k, gk = value_and_grad(kick_fn, hk)
-                vk = manifold.proj(hk, vk + 0.5 * eps * gk)
+            hk, vk, kick_value_k, gk = integrate(manifold, h, v0, grad, kick_fn, eps, cfg.num_steps)
             log_target_k = _log_target(hk, kick_value_k, cfg.prior_in_kicks, prior)
             lam_k = log_target_k - 0.5 * vk.square().sum(dim=-1)
             lam_0 = log_target - 0.5 * v0.square().sum(dim=-1)
@@ -190,6 +184,42 @@ def geodesic_hmc(
         acceptance_rate=accepted.to(h.dtype) / cfg.num_transitions,
         final=h,
     )
+
+
+def integrate(
+    manifold: Manifold,
+    h: Tensor,
+    v: Tensor,
+    grad: Tensor,
+    kick_fn: LogDensity,
+    step_size: float,
+    num_steps: int,
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """The geodesic leapfrog of Algorithm 1 (inner loop): num_steps x (half kick, project, geodesic flow, half kick,
+    project).
+
+    Args:
+        manifold: the space.
+        h: start points (C, D) on the manifold.
+        v: start velocities (C, D), tangent at h.
+        grad: ambient gradient of kick_fn at h (C, D).
+        kick_fn: the log density whose gradient drives the kicks, (C, D) -> (C,).
+        step_size: epsilon.
+        num_steps: L >= 1.
+
+    Returns:
+        End points (C, D), end velocities (C, D), kick_fn at the end (C,) and its gradient there (C, D).
+    """
+    if num_steps < 1:
+        raise ValueError(f"num_steps must be >= 1, got {num_steps}")
+    value = torch.full(h.shape[:-1], torch.nan, dtype=h.dtype, device=h.device)
+    for _ in range(num_steps):
+        v = manifold.proj(h, v + 0.5 * step_size * grad)
+        h, v = manifold.flow(h, v, step_size)
+        h = manifold.project_point(h)
+        value, grad = value_and_grad(kick_fn, h)
+        v = manifold.proj(h, v + 0.5 * step_size * grad)
+    return h, v, value, grad
 
 
 def _log_target(h: Tensor, kick_value: Tensor, prior_in_kicks: bool, prior: LogDensity) -> Tensor:

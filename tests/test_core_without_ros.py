@@ -1,0 +1,65 @@
+"""bayesgrasp_core imports and works with rclpy (and every ROS package) made unimportable."""
+
+from __future__ import annotations
+
+import ast
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import bayesgrasp_core
+
+BLOCKER = r"""
+import importlib.abc, sys
+BLOCKED = ("rclpy", "rosidl", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs",
+           "bayesgrasp_interfaces", "bayesgrasp_ros", "sim_bridge", "ament_index_python")
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCKED:
+            raise ImportError(f"{name} blocked by the test")
+        return None
+sys.meta_path.insert(0, Block())
+import pkgutil, importlib, bayesgrasp_core
+names = [m.name for m in pkgutil.walk_packages(bayesgrasp_core.__path__, "bayesgrasp_core.")]
+for n in names:
+    importlib.import_module(n)
+try:
+    import rclpy
+except ImportError:
+    pass
+else:
+    raise SystemExit("rclpy was importable")
+import torch
+from bayesgrasp_core.manifolds import grasp_manifold
+from bayesgrasp_core.samplers import GHMCConfig, geodesic_hmc
+m = grasp_manifold((0, 0, 0), (0.3, 0.3, 0.3))
+res = geodesic_hmc(m, m.random_uniform(4), lambda h: -(h[..., :3] ** 2).sum(-1), None,
+                   GHMCConfig(num_transitions=5, burn_in=1))
+print("imported", len(names), "modules")
+"""
+
+
+def test_core_imports_and_samples_without_ros() -> None:
+    out = subprocess.run([sys.executable, "-c", BLOCKER], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "imported" in out.stdout
+
+
+def test_no_ros_import_in_core_source() -> None:
+    root = Path(bayesgrasp_core.__file__).parent
+    ros_roots = {"rclpy", "rosidl_runtime_py", "std_msgs", "geometry_msgs", "sensor_msgs", "bayesgrasp_interfaces",
+                 "bayesgrasp_ros", "sim_bridge"}
+    files = list(root.rglob("*.py"))
+    assert len(files) >= 8
+    for path in files:
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            names: list[str] = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for name in names:
+                assert name.split(".")[0] not in ros_roots, f"{path} imports {name}"
+    assert [m.name for m in pkgutil.iter_modules(bayesgrasp_core.__path__)]
