@@ -51,9 +51,12 @@ else
 fi
 
 # ------------------------------------------------------------------------------------------- venv + pins
-REQS=("$ROOT/requirements/python.txt")
+REQS=("$ROOT/requirements/python.txt" "$ROOT/requirements/numpy-stack-$MODE.txt")
 [[ "$MODE" == "pypi-ros" ]] && REQS+=("$ROOT/requirements/ros-jazzy-pypi.txt")
-STAMP_WANT="$( { echo "$MODE $("$BASE_PYTHON" -c 'import sys; print(sys.version)')"; cat "${REQS[@]}"; } | sha256sum | cut -c1-16)"
+# Where the local torch 2.13.0 CPU wheel is absent (another machine, the Docker image), a CPU index avoids the
+# multi-GB CUDA build: e.g. BAYESGRASP_TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu
+TORCH_INDEX="${BAYESGRASP_TORCH_INDEX_URL:-}"
+STAMP_WANT="$( { echo "$MODE $TORCH_INDEX $("$BASE_PYTHON" -c 'import sys; print(sys.version)')"; cat "${REQS[@]}"; } | sha256sum | cut -c1-16)"
 STAMP_FILE="$VENV/.bayesgrasp-stamp"
 
 if [[ -f "$STAMP_FILE" && "$(cat "$STAMP_FILE")" == "$STAMP_WANT" && -x "$VENV/bin/python" ]]; then
@@ -73,6 +76,11 @@ else
   pip_args=(--disable-pip-version-check --no-input)
   for r in "${REQS[@]}"; do pip_args+=(-r "$r"); done
   start=$SECONDS
+  if [[ -n "$TORCH_INDEX" ]]; then
+    torch_pin="$(grep -E '^torch==' "$ROOT/requirements/python.txt")"
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input --index-url "$TORCH_INDEX" "$torch_pin" \
+      >"$LOG_DIR/pip-torch.log" 2>&1 || { tail -n 20 "$LOG_DIR/pip-torch.log" >&2; die "torch from $TORCH_INDEX failed"; }
+  fi
   if ! "$VENV/bin/python" -m pip install "${pip_args[@]}" >"$LOG_DIR/pip.log" 2>&1; then
     tail -n 40 "$LOG_DIR/pip.log" >&2
     die "pip install failed (full log: $LOG_DIR/pip.log)"
