@@ -161,7 +161,7 @@ else
     # shellcheck disable=SC1090
     source "$ENV_FILE"
     cd "$WS"
-    "$VENV/bin/colcon" build --event-handlers console_direct- \
+    "$VENV/bin/colcon" build --symlink-install --event-handlers console_direct- \
       --cmake-args -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF
   ) >"$LOG_DIR/colcon.log" 2>&1 || { tail -n 60 "$LOG_DIR/colcon.log" >&2; die "colcon build failed"; }
   echo "$build_want" >"$build_stamp"

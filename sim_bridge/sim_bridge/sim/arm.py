@@ -15,7 +15,7 @@ frame* of the base at the given pose (``getBasePositionAndOrientation`` reports 
 frames (``worldLinkFramePosition``), never centres of mass.
 
 Kinematics of the two URDFs, measured (see ``tests/test_sim_arm.py``)
---------------------------------------------------------------------
+---------------------------------------------------------------------
 The joint origins and axes of the two files are identical, so for the same joint vector ``q`` the frames
 ``panda_link1`` ... ``panda_link8`` and ``panda_hand`` coincide (to ~1e-7 m, pybullet's float32 link-frame output).
 They differ in three ways:
@@ -41,13 +41,21 @@ commanded width.
 Control
 -------
 Each physics step of ``dt = 1 / control_rate_hz`` (240 Hz, pybullet's default time step; the client's
-``fixedTimeStep`` must equal it) the arm's joints get a ``POSITION_CONTROL`` target. pybullet's motor is a
-velocity-level constraint solved with a force bound: it asks for a joint velocity
+``fixedTimeStep`` must equal it) the arm's joints get a ``POSITION_CONTROL`` target ``(P, V)``. pybullet's motor
+(``btMultiBodyJointMotor``) is a velocity-level constraint solved together with gravity and contacts under a force
+bound: it asks for the end-of-step joint velocity
 
-.. math::  \dot q^{*} = k_p\,\frac{q_\mathrm{ref} - q}{dt} + k_d\,(\dot q_\mathrm{ref} - \dot q) + \dot q,
+.. math::  \dot q_{k+1} = k_p\,\frac{P - q_k}{dt} + k_d\,(V - \dot q_k) + \dot q_k,
 
-and applies at most ``max_forces_nm`` (the Panda's torque limits: 87 N m on joints 1-4, 12 N m on joints 5-7) to
-reach it, where ``k_p`` / ``k_d`` are ``position_gains`` / ``velocity_gains``.
+applying at most ``max_forces_nm`` (the Panda's torque limits: 87 N m on joints 1-4, 12 N m on joints 5-7), with
+``k_p`` / ``k_d`` = ``position_gains`` / ``velocity_gains``; then ``q_{k+1} = q_k + dt qdot_{k+1}`` (semi-implicit
+Euler). With ``k_d = 1`` and the force bound not reached this is a kinematic servo,
+``q_{k+1} = q_k + k_p (P - q_k) + dt V``. So the step ``[t_k, t_{k+1}]`` is commanded with the reference *at its
+start*, ``P = q_ref(t_k)``, ``V = qdot_ref(t_k)``: the error then obeys ``e_{k+1} = (1 - k_p) e_k + O(dt^2 qddot)``
+and has no steady-state lag. (Commanding the reference at ``t_{k+1}`` with its velocity would make the arm lead
+by exactly ``dt qdot_ref``, 3.9e-3 rad at 0.94 rad/s, whatever the gain.) The measured errors are therefore tiny
+(~4e-5 rad max on a 2 s quintic with velocities, ~5e-4 rad with linear interpolation, whose velocity jumps at the
+waypoints): this simulates the Panda's joint controller as near-ideal, not its real tracking lag.
 
 :meth:`PandaArm.follow_trajectory` samples a joint trajectory (``times_s`` (T,), ``positions`` (T, 7), optional
 ``velocities`` (T, 7)) at ``t_k = k dt`` (the last sample is exactly ``times_s[-1]``):
@@ -65,10 +73,10 @@ configuration within ``start_tolerance_rad``. The whole sampled reference (not o
 against the URDF's position limits and ``velocity_limit_scale`` x its velocity limits before anything moves; a bad
 input raises ``ValueError`` and leaves the simulation untouched.
 
-After each step the tracking error ``e_k = q(t_k) - q_ref(t_k)`` (7,) is recorded. After the last sample the final
-waypoint is held for ``settle_time_s``. :class:`TrackingReport` gives ``max |e|`` and ``RMS(e)`` over the trajectory
-steps and joints, the error at ``times_s[-1]`` and after settling, and ``reached = max_j |final error_j| <=
-reached_tolerance_rad``.
+After each step the tracking error ``e_{k+1} = q(t_{k+1}) - q_ref(t_{k+1})`` (7,) is recorded. After the last
+sample the final waypoint is held for ``settle_time_s`` (default 0). :class:`TrackingReport` gives ``max |e|`` and
+``RMS(e)`` over the trajectory steps and joints, the error at ``times_s[-1]`` and after settling, and
+``reached = max_j |final error_j| <= reached_tolerance_rad``.
 """
 
 from __future__ import annotations
@@ -178,7 +186,8 @@ class PandaArmConfig:
             default 0.005 rad (0.29 deg).
         start_tolerance_rad: when ``times_s[0] == 0`` the first waypoint may differ from the measured
             configuration by at most this, per joint; default 0.01 rad.
-        settle_time_s: the final waypoint is held this long after the trajectory ends; default 0.1 s.
+        settle_time_s: the final waypoint is held this long after the trajectory ends before the final error is
+            measured; default 0 s (the final error is the error at ``times_s[-1]``).
         velocity_limit_scale: the sampled reference velocity may reach this multiple of the URDF's velocity
             limits; default 1.0.
         limit_tolerance: slack on the position (rad) and velocity (rad/s) limit checks for round-off; default 1e-9.
@@ -199,7 +208,7 @@ class PandaArmConfig:
     finger_velocity_gain: float = 1.0
     reached_tolerance_rad: float = 0.005
     start_tolerance_rad: float = 0.01
-    settle_time_s: float = 0.1
+    settle_time_s: float = 0.0
     velocity_limit_scale: float = 1.0
     limit_tolerance: float = 1e-9
 
@@ -396,6 +405,11 @@ class PandaArm:
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower (7,), upper (7,)) arm joint position limits from the loaded URDF, rad (copies)."""
         return self._lower.copy(), self._upper.copy()
+
+    @property
+    def gripper_target_m(self) -> float:
+        """The last commanded total finger opening, metres."""
+        return self._gripper_target_m
 
     @property
     def velocity_limits(self) -> np.ndarray:

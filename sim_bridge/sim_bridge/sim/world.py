@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pybullet as pb
@@ -40,6 +41,7 @@ from sim_bridge.sim.objects import ConvexPart, Primitive, load_obj_parts, resolv
 __all__ = ["SceneConfig", "NoiseConfig", "DepthFrame", "SimWorld", "SceneObject"]
 
 SIM_TIME_STEP_S = 1.0 / 240.0
+_TINY_RENDERER_ROW_OFFSET_PX = 1.0
 
 
 @dataclass
@@ -109,9 +111,15 @@ class DepthFrame:
 
 
 def _gl_projection(intr: CameraIntrinsics) -> list[float]:
-    """OpenGL projection matrix (column-major list) that reproduces the pinhole K (VGN's construction)."""
+    """OpenGL projection matrix (column-major list) that reproduces the pinhole K (VGN's construction).
+
+    Measured here: with VGN's matrix TinyRenderer's image rows come out one pixel off (the rendered principal point
+    is cy - 1; the table plane back-projects 1.1 mm off at 0.6 m); the row offset below makes the image exact
+    (plane error 2e-7 m), which tests/test_sim.py checks.
+    """
     n, f = intr.near_m, intr.far_m
-    perspective = np.array([[intr.fx, 0.0, -intr.cx, 0.0], [0.0, intr.fy, -intr.cy, 0.0],
+    cy_render = intr.cy + _TINY_RENDERER_ROW_OFFSET_PX
+    perspective = np.array([[intr.fx, 0.0, -intr.cx, 0.0], [0.0, intr.fy, -cy_render, 0.0],
                             [0.0, 0.0, n + f, n * f], [0.0, 0.0, -1.0, 0.0]])
     left, right, bottom, top = 0.0, float(intr.width), float(intr.height), 0.0
     ortho = np.diag([2.0 / (right - left), 2.0 / (top - bottom), -2.0 / (f - n), 1.0])
@@ -204,8 +212,9 @@ class SimWorld:
 
     def _load_object(self, urdf: str, scale: float, position_W: np.ndarray, quat_xyzw: np.ndarray,
                      friction: float) -> SceneObject:
+        # implicit cylinders: otherwise the loader meshes them and their exact shape is lost to occupancy
         body = pb.loadURDF(urdf, position_W.tolist(), quat_xyzw.tolist(), globalScaling=scale,
-                           physicsClientId=self.client)
+                           flags=pb.URDF_USE_IMPLICIT_CYLINDER, physicsClientId=self.client)
         for link in range(-1, pb.getNumJoints(body, physicsClientId=self.client)):
             pb.changeDynamics(body, link, lateralFriction=friction, physicsClientId=self.client)
         obj = SceneObject(body, urdf, scale, self._collision_shapes(body))
@@ -220,6 +229,8 @@ class SimWorld:
                 T = make_transform(quat_xyzw_to_matrix(np.array(data[6])), np.array(data[5]))
                 if geom == pb.GEOM_MESH:
                     name = filename.decode() if isinstance(filename, bytes) else filename
+                    if not Path(name).is_file():
+                        raise ValueError(f"collision mesh {name!r} of {self.objects.get(body)} is not a file")
                     shapes += [(link, T, part) for part in load_obj_parts(name, np.array(dims))]
                 elif geom == pb.GEOM_BOX:
                     shapes.append((link, T, Primitive("box", tuple(0.5 * np.array(dims)))))

@@ -1,0 +1,223 @@
+"""The clutter-removal benchmark (VGN/GIGA protocol, ../shared/notes/benchmark-protocol.md) with pluggable policies.
+
+``python -m sim_bridge.sim.harness --policy heuristic --rounds 100 [--objects test] [--num-objects 5] ...``
+
+A round: a new scene (seed = base seed + round), the objects counted right after it settles; then repeatedly
+observe (one noisy depth frame from the configured view), ask the policy for ONE grasp, execute it with the free
+Franka hand, remove the object if the grasp held, drop objects that left the workspace; the round ends when no
+object is left, the policy returns no grasp, or 2 grasps fail in a row.
+
+Metrics over all rounds: success rate = successful / executed grasps; percent cleared = objects removed by
+successful grasps / objects placed (objects that fall out of the workspace are logged, not counted as cleared).
+Both with a 95 % Wilson score interval (grasps, resp. objects, as Bernoulli trials). Each round is a JSON line in
+``rounds.jsonl``; ``summary.json`` holds the totals and the failure breakdown by outcome.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
+from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
+from sim_bridge.sim.policies import HeuristicPolicy, Observation, Policy, RandomPolicy
+from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
+
+__all__ = ["HarnessConfig", "RoundLog", "wilson_interval", "run_round", "run_benchmark", "summarize", "main"]
+
+
+@dataclass
+class HarnessConfig:
+    """A benchmark run: scenes, camera, gripper and stopping rule."""
+
+    scene: SceneConfig = field(default_factory=lambda: SceneConfig(object_set="test"))
+    camera: CameraIntrinsics = field(default_factory=CameraIntrinsics)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    gripper: GripperConfig = field(default_factory=GripperConfig)
+    camera_radius_m: float = 0.6
+    camera_polar_rad: float = math.pi / 3
+    """The single side view of the protocol ("elevation" pi/3, measured from the vertical as VGN does)."""
+    camera_azimuth_rad: float = 0.0
+    max_consecutive_failures: int = 2
+    max_attempts_per_round: int = 50
+    """Hard stop (a round cannot take more grasps than this)."""
+    seed: int = 0
+
+
+@dataclass
+class RoundLog:
+    """One round: seed, objects placed, and each attempt (grasp, outcome)."""
+
+    round_index: int
+    seed: int
+    objects_placed: int
+    attempts: list[dict] = field(default_factory=list)
+    objects_cleared: int = 0
+    objects_fell_out: int = 0
+    end_reason: str = ""
+    wall_s: float = 0.0
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion (as fractions)."""
+    if trials == 0:
+        return (0.0, 1.0)
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: int) -> RoundLog:
+    """Play one round of clutter removal (see the module docstring)."""
+    t0 = time.perf_counter()
+    seed = cfg.seed + round_index
+    placed = world.new_scene(cfg.scene, seed=seed)
+    log = RoundLog(round_index, seed, placed)
+    T_WC = camera_pose_on_sphere(world.workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
+    hand = FrankaHand(world, cfg.gripper)
+    failures = 0
+    try:
+        while True:
+            if not world.objects:
+                log.end_reason = "cleared"
+                break
+            if failures >= cfg.max_consecutive_failures:
+                log.end_reason = f"{failures} consecutive failures"
+                break
+            if len(log.attempts) >= cfg.max_attempts_per_round:
+                log.end_reason = "attempt limit"
+                break
+            hand.park()
+            frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
+            grasp = policy(Observation(frame.depth_m, frame.K, T_WC, world.workspace))
+            if grasp is None:
+                log.end_reason = "no grasp"
+                break
+            result = hand.execute(grasp.x_S, grasp.yaw_rad)
+            attempt = {"x_S": [round(float(v), 5) for v in grasp.x_S], "yaw_rad": round(float(grasp.yaw_rad), 5),
+                       "success": result.success, "outcome": result.outcome.value}
+            log.attempts.append(attempt)
+            hand.park()
+            if result.success:
+                world.remove_object(result.object_id)
+                log.objects_cleared += 1
+                failures = 0
+            else:
+                failures += 1
+            world.settle(1.0)
+            log.objects_fell_out += len(world.remove_outside_workspace())
+    finally:
+        hand.close()
+    log.wall_s = time.perf_counter() - t0
+    return log
+
+
+def summarize(logs: list[RoundLog]) -> dict:
+    """Totals, rates with 95 % intervals, and the outcome breakdown of a list of rounds."""
+    attempts = [a for r in logs for a in r.attempts]
+    successes = sum(a["success"] for a in attempts)
+    placed = sum(r.objects_placed for r in logs)
+    cleared = sum(r.objects_cleared for r in logs)
+    sr_lo, sr_hi = wilson_interval(successes, len(attempts))
+    pc_lo, pc_hi = wilson_interval(cleared, placed)
+    return {
+        "rounds": len(logs),
+        "grasps": len(attempts),
+        "successes": successes,
+        "objects_placed": placed,
+        "objects_cleared": cleared,
+        "objects_fell_out": sum(r.objects_fell_out for r in logs),
+        "success_rate": successes / len(attempts) if attempts else 0.0,
+        "success_rate_ci95": [sr_lo, sr_hi],
+        "percent_cleared": 100.0 * cleared / placed if placed else 0.0,
+        "percent_cleared_ci95": [100.0 * pc_lo, 100.0 * pc_hi],
+        "outcomes": dict(Counter(a["outcome"] for a in attempts)),
+        "end_reasons": dict(Counter(r.end_reason for r in logs)),
+        "wall_s": sum(r.wall_s for r in logs),
+    }
+
+
+def run_benchmark(policy_factory: Callable[[], Policy], cfg: HarnessConfig, rounds: int, out: Path | None = None,
+                  show_progress: bool = True) -> dict:
+    """Run rounds with a fresh world; write rounds.jsonl and summary.json into out (if given)."""
+    from tqdm.auto import tqdm
+
+    policy = policy_factory()
+    logs: list[RoundLog] = []
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "rounds.jsonl").write_text("")
+    world = SimWorld(seed=cfg.seed)
+    try:
+        for r in tqdm(range(rounds), desc="rounds", disable=not show_progress):
+            log = run_round(world, policy, cfg, r)
+            logs.append(log)
+            if out is not None:
+                with (out / "rounds.jsonl").open("a") as f:
+                    f.write(json.dumps(asdict(log)) + "\n")
+    finally:
+        world.close()
+    summary = summarize(logs)
+    if out is not None:
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+POLICIES: dict[str, Callable[[int], Policy]] = {
+    "random": lambda seed: RandomPolicy(seed),
+    "heuristic": lambda seed: HeuristicPolicy(),
+}
+
+
+def format_summary(name: str, s: dict) -> str:
+    """One line per policy: success rate and percent cleared with intervals."""
+    sr, (sl, sh) = 100 * s["success_rate"], s["success_rate_ci95"]
+    pc, (pl, ph) = s["percent_cleared"], s["percent_cleared_ci95"]
+    return (f"{name:<10} success {sr:5.1f} % [{100 * sl:4.1f}, {100 * sh:4.1f}]  cleared {pc:5.1f} % [{pl:4.1f}, "
+            f"{ph:4.1f}]  ({s['rounds']} rounds, {s['grasps']} grasps, {s['objects_placed']} objects)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    parser = argparse.ArgumentParser(description="Clutter-removal benchmark in simulation (VGN protocol).")
+    parser.add_argument("--policy", choices=sorted(POLICIES), action="append", help="repeatable; default: both")
+    parser.add_argument("--rounds", type=int, default=100)
+    parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
+    parser.add_argument("--num-objects", type=int, default=5)
+    parser.add_argument("--scene-type", choices=["packed", "pile"], default="packed")
+    parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
+    parser.add_argument("--camera-radius", type=float, default=0.6)
+    parser.add_argument("--camera-polar", type=float, default=math.pi / 3, help="rad from the vertical")
+    parser.add_argument("--camera-azimuth", type=float, default=0.0)
+    parser.add_argument("--no-noise", action="store_true")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/harness"))
+    args = parser.parse_args(argv)
+    cfg = HarnessConfig(
+        scene=SceneConfig(scene_type=args.scene_type, num_objects=args.num_objects, object_set=args.objects,
+                          scale_range=tuple(args.scale_range)),
+        noise=NoiseConfig(enabled=not args.no_noise), camera_radius_m=args.camera_radius,
+        camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed)
+    lines = []
+    for name in args.policy or ["random", "heuristic"]:
+        summary = run_benchmark(lambda: POLICIES[name](args.seed), cfg, args.rounds, args.out / name)
+        lines.append(format_summary(name, summary))
+        print(lines[-1], flush=True)
+        print(f"           outcomes {summary['outcomes']}", flush=True)
+    print(f"per-round logs and summaries in {args.out}/<policy>/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
