@@ -7,6 +7,14 @@
   <maintainer email="bayesgrasp@example.com">bayesgrasp developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>bayesgrasp_interfaces</exec_depend>
+
   <export>
     <build_type>ament_python</build_type>
   </export>

@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["config/sim_node.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -16,5 +17,5 @@ setup(
     maintainer_email="bayesgrasp@example.com",
     description="pybullet stand-in for the camera and arm of a bayesgrasp cell.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["sim_node = sim_bridge.sim_node:main"]},
 )

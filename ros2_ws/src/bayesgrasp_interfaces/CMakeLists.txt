@@ -11,6 +11,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GraspCandidate.msg"
   "msg/GraspCandidateArray.msg"
   "srv/RequestGrasp.srv"
+  "srv/NewScene.srv"
+  "srv/SceneStatus.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs std_msgs
 )
 

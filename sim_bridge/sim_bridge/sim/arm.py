@@ -402,6 +402,11 @@ class PandaArm:
         return list(ARM_JOINT_NAMES)
 
     @property
+    def finger_link_indices(self) -> list[int]:
+        """pybullet link indices of the two fingers (a link's index is its parent joint's)."""
+        return list(self._finger_idx)
+
+    @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower (7,), upper (7,)) arm joint position limits from the loaded URDF, rad (copies)."""
         return self._lower.copy(), self._upper.copy()

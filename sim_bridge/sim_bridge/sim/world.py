@@ -198,10 +198,10 @@ class SimWorld:
     # ----------------------------------------------------------------------------------------------- scenes
     def new_scene(self, config: SceneConfig, seed: int | None = None) -> int:
         """Clear the world and build a scene; returns the number of objects that remain in the workspace."""
+        urdfs = resolve_object_set(config.object_set)  # first: a bad set leaves the current scene untouched
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self._reset_physics()
-        urdfs = resolve_object_set(config.object_set)
         chosen = [urdfs[i] for i in self.rng.integers(0, len(urdfs), size=config.num_objects)]
         if config.scene_type == "packed":
             self._place_packed(chosen, config)

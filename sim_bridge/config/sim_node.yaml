@@ -1,0 +1,35 @@
+# Parameters of `ros2 run sim_bridge sim_node` (also used by the bringup and the launch files).
+# Units: metres, radians, hertz. Frames: world (robot base at its origin), workspace, camera optical frame.
+sim_node:
+  ros__parameters:
+    depth_encoding: "32FC1"          # or "16UC1" (millimetres, what a RealSense gives)
+    camera_rate_hz: 5.0              # 640x480 rendering takes ~140 ms on this CPU
+    joint_state_rate_hz: 50.0
+    image_topic: /camera/depth/image_raw
+    camera_info_topic: /camera/depth/camera_info
+    camera_pose_topic: /camera/depth/pose   # latched PoseStamped of the camera in world
+    joint_states_topic: /joint_states
+    arm_trajectory_topic: /panda_arm_controller/joint_trajectory
+    gripper_trajectory_topic: /panda_hand_controller/joint_trajectory
+    new_scene_service: /sim/new_scene
+    scene_status_service: /sim/scene_status
+    camera_frame: camera_depth_optical_frame
+    world_frame: world
+    workspace_frame: workspace
+    width: 640
+    height: 480
+    fx: 540.0
+    fy: 540.0
+    cx: 320.0
+    cy: 240.0
+    # The camera pose: on the sphere around the workspace's bottom centre (VGN's single side view) unless
+    # camera_pose_W = [x, y, z, qx, qy, qz, qw] (optical frame in world) is given. Consumers read the same values
+    # where /tf_static is not available (ROS 2 from PyPI has no tf2_msgs).
+    camera_radius_m: 0.6
+    camera_polar_rad: 1.0471975511965976   # pi/3 from the vertical
+    camera_azimuth_rad: 0.0
+    noise: true                      # the dex depth noise model
+    seed: 0                          # first scene's seed; each new scene without a seed takes the next
+    object_set: test                 # train | test | a .urdf | a file listing URDF paths
+    num_objects: 5
+    scene_type: packed               # packed | pile
