@@ -13,7 +13,7 @@ import bayesgrasp_core
 BLOCKER = r"""
 import importlib.abc, sys
 BLOCKED = ("rclpy", "rosidl", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs",
-           "bayesgrasp_interfaces", "bayesgrasp_ros", "sim_bridge", "ament_index_python")
+           "trajectory_msgs", "tf2_msgs", "bayesgrasp_interfaces", "bayesgrasp_ros", "sim_bridge", "ament_index_python")
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
         if name.split(".")[0] in BLOCKED:
@@ -63,3 +63,23 @@ def test_no_ros_import_in_core_source() -> None:
             for name in names:
                 assert name.split(".")[0] not in ros_roots, f"{path} imports {name}"
     assert [m.name for m in pkgutil.iter_modules(bayesgrasp_core.__path__)]
+
+
+SIM_BLOCKER = BLOCKER.split("import pkgutil, importlib, bayesgrasp_core")[0].replace('"sim_bridge", ', "") + r"""
+import importlib, pkgutil
+import sim_bridge, sim_bridge.sim
+names = [m.name for m in pkgutil.walk_packages(sim_bridge.sim.__path__, "sim_bridge.sim.")]
+for n in names:
+    importlib.import_module(n)
+from sim_bridge.sim.world import SimWorld, SceneConfig
+with SimWorld() as w:
+    w.new_scene(SceneConfig(object_set="test", num_objects=1), seed=0)
+print("imported", len(names), "modules")
+"""
+
+
+def test_sim_core_imports_and_runs_without_ros() -> None:
+    """sim_bridge.sim (scenes, camera, arm, data, harness) needs no ROS either: only sim_node does."""
+    out = subprocess.run([sys.executable, "-c", SIM_BLOCKER], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "imported" in out.stdout and int(out.stdout.split()[-2]) >= 8

@@ -66,6 +66,15 @@ def test_scenes_are_reproducible_per_seed(world: SimWorld) -> None:
         assert 0.0 <= pos[0] <= 0.3 and 0.0 <= pos[1] <= 0.3 and pos[2] > 0.05
 
 
+def test_pile_scene_settles_inside_the_workspace(world: SimWorld) -> None:
+    n = world.new_scene(SceneConfig(scene_type="pile", object_set="test", num_objects=4), seed=4)
+    assert n >= 2
+    for body in world.objects:  # the box is gone and what is left rests on the table, inside the footprint
+        p = world.object_position_S(body)
+        assert 0.0 <= p[0] <= 0.3 and 0.0 <= p[1] <= 0.3 and 0.04 < p[2] < 0.25
+    assert len(world.objects) == n
+
+
 @pytest.mark.parametrize("name", list(VOLUMES_M3))
 def test_occupancy_volume_of_primitives(world: SimWorld, name: str) -> None:
     world.new_scene(_single(name), seed=1)
@@ -223,3 +232,31 @@ def test_generator_writes_resumes_and_reads_back(tmp_path: Path) -> None:
         assert np.array_equal(before[key], after[key]), key
     with pytest.raises(ValueError, match="another config"):
         generate(tmp_path, 2, DataConfig(seed=12, scenes_per_shard=1), workers=1, show_progress=False)
+
+
+@pytest.mark.slow
+def test_harness_and_generator_command_lines(tmp_path: Path) -> None:
+    """The two commands a user runs on their own objects write their outputs (a tiny run each)."""
+    import json
+    import subprocess
+    import sys
+
+    box = str(FIXTURES / "box.urdf")
+    out = subprocess.run([sys.executable, "-m", "sim_bridge.sim.harness", "--rounds", "2", "--objects", box,
+                          "--num-objects", "1", "--scale-range", "1", "1", "--out", str(tmp_path / "h")],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "heuristic  success" in out.stdout and "random     success" in out.stdout
+    for policy in ("random", "heuristic"):
+        summary = json.loads((tmp_path / "h" / policy / "summary.json").read_text())
+        assert summary["rounds"] == 2 and summary["objects_placed"] == 2
+        assert len((tmp_path / "h" / policy / "rounds.jsonl").read_text().splitlines()) == 2
+    assert (tmp_path / "h" / "summary.png").read_bytes()[:4] == b"\x89PNG"
+    gen = subprocess.run([sys.executable, "-m", "sim_bridge.sim.datagen", "--out", str(tmp_path / "d"), "--scenes", "1",
+                          "--workers", "1", "--grasps-per-scene", "2", "--queries", "64", "--objects", box,
+                          "--num-objects", "1"], capture_output=True, text=True, timeout=600)
+    assert gen.returncode == 0, gen.stderr
+    assert "trials/s" in gen.stdout
+    manifest = json.loads((tmp_path / "d" / "manifest.json").read_text())
+    assert manifest["schema_version"] == 1 and manifest["num_shards"] == 1
+    assert load_shard(tmp_path / "d" / "shard_00000.npz")["grasp_h"].shape == (1, 2, 5)

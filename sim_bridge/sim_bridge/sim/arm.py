@@ -92,6 +92,8 @@ import numpy as np
 import pybullet
 import pybullet_data
 
+from sim_bridge.sim.geometry import matrix_to_quat_xyzw, quat_xyzw_to_matrix
+
 __all__ = [
     "ARM_JOINT_NAMES",
     "FINGER_JOINT_NAMES",
@@ -261,37 +263,6 @@ class TrackingReport:
     reached: bool
 
 
-def _quat_xyzw_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
-    """Unit quaternion (4,) (x, y, z, w) -> rotation matrix (3, 3)."""
-    x, y, z, w = np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def _matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) -> unit quaternion (4,) (x, y, z, w), w >= 0 (Shepperd's method)."""
-    m = np.asarray(R, dtype=float)
-    tr = np.trace(m)
-    diag = np.diag(m)
-    if tr >= diag.max():
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = np.array([(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s])
-    else:
-        i = int(np.argmax(diag))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        q = np.empty(4)
-        q[i] = 0.25 * s
-        q[j] = (m[j, i] + m[i, j]) / s
-        q[k] = (m[k, i] + m[i, k]) / s
-        q[3] = (m[k, j] - m[j, k]) / s
-    q /= np.linalg.norm(q)
-    return q if q[3] >= 0.0 else -q
-
-
 def _validate_transform(T: np.ndarray, name: str, atol: float = 1e-6) -> np.ndarray:
     """A homogeneous transform (4, 4) with an orthonormal, right-handed rotation; returned as float64."""
     T = np.asarray(T, dtype=float)
@@ -338,7 +309,7 @@ class PandaArm:
         self._body = pybullet.loadURDF(
             self._config.urdf_path,
             basePosition=self._T_W_base[:3, 3].tolist(),
-            baseOrientation=_matrix_to_quat_xyzw(self._T_W_base[:3, :3]).tolist(),
+            baseOrientation=matrix_to_quat_xyzw(self._T_W_base[:3, :3]).tolist(),
             useFixedBase=True,
             flags=self._config.urdf_flags,
             physicsClientId=self._client,
@@ -482,7 +453,7 @@ class PandaArm:
         state = pybullet.getLinkState(self._body, self._link_index[link_name], computeForwardKinematics=True,
                                       physicsClientId=self._client)
         T = np.eye(4)
-        T[:3, :3] = _quat_xyzw_to_matrix(np.asarray(state[5]))
+        T[:3, :3] = quat_xyzw_to_matrix(np.asarray(state[5]))
         T[:3, 3] = state[4]
         return T
 

@@ -110,11 +110,13 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
     state = world.save_state()
     g = cfg.grasps_per_scene
     from_surface = rng.random(g) < cfg.near_surface_fraction
-    anchors = world.sample_surface_S(g) if world.objects else np.zeros((g, 3))
     lo = np.array([0.0, 0.0, ws.table_height_S_m])
-    x = np.where(from_surface[:, None] & (len(anchors) == g),
-                 anchors + rng.normal(0.0, cfg.near_surface_sigma_m, size=(g, 3)),
-                 rng.uniform(lo, ws.upper_S, size=(g, 3)))
+    x = rng.uniform(lo, ws.upper_S, size=(g, 3))
+    if world.objects:
+        anchors = world.sample_surface_S(g) + rng.normal(0.0, cfg.near_surface_sigma_m, size=(g, 3))
+        x[from_surface] = anchors[from_surface]
+    else:
+        from_surface[:] = False
     x = np.clip(x, lo + np.array([0.0, 0.0, 0.005]), ws.upper_S)
     yaw = rng.uniform(0.0, 2.0 * math.pi, size=g)
     success = np.zeros(g, bool)

@@ -188,6 +188,41 @@ def format_summary(name: str, s: dict) -> str:
             f"{ph:4.1f}]  ({s['rounds']} rounds, {s['grasps']} grasps, {s['objects_placed']} objects)")
 
 
+def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
+    """Bar chart of success rate and percent cleared (95 % intervals) and the outcome breakdown, per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(summaries)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    x = np.arange(len(names))
+    for offset, key, ci_key, label, scale in ((-0.2, "success_rate", "success_rate_ci95", "success rate", 100.0),
+                                              (0.2, "percent_cleared", "percent_cleared_ci95", "% cleared", 1.0)):
+        values = np.array([scale * summaries[n][key] for n in names])
+        ci = np.array([[scale * v for v in summaries[n][ci_key]] for n in names])  # (P, 2), in %
+        ax1.bar(x + offset, values, 0.4, yerr=np.abs(ci.T - values), capsize=4, label=label)
+    ax1.set_xticks(x, names)
+    ax1.set_ylabel("%")
+    ax1.set_ylim(0, 100)
+    ax1.legend()
+    ax1.set_title("clutter removal (95 % Wilson intervals)")
+    outcomes = sorted({o for s in summaries.values() for o in s["outcomes"]})
+    bottom = np.zeros(len(names))
+    for outcome in outcomes:
+        counts = np.array([summaries[n]["outcomes"].get(outcome, 0) for n in names], dtype=float)
+        ax2.bar(x, counts, 0.5, bottom=bottom, label=outcome)
+        bottom += counts
+    ax2.set_xticks(x, names)
+    ax2.set_ylabel("grasps")
+    ax2.set_title("outcome of every grasp")
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
     parser = argparse.ArgumentParser(description="Clutter-removal benchmark in simulation (VGN protocol).")
@@ -209,13 +244,13 @@ def main(argv: list[str] | None = None) -> int:
                           scale_range=tuple(args.scale_range)),
         noise=NoiseConfig(enabled=not args.no_noise), camera_radius_m=args.camera_radius,
         camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed)
-    lines = []
+    summaries = {}
     for name in args.policy or ["random", "heuristic"]:
-        summary = run_benchmark(lambda: POLICIES[name](args.seed), cfg, args.rounds, args.out / name)
-        lines.append(format_summary(name, summary))
-        print(lines[-1], flush=True)
-        print(f"           outcomes {summary['outcomes']}", flush=True)
-    print(f"per-round logs and summaries in {args.out}/<policy>/")
+        summaries[name] = run_benchmark(lambda: POLICIES[name](args.seed), cfg, args.rounds, args.out / name)
+        print(format_summary(name, summaries[name]), flush=True)
+        print(f"           outcomes {summaries[name]['outcomes']}", flush=True)
+    plot_summaries(summaries, args.out / "summary.png")
+    print(f"per-round logs and summaries in {args.out}/<policy>/, plot {args.out}/summary.png")
     return 0
 
 

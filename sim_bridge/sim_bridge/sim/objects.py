@@ -75,6 +75,27 @@ class Primitive:
             return np.linalg.norm(points - np.stack([np.zeros_like(z), np.zeros_like(z), z], 1), axis=1) <= radius
         raise ValueError(f"unknown primitive {self.kind!r}")
 
+    def surface_hull(self, resolution: int = 48) -> ConvexPart:
+        """A convex hull of points on the surface (exact for boxes; a polyhedron inscribed in round shapes), used
+        to sample surface points; occupancy itself stays analytic."""
+        if self.kind == "box":
+            corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * np.asarray(self.dims)
+            part = _hull(corners.astype(float))
+        elif self.kind == "sphere":
+            i = np.arange(resolution * resolution) + 0.5
+            phi, theta = np.arccos(1 - 2 * i / i.size), np.pi * (1 + 5**0.5) * i
+            part = _hull(self.dims[0] * np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1))
+        else:
+            height, radius = self.dims
+            a = np.linspace(0, 2 * np.pi, resolution, endpoint=False)
+            ring = np.stack([radius * np.cos(a), radius * np.sin(a)], 1)
+            rings = [np.column_stack([ring, np.full(resolution, z)]) for z in (-0.5 * height, 0.5 * height)]
+            if self.kind == "capsule":
+                rings += [np.array([[0.0, 0.0, -0.5 * height - radius], [0.0, 0.0, 0.5 * height + radius]])]
+            part = _hull(np.concatenate(rings))
+        assert part is not None
+        return part
+
 
 def _hull(vertices: np.ndarray) -> ConvexPart | None:
     try:

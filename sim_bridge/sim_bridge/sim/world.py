@@ -350,16 +350,20 @@ class SimWorld:
         return inside
 
     def sample_surface_S(self, n: int) -> np.ndarray:
-        """n points on the objects' hull surfaces (area-weighted over convex parts' vertices' hulls), in S, (n, 3)."""
+        """n points on the objects' collision surfaces, area-weighted over all shapes' hull faces, in S, (n, 3).
+
+        Points of a part that lie inside another part of the same object are kept (they are on a hull face); round
+        primitives are sampled on an inscribed polyhedron (within 0.3 % of their radius). Empty (0, 3) without objects.
+        """
         from scipy.spatial import ConvexHull
 
         triangles = []
         for obj in self.objects.values():
             for (_, _, shape), T_W_shape in zip(obj.shapes, self._shape_frames_W(obj)):
-                if not isinstance(shape, ConvexPart):
-                    continue
-                hull = ConvexHull(shape.vertices)
-                tri = transform_points(T_W_shape, shape.vertices[hull.simplices].reshape(-1, 3)).reshape(-1, 3, 3)
+                part = shape if isinstance(shape, ConvexPart) else shape.surface_hull()
+                hull = ConvexHull(part.vertices)
+                shape_vertices = part.vertices
+                tri = transform_points(T_W_shape, shape_vertices[hull.simplices].reshape(-1, 3)).reshape(-1, 3, 3)
                 triangles.append(tri)
         if not triangles:
             return np.zeros((0, 3))
