@@ -1,0 +1,171 @@
+r"""The likelihood-to-evidence ratio r_phi(S | h, o, P) with point-wise and rotated local features (Sec. III-B).
+
+Inputs of one member, for a grasp :math:`h = (x, q)` and the frozen occupancy planes of P:
+
+* :math:`\psi(P, x)` (C), the occupancy network's point-wise features;
+* :math:`\Psi(P, h)`: a ``K x K`` crop of :math:`c_{xy}` centred at :math:`(x, y)`, side ``crop_size_m`` (the
+  gripper's span), **rotated by q**: the crop's axes are the gripper's closing axis and its finger axis, so
+  rotating the scene about z and q together leaves the crop unchanged (up to interpolation). Taken with
+  ``affine_grid`` + ``grid_sample``, hence differentiable in x and q;
+* the height of the TCP above the table, normalised.
+
+A two-layer MLP embeds the (aligned) crop, another maps everything to two logits :math:`f_0, f_1`; member output
+:math:`\log r(S = s \mid h, P) = f_s(h, P)`.
+
+Training (neural ratio estimation, Hermans et al. 2020, with P as context): joint samples :math:`(h_i, S_i, P_i)`
+from the simulated trials (label 1) against marginal samples :math:`(h_i, S_j, P_i)` with :math:`S_j` the outcome
+of another trial of the *same scene* (label 0, the in-batch marginal, S rolled within each scene's trials); binary
+cross-entropy. At the optimum :math:`f_S = \log p(S \mid h, P) / p(S \mid P)`.
+
+Ensemble: 6 members trained from different seeds; the ensemble's log ratio is the **mean of the members' log
+ratios** (a geometric mean of ratios, which smooths the posterior as the paper intends).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+from bayesgrasp_core.models.convonet import Planes
+
+__all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "nre_loss_within_scene"]
+
+
+@dataclass
+class RatioConfig:
+    """Sizes of one ratio member."""
+
+    feature_dim: int = 16
+    """C of the occupancy planes (must match the encoder)."""
+    crop_size_m: float = 0.10
+    """Side of the square crop (the Franka hand spans 8 cm open plus its fingers)."""
+    crop_cells: int = 8
+    """K, samples per side of the crop."""
+    hidden_dim: int = 64
+    """Width of the head."""
+    workspace_size_m: float = 0.30
+    table_height_m: float = 0.05
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def rotated_crop(plane_xy: Tensor, x_S: Tensor, q: Tensor, size_m: float, cells: int, workspace_size_m: float) -> Tensor:
+    """Crops of c_xy (B, C, R, R) at grasps x_S (B, M, 3), q (B, M, 2) -> (B * M, C, K, K).
+
+    Crop coordinates (a, b) in [-1, 1]^2 map to x_S[:2] + (size / 2) (a (cos t, sin t) + b (-sin t, cos t)) for
+    q = (cos t, sin t): the crop is centred at the grasp and rotates with it (the closing axis (sin t, -cos t) is
+    the crop's -b axis), so rotating the scene and q together about z leaves it unchanged.
+    """
+    b, m, _ = x_S.shape
+    c, s = q[..., 0], q[..., 1]
+    half = 0.5 * size_m / workspace_size_m * 2.0  # half side in grid units ([-1, 1] spans the workspace)
+    centre = 2.0 * x_S[..., :2] / workspace_size_m - 1.0  # (B, M, 2) in grid units
+    # theta maps output (a, b, 1) -> input grid (x, y): [[c, -s, cx], [s, c, cy]] * half
+    theta = torch.stack([
+        torch.stack([half * c, -half * s, centre[..., 0]], dim=-1),
+        torch.stack([half * s, half * c, centre[..., 1]], dim=-1),
+    ], dim=-2).reshape(b * m, 2, 3)
+    grid = F.affine_grid(theta, (b * m, 1, cells, cells), align_corners=False)
+    planes = plane_xy.repeat_interleave(m, dim=0)
+    return F.grid_sample(planes, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+
+
+class RatioNet(nn.Module):
+    """One ratio member: (planes, psi, h) -> logits (B, M, 2) for S = 0, 1."""
+
+    def __init__(self, config: RatioConfig | None = None) -> None:
+        super().__init__()
+        self.config = cfg = config if config is not None else RatioConfig()
+        c, k, hdim = cfg.feature_dim, cfg.crop_cells, cfg.hidden_dim
+        # The crop is already centred on the grasp and aligned with it, so a dense layer over its cells serves; it
+        # is also ~10x cheaper than convolutions when six members run vectorised inside HMC (measured).
+        self.crop_net = nn.Sequential(nn.Flatten(), nn.Linear(c * k * k, hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU())
+        self.head = nn.Sequential(
+            nn.Linear(hdim + c + 1, hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU(), nn.Linear(hdim, 2))
+
+    def features(self, planes: Planes, psi: Tensor, h: Tensor) -> tuple[Tensor, Tensor]:
+        """The member-independent inputs: crops (B * M, C, K, K) and the point features + height (B, M, C + 1)."""
+        cfg = self.config
+        crop = rotated_crop(planes.xy, h[..., :3], h[..., 3:], cfg.crop_size_m, cfg.crop_cells, cfg.workspace_size_m)
+        height = (h[..., 2:3] - cfg.table_height_m) / cfg.workspace_size_m
+        return crop, torch.cat([psi, height], dim=-1)
+
+    def head_logits(self, crop: Tensor, point: Tensor) -> Tensor:
+        """Logits (B, M, 2) from features() outputs."""
+        return _head_forward(self.crop_net, self.head, crop, point)
+
+    def forward(self, planes: Planes, psi: Tensor, h: Tensor) -> Tensor:
+        """Logits (B, M, 2) for grasps h (B, M, 5) = (x, y, z, cos, sin) in S, psi (B, M, C) at their x."""
+        return self.head_logits(*self.features(planes, psi, h))
+
+
+def _head_forward(crop_net: nn.Module, head: nn.Module, crop: Tensor, point: Tensor) -> Tensor:
+    b, m, _ = point.shape
+    emb = crop_net(crop).reshape(b, m, -1)
+    return head(torch.cat([emb, point], dim=-1))
+
+
+class _HeadView(nn.Module):
+    """A member's weight-dependent part, with the member's parameter names (for functional_call under vmap)."""
+
+    def __init__(self, member: RatioNet) -> None:
+        super().__init__()
+        self.crop_net = member.crop_net
+        self.head = member.head
+
+    def forward(self, crop: Tensor, point: Tensor) -> Tensor:
+        return _head_forward(self.crop_net, self.head, crop, point)
+
+
+class RatioEnsemble(nn.Module):
+    """Members averaged in log space: log r_ens(S | h, P) = mean_k log r_k(S | h, P).
+
+    The crops are taken once for all members (they do not depend on the members' weights) and the members' heads
+    run as one vectorised call (``torch.func.vmap`` over their stacked parameters), which is what makes the ensemble
+    affordable inside HMC. The stacked copy is made on first use: the ensemble is for frozen inference.
+    """
+
+    def __init__(self, members: list[RatioNet]) -> None:
+        super().__init__()
+        if not members:
+            raise ValueError("an ensemble needs at least one member")
+        self.members = nn.ModuleList(members)
+        self._stacked: tuple[dict, dict] | None = None
+
+    def _member_logits(self, planes: Planes, psi: Tensor, h: Tensor) -> Tensor:
+        """Every member's logits, (K, B, M, 2)."""
+        from torch.func import functional_call, stack_module_state, vmap
+
+        crop, point = self.members[0].features(planes, psi, h)
+        if self._stacked is None:
+            params, buffers = stack_module_state(list(self.members))
+            self._stacked = ({k: v.detach() for k, v in params.items()}, buffers)
+        params, buffers = self._stacked
+        view = _HeadView(self.members[0])
+        return vmap(lambda p, b: functional_call(view, (p, b), (crop, point)))(params, buffers)
+
+    def forward(self, planes: Planes, psi: Tensor, h: Tensor, success: int = 1) -> Tensor:
+        """log r_ens(S = success | h, P), shape (B, M)."""
+        return self._member_logits(planes, psi, h)[..., success].mean(dim=0)
+
+    def member_log_ratios(self, planes: Planes, psi: Tensor, h: Tensor, success: int = 1) -> Tensor:
+        """Each member's log r, shape (K, B, M)."""
+        return self._member_logits(planes, psi, h)[..., success]
+
+
+def nre_loss_within_scene(logits: Tensor, success: Tensor) -> Tensor:
+    """NRE loss for logits (B, M, 2) of M trials per scene with outcomes success (B, M) in {0, 1}.
+
+    Joint pairs use each trial's own outcome; marginal pairs take the outcome of the next trial of the same scene
+    (rolled along M). Returns the mean binary cross-entropy of both.
+    """
+    s = success.long()
+    s_marginal = torch.roll(s, shifts=1, dims=1)
+    f_joint = logits.gather(-1, s[..., None]).squeeze(-1)
+    f_marginal = logits.gather(-1, s_marginal[..., None]).squeeze(-1)
+    return F.softplus(-f_joint).mean() + F.softplus(f_marginal).mean()
+

@@ -1,0 +1,91 @@
+r"""From a depth frame to the object cloud P in the workspace frame S (the paper's Sec. II-A "Observation").
+
+Back-projection (pinhole, REP 103 optical frame): a pixel (u, v) with depth z gives
+:math:`p_C = z\,((u - c_x)/f_x, (v - c_y)/f_y, 1)` and :math:`p_S = T_{SW} T_{WC}\, p_C`. Pixels with no reading
+(0, NaN, inf) or outside the mask are dropped, and so are points outside the workspace box. P has exactly
+``num_points`` (2048) points: a uniform random subset without replacement when there are more valid points; when
+there are fewer but at least ``min_points``, all of them plus uniform draws with replacement (duplicates are
+harmless to the encoder's mean pooling); fewer than ``min_points`` raise :class:`InsufficientPointsError`, an empty
+mask :class:`EmptyMaskError`. The subset is drawn from a seeded generator, so a frame always gives the same P.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["CloudConfig", "PerceptionError", "EmptyMaskError", "InsufficientPointsError", "InvalidFrameError",
+           "depth_to_cloud_S"]
+
+
+class PerceptionError(ValueError):
+    """A frame from which no cloud can be made (the message says why)."""
+
+
+class EmptyMaskError(PerceptionError):
+    """The segmentation found no object pixel: an empty workspace."""
+
+
+class InsufficientPointsError(PerceptionError):
+    """Fewer valid object points than the configured minimum."""
+
+
+class InvalidFrameError(PerceptionError):
+    """Depth, K or a pose with the wrong shape or non-finite entries."""
+
+
+@dataclass
+class CloudConfig:
+    """Settings of the cloud extraction."""
+
+    num_points: int = 2048
+    """|P| (the paper: 2048)."""
+    min_points: int = 128
+    """Fewer valid object points than this is an error."""
+    workspace_size_m: float = 0.30
+    """Points outside [0, size]^3 in S are dropped."""
+    seed: int = 0
+    """Seed of the subsampling."""
+
+
+def depth_to_cloud_S(
+    depth_m: np.ndarray, mask: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
+    config: CloudConfig | None = None,
+) -> tuple[np.ndarray, int]:
+    """The object cloud P (num_points, 3) float32 in S, metres, and the number of valid object points it came from.
+
+    Args:
+        depth_m: (H, W) metric depth; 0 / NaN / inf = no reading.
+        mask: (H, W) bool, True on objects.
+        K: (3, 3) intrinsics.
+        T_WC: (4, 4) camera (optical) pose in W.
+        T_WS: (4, 4) workspace pose in W.
+    """
+    cfg = config if config is not None else CloudConfig()
+    if depth_m.ndim != 2 or mask.shape != depth_m.shape:
+        raise InvalidFrameError(f"depth {depth_m.shape} and mask {mask.shape} must be the same (H, W)")
+    for name, T in (("T_WC", T_WC), ("T_WS", T_WS)):
+        if T.shape != (4, 4) or not np.isfinite(T).all():
+            raise InvalidFrameError(f"{name} must be a finite 4x4 transform")
+    if K.shape != (3, 3) or not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise InvalidFrameError("K must be a finite 3x3 pinhole matrix with fx, fy > 0")
+    valid = mask.astype(bool) & np.isfinite(depth_m) & (depth_m > 0)
+    if not mask.any():
+        raise EmptyMaskError("no object pixel in the mask (empty workspace?)")
+    v, u = np.nonzero(valid)
+    z = depth_m[v, u].astype(np.float64)
+    p_C = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
+    T_SC = np.linalg.inv(T_WS) @ T_WC
+    p_S = p_C @ T_SC[:3, :3].T + T_SC[:3, 3]
+    inside = np.all((p_S >= 0.0) & (p_S <= cfg.workspace_size_m), axis=1)
+    p_S = p_S[inside]
+    n = len(p_S)
+    if n < cfg.min_points:
+        raise InsufficientPointsError(f"{n} valid object points in the workspace, at least {cfg.min_points} needed")
+    rng = np.random.default_rng(cfg.seed)
+    if n >= cfg.num_points:
+        idx = rng.choice(n, cfg.num_points, replace=False)
+    else:
+        idx = np.concatenate([np.arange(n), rng.integers(0, n, cfg.num_points - n)])
+    return p_S[idx].astype(np.float32), n

@@ -1,0 +1,344 @@
+r"""The grasp posterior of one observation and ``plan()``: depth frame -> MAP grasp, posterior samples, scores.
+
+Following the seed paper (Eqs. 3-4, Sec. III and "Grasp inference pipeline"):
+
+.. math::
+   \log \hat p(h \mid S{=}1, o{=}1, P) = \underbrace{\tfrac1K \textstyle\sum_k \log r_k(S{=}1 \mid h, P)}_{\text{ratio ensemble}}
+   + \underbrace{\log \sigma(f_{occ}(x, P))}_{\log p(o=1 \mid x, P)} + \text{const},
+
+with :math:`p(x)` uniform on the workspace box and :math:`q` uniform on :math:`\mathbb{S}^1` (constants).
+
+* Prior samples: :math:`x \sim p(x \mid o{=}1, P) \propto p(o{=}1 \mid x, P)\,\mathbb{1}_{box}(x)` by HMC in the box
+  (:func:`bayesgrasp_core.samplers.hmc_box`), chains started uniformly in the cloud's bounding box; :math:`q`
+  uniform.
+* Posterior samples: likelihood-free geodesic HMC (Algorithm 1) on :math:`\mathbb{R}^3 \times \mathbb{S}^1`
+  started from prior samples; kicks use the ratio's gradient (and, by ``prior_in_kicks``, the prior's).
+* MAP: Riemannian gradient ascent, multi-start from the best prior samples (it needs no gHMC, so the frame-to-MAP
+  path is segmentation, cloud, encoding, prior sampling and the ascent; the gHMC samples come after it).
+
+The occupancy planes are computed once per observation and reused by every evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
+from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
+from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
+from bayesgrasp_core.models.unet import UNet2d
+from bayesgrasp_core.optim import MAPConfig, riemannian_gradient_ascent
+from bayesgrasp_core.perception import CloudConfig, EmptyMaskError, depth_to_cloud_S
+from bayesgrasp_core.samplers import GHMCConfig, geodesic_hmc, hmc_box
+
+__all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan", "chain_starts",
+           "WeightsError", "DEFAULT_WEIGHTS_DIR"]
+
+DEFAULT_WEIGHTS_DIR = Path(__file__).parent / "weights" / "default"
+
+
+class WeightsError(RuntimeError):
+    """Missing, unreadable or inconsistent weight files (the message says which file and why)."""
+
+
+@dataclass
+class SegmenterConfig:
+    """The depth segmentation U-Net, run at a reduced resolution."""
+
+    downsample: int = 4
+    """Input is depth[::d, ::d] (640x480 -> 160x120); logits are upsampled back bilinearly."""
+    base: int = 8
+    depth: int = 3
+    depth_offset_m: float = 0.6
+    """Depth is fed as (z - offset) / scale with a validity channel."""
+    depth_scale_m: float = 0.3
+    threshold: float = 0.5
+
+
+class Segmenter(nn.Module):
+    """Depth (B, H, W) metres -> object logits (B, H, W)."""
+
+    def __init__(self, config: SegmenterConfig | None = None) -> None:
+        super().__init__()
+        self.config = cfg = config if config is not None else SegmenterConfig()
+        self.net = UNet2d(2, 1, base=cfg.base, depth=cfg.depth)
+
+    def inputs(self, depth_m: Tensor) -> Tensor:
+        """(B, H, W) depth -> (B, 2, H/d, W/d) network input (normalised depth, validity)."""
+        cfg = self.config
+        d = depth_m[:, :: cfg.downsample, :: cfg.downsample]
+        valid = (torch.isfinite(d) & (d > 0)).to(d.dtype)
+        z = torch.where(valid > 0, (torch.nan_to_num(d) - cfg.depth_offset_m) / cfg.depth_scale_m, torch.zeros_like(d))
+        return torch.stack([z, valid], dim=1)
+
+    def forward(self, depth_m: Tensor) -> Tensor:
+        logits = self.net(self.inputs(depth_m))
+        return F.interpolate(logits, size=depth_m.shape[-2:], mode="bilinear", align_corners=False).squeeze(1)
+
+    @torch.no_grad()
+    def mask(self, depth_m: np.ndarray) -> np.ndarray:
+        """(H, W) depth -> (H, W) bool object mask (no-reading pixels are never objects)."""
+        d = torch.from_numpy(np.ascontiguousarray(depth_m, dtype=np.float32))[None]
+        prob = torch.sigmoid(self(d))[0].numpy()
+        return (prob > self.config.threshold) & np.isfinite(depth_m) & (depth_m > 0)
+
+
+@dataclass
+class GraspModels:
+    """The trained parts: segmenter, occupancy network, ratio ensemble (all in eval mode, no gradients)."""
+
+    segmenter: Segmenter
+    occupancy: ConvONet
+    ratio: RatioEnsemble
+
+    def __post_init__(self) -> None:
+        for m in (self.segmenter, self.occupancy, self.ratio):
+            m.eval()
+            for p in m.parameters():
+                p.requires_grad_(False)
+
+    def save(self, directory: Path) -> None:
+        """Write safetensors + a JSON of the configs into directory."""
+        from safetensors.torch import save_file
+
+        directory.mkdir(parents=True, exist_ok=True)
+        save_file(self.segmenter.state_dict(), str(directory / "segmenter.safetensors"))
+        save_file(self.occupancy.state_dict(), str(directory / "occupancy.safetensors"))
+        for k, m in enumerate(self.ratio.members):
+            save_file(m.state_dict(), str(directory / f"ratio_{k}.safetensors"))
+        configs = {"segmenter": asdict(self.segmenter.config), "occupancy": asdict(self.occupancy.config),
+                   "ratio": asdict(self.ratio.members[0].config), "ratio_members": len(self.ratio.members)}
+        (directory / "configs.json").write_text(json.dumps(configs, indent=2))
+
+    @classmethod
+    def load(cls, directory: Path | str = DEFAULT_WEIGHTS_DIR) -> "GraspModels":
+        """Load from a directory written by :meth:`save` (safetensors only: nothing is unpickled).
+
+        Raises:
+            WeightsError: a missing or corrupt file, or weights that do not fit the configs.
+        """
+        from safetensors.torch import load_file
+
+        directory = Path(directory)
+        cfg_path = directory / "configs.json"
+        try:
+            configs = json.loads(cfg_path.read_text())
+        except FileNotFoundError as err:
+            raise WeightsError(f"no {cfg_path}: not a bayesgrasp weights directory") from err
+        except json.JSONDecodeError as err:
+            raise WeightsError(f"{cfg_path} is not valid JSON: {err}") from err
+
+        def state(name: str) -> dict[str, Tensor]:
+            path = directory / name
+            if not path.is_file():
+                raise WeightsError(f"missing weight file {path}")
+            try:
+                return load_file(str(path))
+            except Exception as err:  # safetensors raises its own error types for corrupt headers
+                raise WeightsError(f"cannot read {path}: {err}") from err
+
+        try:
+            seg = Segmenter(SegmenterConfig(**configs["segmenter"]))
+            seg.load_state_dict(state("segmenter.safetensors"))
+            occ = ConvONet(ConvONetConfig(**configs["occupancy"]))
+            occ.load_state_dict(state("occupancy.safetensors"))
+            members = []
+            for k in range(int(configs["ratio_members"])):
+                m = RatioNet(RatioConfig(**configs["ratio"]))
+                m.load_state_dict(state(f"ratio_{k}.safetensors"))
+                members.append(m)
+        except (KeyError, TypeError, RuntimeError) as err:
+            if isinstance(err, WeightsError):
+                raise
+            raise WeightsError(f"weights in {directory} do not match their configs: {err}") from err
+        return cls(seg, occ, RatioEnsemble(members))
+
+
+@dataclass
+class PlanConfig:
+    """Inference settings (defaults serve the cell on a 2-core CPU)."""
+
+    cloud: CloudConfig = field(default_factory=CloudConfig)
+    prior_chains: int = 32
+    """Chains of the box HMC on the occupancy (their final states are the prior samples)."""
+    prior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.004, num_steps=5,
+                                                                     num_transitions=10, burn_in=9, thin=1))
+    posterior_chains: int = 32
+    """gHMC chains, started from prior samples."""
+    posterior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.1, num_steps=5,
+                                                                         num_transitions=20, burn_in=10, thin=1,
+                                                                         prior_in_kicks=True))
+    map_starts: int = 8
+    """Starts of the MAP ascent: the prior samples of highest posterior density."""
+    map: MAPConfig = field(default_factory=lambda: MAPConfig(max_iters=20, initial_step=1e-2))
+    position_scale_m: float = 0.02
+    """gHMC and the MAP ascent run on h' = (x / scale, q): the metric on R^3 x S^1 that makes a unit step move the
+    TCP by `scale` metres and the yaw by one radian (Algorithm 1 uses one step size and identity mass for both)."""
+    table_height_m: float = 0.05
+    min_height_above_table_m: float = 0.005
+    """The position box of h starts this far above the table (the TCP never goes into it)."""
+    seed: int = 0
+
+
+@dataclass
+class PlanResult:
+    """The outcome of plan(): the MAP grasp h* (5,) = (x, y, z, cos, sin) in S, its scores, posterior samples
+    (N, 5) best first with their log posteriors (N,), the prior samples (P, 5) with theirs, and per-stage wall
+    times (ms; ``frame_to_map`` is the sum of the stages up to the MAP)."""
+
+    h_map: np.ndarray
+    log_posterior_map: float
+    log_ratio_map: float
+    log_prior_map: float
+    samples: np.ndarray
+    sample_log_posterior: np.ndarray
+    prior_samples: np.ndarray
+    prior_log_posterior: np.ndarray
+    num_object_points: int
+    timings_ms: dict[str, float]
+    acceptance_rate: float
+
+
+class GraspPosterior:
+    """log p^(h | S=1, o=1, P) for one cloud, with its gradient on R^3 x S^1 (planes cached)."""
+
+    def __init__(self, models: GraspModels, points_S: np.ndarray | Tensor, config: PlanConfig | None = None) -> None:
+        self.models = models
+        self.config = cfg = config if config is not None else PlanConfig()
+        self.dtype = next(models.occupancy.parameters()).dtype
+        pts = torch.as_tensor(points_S, dtype=self.dtype)[None]
+        self.points_S = pts[0]
+        with torch.no_grad():
+            self.planes: Planes = models.occupancy.encode(pts)
+        size = models.occupancy.config.workspace_size_m
+        self.lower = torch.tensor([0.0, 0.0, cfg.table_height_m + cfg.min_height_above_table_m], dtype=self.dtype)
+        self.upper = torch.full((3,), size, dtype=self.dtype)
+        self.manifold = grasp_manifold(self.lower, self.upper, "S1")
+        self.scale = cfg.position_scale_m
+        self.scaled_manifold = grasp_manifold(self.lower / self.scale, self.upper / self.scale, "S1")
+
+    def to_scaled(self, h: Tensor) -> Tensor:
+        """h (..., 5) -> h' = (x / scale, q)."""
+        return torch.cat([h[..., :3] / self.scale, h[..., 3:]], dim=-1)
+
+    def from_scaled(self, h_scaled: Tensor) -> Tensor:
+        """h' (..., 5) -> h = (scale x', q)."""
+        return torch.cat([h_scaled[..., :3] * self.scale, h_scaled[..., 3:]], dim=-1)
+
+    def _batch(self, x: Tensor) -> Tensor:
+        return x.reshape(1, -1, x.shape[-1])
+
+    def log_prior(self, h: Tensor) -> Tensor:
+        """log p(o=1 | x, P) for h (..., 5) or x (..., 3); shape (...)."""
+        x = h[..., :3]
+        logits = self.models.occupancy.decode(self.planes, self._batch(x))
+        return F.logsigmoid(logits).reshape(x.shape[:-1])
+
+    def log_ratio(self, h: Tensor) -> Tensor:
+        """Ensemble log r(S=1 | h, P) for h (..., 5); shape (...)."""
+        hb = self._batch(h)
+        psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
+        return self.models.ratio(self.planes, psi, hb).reshape(h.shape[:-1])
+
+    def log_posterior(self, h: Tensor) -> Tensor:
+        """log p^ up to a constant for h (..., 5); shape (...)."""
+        hb = self._batch(h)
+        psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
+        log_r = self.models.ratio(self.planes, psi, hb)
+        log_p = F.logsigmoid(self.models.occupancy.decode(self.planes, hb[..., :3], psi))
+        return (log_r + log_p).reshape(h.shape[:-1])
+
+    def sample_prior(self, num_chains: int, generator: torch.Generator) -> Tensor:
+        """Prior samples h (num_chains, 5): x by box HMC on the occupancy, q uniform."""
+        cfg = self.config
+        lo = torch.maximum(self.points_S.min(0).values, self.lower)
+        hi = torch.minimum(self.points_S.max(0).values, self.upper)
+        hi = torch.maximum(hi, lo + 1e-3)
+        x0 = Euclidean(3, lo, hi).random_uniform(num_chains, generator=generator, dtype=self.dtype)
+        res = hmc_box(x0, self.log_prior, self.lower, self.upper, cfg.prior_hmc, generator)
+        x = res.final
+        theta = 2.0 * math.pi * torch.rand(num_chains, generator=generator, dtype=self.dtype)
+        return torch.cat([x, torch.cos(theta)[:, None], torch.sin(theta)[:, None]], dim=-1)
+
+    def sample_posterior(self, h0: Tensor, generator: torch.Generator) -> tuple[Tensor, Tensor, float]:
+        """gHMC (on the scaled coordinates) from h0 (C, 5): kept samples (S*C, 5), their log posteriors, acceptance."""
+        cfg = self.config
+        res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0),
+                           lambda hs: self.log_ratio(self.from_scaled(hs)),
+                           lambda hs: self.log_prior(self.from_scaled(hs)), cfg.posterior_hmc, generator)
+        return self.from_scaled(res.flat()), res.log_target.reshape(-1), float(res.acceptance_rate.mean())
+
+    def map_estimate(self, starts: Tensor) -> tuple[Tensor, float]:
+        """Riemannian gradient ascent (scaled coordinates) from starts (C, 5): the MAP h (5,) and its log posterior."""
+        res = riemannian_gradient_ascent(self.scaled_manifold, self.to_scaled(starts),
+                                         lambda hs: self.log_posterior(self.from_scaled(hs)), self.config.map)
+        return self.from_scaled(res.best), float(res.best_log_density)
+
+
+def chain_starts(h_prior: Tensor, chains: int) -> Tensor:
+    """The first `chains` prior samples (cycled when there are fewer), (chains, 5)."""
+    index = torch.arange(chains) % len(h_prior)
+    return h_prior[index]
+
+
+def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray, models: GraspModels,
+         config: PlanConfig | None = None, mask: np.ndarray | None = None) -> PlanResult:
+    """Depth frame -> MAP grasp and posterior samples (see the module docstring).
+
+    Args:
+        depth_m: (H, W) metric depth (0 / NaN = no reading).
+        K: (3, 3) intrinsics; T_WC: (4, 4) camera pose in W; T_WS: (4, 4) workspace pose in W.
+        models: the trained models.
+        config: inference settings.
+        mask: an object mask (H, W) to use instead of the segmenter's (tests, ablations).
+
+    Raises:
+        EmptyMaskError: no object in the workspace; InsufficientPointsError, InvalidFrameError: a bad frame.
+    """
+    cfg = config if config is not None else PlanConfig()
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+
+    def lap(name: str) -> None:
+        nonlocal t
+        now = time.perf_counter()
+        timings[name] = 1000.0 * (now - t)
+        t = now
+
+    if mask is None:
+        mask = models.segmenter.mask(depth_m)
+    lap("segmentation")
+    if not mask.any():
+        raise EmptyMaskError("the segmentation found no object (empty workspace)")
+    points, n_valid = depth_to_cloud_S(depth_m, mask, K, T_WC, T_WS, cfg.cloud)
+    lap("cloud")
+    post = GraspPosterior(models, points, cfg)
+    lap("encoding")
+    g = torch.Generator().manual_seed(cfg.seed)
+    h_prior = post.sample_prior(cfg.prior_chains, g)
+    with torch.no_grad():
+        prior_log_post = post.log_posterior(h_prior)
+    lap("prior_sampling")
+    starts = h_prior[torch.argsort(prior_log_post, descending=True)[: cfg.map_starts]]
+    h_map, lp_map = post.map_estimate(starts)
+    lap("map")
+    timings["frame_to_map"] = sum(timings.values())
+    samples, log_post, acceptance = post.sample_posterior(chain_starts(h_prior, cfg.posterior_chains), g)
+    lap("posterior_sampling")
+    order = torch.argsort(log_post, descending=True)
+    with torch.no_grad():
+        lr_map = float(post.log_ratio(h_map[None])[0])
+        lpr_map = float(post.log_prior(h_map[None])[0])
+    return PlanResult(
+        h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
+        log_prior_map=lpr_map, samples=samples[order].numpy(), sample_log_posterior=log_post[order].numpy(),
+        prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(), num_object_points=n_valid, timings_ms=timings, acceptance_rate=acceptance)

@@ -1,0 +1,138 @@
+"""Shared pieces of the training commands: reading data shards, resumable checkpoints, metrics.
+
+Shards are the ``.npz`` files written by ``sim_bridge.sim.datagen`` (schema version 1; the keys are documented
+there). The core reads them as plain arrays and imports nothing from the simulator.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+__all__ = ["load_scenes", "Checkpoint", "run_steps", "binary_auc", "save_json"]
+
+SCHEMA_VERSION = 1
+
+
+def load_scenes(directory: Path | str, keys: list[str], max_scenes: int | None = None) -> dict[str, np.ndarray]:
+    """Concatenate the given keys of every shard in directory along the scene axis."""
+    paths = sorted(Path(directory).glob("shard_*.npz"))
+    if not paths:
+        raise FileNotFoundError(f"no shard_*.npz in {directory}: generate data first (python -m sim_bridge.sim.datagen)")
+    out: dict[str, list[np.ndarray]] = {k: [] for k in keys}
+    count = 0
+    for path in paths:
+        with np.load(path) as data:
+            if int(data["schema_version"]) != SCHEMA_VERSION:
+                raise ValueError(f"{path}: schema {int(data['schema_version'])}, expected {SCHEMA_VERSION}")
+            for k in keys:
+                out[k].append(data[k])
+            count += len(data[keys[0]])
+        if max_scenes is not None and count >= max_scenes:
+            break
+    arrays = {k: np.concatenate(v) for k, v in out.items()}
+    if max_scenes is not None:
+        arrays = {k: v[:max_scenes] for k, v in arrays.items()}
+    return arrays
+
+
+def save_json(path: Path, payload: Any) -> None:
+    """Write JSON (dataclasses converted)."""
+    def convert(o: Any) -> Any:
+        if is_dataclass(o):
+            return asdict(o)
+        if isinstance(o, (np.floating, np.integer)):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        return str(o)
+
+    path.write_text(json.dumps(payload, indent=2, default=convert))
+
+
+class Checkpoint:
+    """model + optimiser + step in one file, written atomically every ``every`` steps; resumed on start.
+
+    Loaded with ``weights_only=True`` (no pickle of arbitrary objects). The config is saved beside it and a
+    resume with another config is refused.
+    """
+
+    def __init__(self, path: Path, config: Any) -> None:
+        self.path = path
+        self.config_path = path.with_suffix(".config.json")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        config_json = json.loads(json.dumps(asdict(config), default=str))
+        if self.config_path.exists() and json.loads(self.config_path.read_text()) != config_json:
+            raise ValueError(f"{path} belongs to another config ({self.config_path}); remove it or use another --out")
+        self.config_path.write_text(json.dumps(config_json, indent=2))
+
+    def load(self, model: torch.nn.Module, optimizer: torch.optim.Optimizer) -> tuple[int, float]:
+        """Restore and return (step, wall seconds so far); (0, 0) without a checkpoint."""
+        if not self.path.exists():
+            return 0, 0.0
+        state = torch.load(self.path, weights_only=True)
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        return int(state["step"]), float(state["wall_s"])
+
+    def save(self, model: torch.nn.Module, optimizer: torch.optim.Optimizer, step: int, wall_s: float) -> None:
+        tmp = self.path.with_suffix(".tmp")
+        torch.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step, "wall_s": wall_s}, tmp)
+        tmp.replace(self.path)
+
+
+def run_steps(name: str, model: torch.nn.Module, optimizer: torch.optim.Optimizer, checkpoint: Checkpoint,
+              steps: int, every: int, loss_fn: Callable[[np.random.Generator], torch.Tensor], seed: int,
+              show_progress: bool = True) -> tuple[int, float]:
+    """The shared training loop: resume from the checkpoint, take optimiser steps on loss_fn(rng) until `steps`,
+    checkpoint every `every` steps and at the end; returns (steps done, training wall seconds).
+
+    The batch generator is seeded with seed + step, so a resumed run draws fresh batches deterministically.
+    """
+    from tqdm.auto import tqdm
+
+    step, wall = checkpoint.load(model, optimizer)
+    rng = np.random.default_rng(seed + step)
+    model.train()
+    with tqdm(total=steps, initial=step, desc=name, disable=not show_progress) as bar:
+        while step < steps:
+            t0 = time.perf_counter()
+            loss = loss_fn(rng)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            step += 1
+            wall += time.perf_counter() - t0
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss.item():.4f}")
+            if step % every == 0 or step == steps:
+                checkpoint.save(model, optimizer, step, wall)
+    model.eval()
+    return step, wall
+
+
+def binary_auc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """Area under the ROC curve (Mann-Whitney, ties counted half)."""
+    labels = labels.astype(bool)
+    pos, neg = scores[labels], scores[~labels]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    order = np.argsort(np.concatenate([pos, neg]), kind="mergesort")
+    ranks = np.empty(len(order))
+    sorted_scores = np.concatenate([pos, neg])[order]
+    # average ranks for ties
+    i = 0
+    while i < len(sorted_scores):
+        j = i
+        while j + 1 < len(sorted_scores) and sorted_scores[j + 1] == sorted_scores[i]:
+            j += 1
+        ranks[order[i:j + 1]] = 0.5 * (i + j) + 1.0
+        i = j + 1
+    return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))

@@ -1,0 +1,128 @@
+"""Assemble trained checkpoints into a shippable weights directory (safetensors + configs + metrics).
+
+``python -m bayesgrasp_core.train.export --runs runs/train --to bayesgrasp_core/src/bayesgrasp_core/weights/default``
+
+Reads ``segmenter.pt``, ``occupancy.pt`` and ``ratio_seed{k}.pt`` (k = 0..members-1) with their configs, writes
+``GraspModels.save`` output and copies the metrics JSONs beside it (the model card cites them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import torch
+
+from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
+from bayesgrasp_core.posterior import GraspModels, Segmenter, SegmenterConfig
+from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
+
+__all__ = ["export", "main"]
+
+
+def _config(path: Path) -> dict:
+    return json.loads(path.with_suffix(".config.json").read_text())
+
+
+def export(runs: Path, to: Path, members: int) -> GraspModels:
+    """Build GraspModels from the checkpoints in runs and save them into to."""
+    seg_cfg = _config(runs / "segmenter.pt")["model"]
+    segmenter = Segmenter(SegmenterConfig(**seg_cfg))
+    segmenter.load_state_dict(torch.load(runs / "segmenter.pt", weights_only=True)["model"])
+    occupancy = load_occupancy_checkpoint(runs / "occupancy.pt")
+    ratio_members = []
+    for k in range(members):
+        path = runs / f"ratio_seed{k}.pt"
+        member = RatioNet(RatioConfig(**_config(path)["model"]))
+        member.load_state_dict(torch.load(path, weights_only=True)["model"])
+        ratio_members.append(member)
+    models = GraspModels(segmenter, occupancy, RatioEnsemble(ratio_members))
+    models.save(to)
+    for name in ("segmenter_metrics.json", "occupancy_metrics.json", "ratio_metrics.json", "ratio_reliability.png"):
+        if (runs / name).exists():
+            shutil.copy(runs / name, to / name)
+    for name in ("segmenter", "occupancy", "ratio_seed0"):
+        shutil.copy(runs / f"{name}.config.json", to / f"train_{name}.config.json")
+    return models
+
+
+def write_model_card(to: Path, train_dir: Path, test_dir: Path) -> str:
+    """MODEL_CARD.md from the metrics and configs in `to` and the data manifests: what, how, how good."""
+    import platform
+
+    def load(name: str) -> dict:
+        path = to / name
+        return json.loads(path.read_text()) if path.exists() else {}
+
+    seg, occ, ratio = load("segmenter_metrics.json"), load("occupancy_metrics.json"), load("ratio_metrics.json")
+    cfgs = load("configs.json")
+    manifests = {}
+    for name, d in (("train", train_dir), ("test", test_dir)):
+        m = d / "manifest.json"
+        manifests[name] = json.loads(m.read_text()) if m.exists() else {}
+    ratio_wall = sum(r["train_wall_s"] for r in ratio.get("training", []))
+    members = ratio.get("members", [])
+    lines = [
+        "# Model card: bayesgrasp default weights",
+        "",
+        "Trained by `scripts/train_pipeline.sh` (the commands below) on data this project generated in its own",
+        "pybullet cell; nothing was downloaded. Load with `bayesgrasp_core.posterior.GraspModels.load()` (safetensors).",
+        "",
+        "## Data",
+        f"- train: {seg.get('train_scenes', '?')} packed scenes of 5 objects from the train split (random_urdfs 000-899),"
+        f" {ratio.get('train_trials', '?')} simulated grasp trials, 8192 occupancy queries per scene, one noisy depth frame per"
+        " scene from a random viewpoint (`python -m sim_bridge.sim.datagen --objects train --seed 100000`).",
+        f"- test: {seg.get('test_scenes', '?')} scenes of the test split (900-999), {ratio.get('test_trials', '?')} trials"
+        f" ({ratio.get('test_successes', '?')} successes) (`--objects test --seed 0`).",
+        f"- data schema version {manifests['train'].get('schema_version', '?')}; the proposal of the trials is in"
+        " `sim_bridge/sim/datagen.py`.",
+        "",
+        "## Models and training",
+        f"- segmenter: U-Net on depth at 1/{cfgs.get('segmenter', {}).get('downsample', '?')} resolution, "
+        f"{seg.get('params', '?')} parameters, {seg.get('steps', '?')} steps of batch 8, {seg.get('train_wall_s', 0):.0f} s.",
+        f"- occupancy: ConvONet {json.dumps(cfgs.get('occupancy', {}))}, {occ.get('params', '?')} parameters,"
+        f" {occ.get('steps', '?')} steps of batch 4 x 1024 queries, {occ.get('train_wall_s', 0):.0f} s"
+        f" ({occ.get('seconds_per_step', 0) * 1000:.0f} ms per step). The paper used resolution 128, feature dimension 32,"
+        " 120k iterations at batch 32 (GPU).",
+        f"- ratio: {cfgs.get('ratio_members', '?')} members {json.dumps(cfgs.get('ratio', {}))}, NRE with outcomes rolled"
+        f" within each scene, frozen occupancy planes, {ratio.get('training', [{}])[0].get('steps', '?')} steps of 8 scenes each,"
+        f" {ratio_wall:.0f} s for all members; ensemble = mean of log ratios.",
+        f"- machine: {platform.machine()}, {__import__('os').cpu_count()} CPU cores, torch {torch.__version__}, no GPU.",
+        "",
+        "## Metrics (test split)",
+        f"- segmentation IoU: {seg.get('test_iou', float('nan')):.3f}",
+        f"- occupancy IoU: {occ.get('iou_uniform_queries', float('nan')):.3f} on uniform queries,"
+        f" {occ.get('iou_all_queries', float('nan')):.3f} on all (half near surfaces); accuracy {occ.get('accuracy', float('nan')):.3f}",
+        "- ratio AUC / ECE per member: " + ", ".join(f"{m['auc']:.3f} / {m['ece']:.3f}" for m in members),
+        f"- ratio ensemble: AUC {ratio.get('ensemble', {}).get('auc', float('nan')):.3f},"
+        f" ECE {ratio.get('ensemble', {}).get('ece', float('nan')):.3f} (reliability diagram: `ratio_reliability.png`)",
+        "",
+        "## Limits",
+        "- Trained on simulated random_urdfs blocks with a single noisy view and a free-floating Franka hand; not validated"
+        " on real objects or cameras. Small CPU configuration (see above), far from the paper's training budget.",
+    ]
+    text = "\n".join(lines) + "\n"
+    (to / "MODEL_CARD.md").write_text(text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=Path("runs/train"))
+    parser.add_argument("--to", type=Path, required=True)
+    parser.add_argument("--members", type=int, default=6)
+    parser.add_argument("--train-data", type=Path, default=Path("data/train"))
+    parser.add_argument("--test-data", type=Path, default=Path("data/test"))
+    args = parser.parse_args(argv)
+    export(args.runs, args.to, args.members)
+    write_model_card(args.to, args.train_data, args.test_data)
+    size = sum(p.stat().st_size for p in args.to.glob("*.safetensors"))
+    print(f"wrote {args.to} ({size / 1e6:.2f} MB of safetensors)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

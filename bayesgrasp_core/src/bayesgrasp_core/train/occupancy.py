@@ -1,0 +1,114 @@
+"""Train the Convolutional Occupancy Network on the simulated occupancy samples; report test IoU.
+
+``python -m bayesgrasp_core.train.occupancy --train data/train --test data/test --out runs/train``
+
+Each step: ``batch_size`` scenes, their clouds P (2048 points from the noisy depth under the true mask) and
+``queries_per_scene`` of their labelled queries (drawn at random from the 8192: half uniform, half near surfaces);
+binary cross-entropy on the occupancy logits; Adam. Metric: IoU of {p(o=1 | x, P) > 0.5} with the true occupancy
+over all test queries, and the same restricted to the uniform half (the volumetric IoU of VGN/GIGA). Checkpoints
+every 50 steps; re-running resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+
+from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
+from bayesgrasp_core.train.common import Checkpoint, load_scenes, run_steps, save_json
+
+__all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou"]
+
+
+@dataclass
+class OccTrainConfig:
+    model: ConvONetConfig = field(default_factory=ConvONetConfig)
+    steps: int = 6000
+    batch_size: int = 4
+    queries_per_scene: int = 1024
+    learning_rate: float = 1e-3
+    seed: int = 0
+    checkpoint_every: int = 50
+
+
+def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labels: np.ndarray) -> dict[str, float]:
+    """IoU over all queries and over the uniform half (the first half of each scene's queries)."""
+    preds = []
+    with torch.no_grad():
+        for i in range(len(points)):
+            logits = model(torch.from_numpy(points[i:i + 1]), torch.from_numpy(queries[i:i + 1]))
+            preds.append(logits[0].numpy() > 0.0)
+    pred = np.stack(preds)
+    half = queries.shape[1] // 2
+
+    def iou(p: np.ndarray, g: np.ndarray) -> float:
+        return float((p & g).sum() / max((p | g).sum(), 1))
+
+    return {"iou_all_queries": iou(pred, labels), "iou_uniform_queries": iou(pred[:, :half], labels[:, :half]),
+            "accuracy": float((pred == labels).mean())}
+
+
+def train_occupancy(train_dir: Path, test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
+    torch.manual_seed(cfg.seed)
+    keys = ["points_S", "occ_points_S", "occ_labels"]
+    data = load_scenes(train_dir, keys)
+    model = ConvONet(cfg.model)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+    n_scenes, n_queries = data["occ_labels"].shape
+
+    def loss_fn(rng: np.random.Generator) -> torch.Tensor:
+        scenes = rng.integers(0, n_scenes, cfg.batch_size)
+        q = rng.integers(0, n_queries, (cfg.batch_size, cfg.queries_per_scene))
+        pts = torch.from_numpy(data["points_S"][scenes])
+        xq = torch.from_numpy(np.take_along_axis(data["occ_points_S"][scenes], q[..., None], axis=1))
+        y = torch.from_numpy(np.take_along_axis(data["occ_labels"][scenes], q, axis=1).astype(np.float32))
+        return F.binary_cross_entropy_with_logits(model(pts, xq), y)
+
+    step, wall = run_steps("occupancy", model, opt, Checkpoint(out / "occupancy.pt", cfg), cfg.steps,
+                           cfg.checkpoint_every, loss_fn, cfg.seed, show_progress)
+    test = load_scenes(test_dir, keys)
+    metrics = occupancy_iou(model, test["points_S"], test["occ_points_S"], test["occ_labels"])
+    metrics.update({"test_scenes": len(test["points_S"]), "train_scenes": n_scenes, "steps": step,
+                    "train_wall_s": wall, "params": sum(p.numel() for p in model.parameters()),
+                    "seconds_per_step": wall / max(step, 1)})
+    save_json(out / "occupancy_metrics.json", metrics)
+    return model, metrics
+
+
+def load_occupancy_checkpoint(path: Path) -> ConvONet:
+    """A trained ConvONet from its checkpoint and the config saved beside it (weights_only load)."""
+    import json
+
+    cfg = json.loads(path.with_suffix(".config.json").read_text())
+    model = ConvONet(ConvONetConfig(**cfg["model"]))
+    model.load_state_dict(torch.load(path, weights_only=True)["model"])
+    model.eval()
+    for p in model.parameters():
+        p.requires_grad_(False)
+    return model
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--train", type=Path, default=Path("data/train"))
+    parser.add_argument("--test", type=Path, default=Path("data/test"))
+    parser.add_argument("--out", type=Path, default=Path("runs/train"))
+    parser.add_argument("--steps", type=int, default=OccTrainConfig.steps)
+    parser.add_argument("--resolution", type=int, default=ConvONetConfig.resolution)
+    parser.add_argument("--feature-dim", type=int, default=ConvONetConfig.feature_dim)
+    args = parser.parse_args(argv)
+    cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim), steps=args.steps)
+    _, m = train_occupancy(args.train, args.test, args.out, cfg)
+    print(f"occupancy: test IoU {m['iou_uniform_queries']:.3f} (uniform queries), {m['iou_all_queries']:.3f} (all), "
+          f"accuracy {m['accuracy']:.3f} ({m['steps']} steps, {m['train_wall_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

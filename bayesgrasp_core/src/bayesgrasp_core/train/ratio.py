@@ -1,0 +1,178 @@
+"""Train the ratio ensemble by neural ratio estimation on the simulated grasp trials; report AUC and calibration.
+
+``python -m bayesgrasp_core.train.ratio --train data/train --test data/test --out runs/train --members 6``
+
+The occupancy network is frozen and its planes are computed once per scene and cached. Each step takes
+``scenes_per_batch`` scenes with all their trials; the loss is :func:`~bayesgrasp_core.models.ratio.nre_loss_within_scene`
+(joint pairs vs. outcomes rolled within the scene). Members differ only by their seed (initialisation and batches).
+
+Metrics on the test scenes, per member and for the ensemble (mean of log ratios):
+
+* AUC of log r(S = 1 | h, P) for predicting the trial's success;
+* calibration: since r_s = p(s | h, P) / p(s | P), the success log-odds are f_1 - f_0 + logit(p(S=1 | P)); with the
+  training base rate for p(S = 1 | P) (Laplace-smoothed), the predicted probability against the observed frequency in 10 bins
+  (reliability diagram, PNG) and the expected calibration error (ECE).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from bayesgrasp_core.models.convonet import ConvONet, Planes
+from bayesgrasp_core.models.ratio import RatioConfig, RatioNet, nre_loss_within_scene
+from bayesgrasp_core.train.common import Checkpoint, binary_auc, load_scenes, run_steps, save_json
+
+__all__ = ["RatioTrainConfig", "encode_scenes", "train_ratio_member", "evaluate_ratios", "main"]
+
+
+@dataclass
+class RatioTrainConfig:
+    model: RatioConfig = field(default_factory=RatioConfig)
+    steps: int = 3000
+    scenes_per_batch: int = 8
+    learning_rate: float = 1e-3
+    weight_decay: float = 1e-4
+    seed: int = 0
+    checkpoint_every: int = 250
+
+
+def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8) -> Planes:
+    """Planes of every scene's cloud (S, N, 3) with the frozen encoder."""
+    parts = []
+    with torch.no_grad():
+        for i in range(0, len(points), batch):
+            parts.append(occupancy.encode(torch.from_numpy(points[i:i + batch])))
+    return Planes(*(torch.cat([p.as_tuple()[k] for p in parts]) for k in range(3)))
+
+
+def _logits(member: RatioNet, occupancy: ConvONet, planes: Planes, h: torch.Tensor) -> torch.Tensor:
+    with torch.no_grad():
+        psi = occupancy.point_features(planes, h[..., :3])
+    return member(planes, psi, h)
+
+
+def _subset(planes: Planes, idx: np.ndarray) -> Planes:
+    t = torch.from_numpy(idx)
+    return Planes(planes.xy[t], planes.xz[t], planes.yz[t])
+
+
+def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray, success: np.ndarray, out: Path,
+                       cfg: RatioTrainConfig, show_progress: bool = True) -> tuple[RatioNet, dict]:
+    torch.manual_seed(cfg.seed)
+    member = RatioNet(cfg.model)
+    opt = torch.optim.AdamW(member.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+
+    def loss_fn(rng: np.random.Generator) -> torch.Tensor:
+        idx = rng.integers(0, len(grasp_h), cfg.scenes_per_batch)
+        h = torch.from_numpy(grasp_h[idx])
+        return nre_loss_within_scene(_logits(member, occupancy, _subset(planes, idx), h), torch.from_numpy(success[idx]))
+
+    step, wall = run_steps(f"ratio seed {cfg.seed}", member, opt, Checkpoint(out / f"ratio_seed{cfg.seed}.pt", cfg),
+                           cfg.steps, cfg.checkpoint_every, loss_fn, cfg.seed * 7919, show_progress)
+    return member, {"seed": cfg.seed, "steps": step, "train_wall_s": wall}
+
+
+def _calibration(prob: np.ndarray, label: np.ndarray, bins: int = 10) -> tuple[float, list[dict]]:
+    edges = np.linspace(0, 1, bins + 1)
+    rows, ece = [], 0.0
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = (prob >= lo) & ((prob < hi) | (hi == 1.0))
+        if sel.any():
+            rows.append({"bin": [float(lo), float(hi)], "count": int(sel.sum()), "mean_predicted": float(prob[sel].mean()),
+                         "observed": float(label[sel].mean())})
+            ece += sel.mean() * abs(prob[sel].mean() - label[sel].mean())
+    return float(ece), rows
+
+
+def evaluate_ratios(occupancy: ConvONet, members: list[RatioNet], planes: Planes, grasp_h: np.ndarray,
+                    success: np.ndarray, base_rate: float, png: Path | None = None) -> dict:
+    """AUC and calibration per member and for the ensemble on the given scenes."""
+    logit_base = math.log(base_rate / (1.0 - base_rate))
+    f1s, diffs = [], []
+    with torch.no_grad():
+        for m in members:
+            f = torch.cat([_logits(m, occupancy, _subset(planes, np.arange(i, min(i + 8, len(grasp_h)))),
+                                   torch.from_numpy(grasp_h[i:i + 8])) for i in range(0, len(grasp_h), 8)])
+            f1s.append(f[..., 1].numpy().ravel())
+            diffs.append((f[..., 1] - f[..., 0]).numpy().ravel())
+    labels = success.ravel().astype(bool)
+    result: dict = {"members": [], "base_rate": base_rate, "test_trials": int(labels.size),
+                    "test_successes": int(labels.sum())}
+    curves = {}
+    for k, (f1, diff) in enumerate(zip(f1s, diffs)):
+        prob = 1.0 / (1.0 + np.exp(-(diff + logit_base)))
+        ece, rows = _calibration(prob, labels)
+        result["members"].append({"member": k, "auc": binary_auc(f1, labels), "ece": ece})
+        curves[f"member {k}"] = rows
+    f1_ens, diff_ens = np.mean(f1s, axis=0), np.mean(diffs, axis=0)
+    prob = 1.0 / (1.0 + np.exp(-(diff_ens + logit_base)))
+    ece, rows = _calibration(prob, labels)
+    result["ensemble"] = {"auc": binary_auc(f1_ens, labels), "ece": ece, "reliability": rows}
+    curves["ensemble"] = rows
+    if png is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(4.5, 4.5))
+        ax.plot([0, 1], [0, 1], color="0.6", ls="--", lw=1)
+        for name, rws in curves.items():
+            style = dict(color="black", lw=2, marker="o") if name == "ensemble" else dict(alpha=0.5, lw=1, marker=".")
+            ax.plot([r["mean_predicted"] for r in rws], [r["observed"] for r in rws], label=name, **style)
+        ax.set_xlabel("predicted success probability")
+        ax.set_ylabel("observed success frequency")
+        ax.set_title(f"ratio calibration on test trials\nensemble AUC {result['ensemble']['auc']:.3f}, ECE {ece:.3f}")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(png, dpi=110)
+        plt.close(fig)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--train", type=Path, default=Path("data/train"))
+    parser.add_argument("--test", type=Path, default=Path("data/test"))
+    parser.add_argument("--out", type=Path, default=Path("runs/train"))
+    parser.add_argument("--occupancy", type=Path, default=Path("runs/train/occupancy.pt"))
+    parser.add_argument("--members", type=int, default=6)
+    parser.add_argument("--steps", type=int, default=RatioTrainConfig.steps)
+    args = parser.parse_args(argv)
+    from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
+
+    occupancy = load_occupancy_checkpoint(args.occupancy)
+    keys = ["points_S", "grasp_h", "grasp_success"]
+    train = load_scenes(args.train, keys)
+    test = load_scenes(args.test, keys)
+    planes_train = encode_scenes(occupancy, train["points_S"])
+    planes_test = encode_scenes(occupancy, test["points_S"])
+    members, runs = [], []
+    for k in range(args.members):
+        m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
+                                     RatioTrainConfig(steps=args.steps, seed=k))
+        members.append(m)
+        runs.append(info)
+    # p(S=1 | P) for the calibration, Laplace-smoothed so that a tiny data set without successes stays finite
+    base = (float(train["grasp_success"].sum()) + 1.0) / (train["grasp_success"].size + 2.0)
+    metrics = evaluate_ratios(occupancy, members, planes_test, test["grasp_h"], test["grasp_success"], base,
+                              args.out / "ratio_reliability.png")
+    metrics["training"] = runs
+    metrics["train_trials"] = int(train["grasp_success"].size)
+    save_json(args.out / "ratio_metrics.json", metrics)
+    for row in metrics["members"]:
+        print(f"ratio member {row['member']}: AUC {row['auc']:.3f}, ECE {row['ece']:.3f}")
+    print(f"ratio ensemble ({len(members)}): AUC {metrics['ensemble']['auc']:.3f}, ECE {metrics['ensemble']['ece']:.3f} "
+          f"on {metrics['test_trials']} test trials ({metrics['test_successes']} successes)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
