@@ -260,3 +260,21 @@ def test_harness_and_generator_command_lines(tmp_path: Path) -> None:
     manifest = json.loads((tmp_path / "d" / "manifest.json").read_text())
     assert manifest["schema_version"] == 1 and manifest["num_shards"] == 1
     assert load_shard(tmp_path / "d" / "shard_00000.npz")["grasp_h"].shape == (1, 2, 5)
+
+
+@pytest.mark.slow
+def test_evidence_command_writes_its_figures(tmp_path: Path) -> None:
+    """The evidence command runs on the shipped weights (one scene of each kind, 2 grasps per source)."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "sim_bridge.sim.evidence", "--scenes", "1", "--single-object-scenes", "1",
+                          "--grasps", "2", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "prior samples within 1 cm of a surface" in out.stdout
+    evidence = json.loads((tmp_path / "evidence.json").read_text())
+    assert set(evidence["grasp_success"]) == {"uniform", "prior", "posterior", "map"}
+    assert evidence["grasp_success"]["prior"]["grasps"] == 2 and evidence["grasp_success"]["map"]["grasps"] == 1
+    for png in ("position_posterior_corner.png", "orientation_histograms.png"):
+        assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"

@@ -49,7 +49,7 @@ def export(runs: Path, to: Path, members: int) -> GraspModels:
     return models
 
 
-def write_model_card(to: Path, train_dir: Path, test_dir: Path) -> str:
+def write_model_card(to: Path, train_dir: Path, test_dir: Path, notes: list[str] | None = None) -> str:
     """MODEL_CARD.md from the metrics and configs in `to` and the data manifests: what, how, how good."""
     import platform
 
@@ -68,8 +68,18 @@ def write_model_card(to: Path, train_dir: Path, test_dir: Path) -> str:
     lines = [
         "# Model card: bayesgrasp default weights",
         "",
-        "Trained by `scripts/train_pipeline.sh` (the commands below) on data this project generated in its own",
-        "pybullet cell; nothing was downloaded. Load with `bayesgrasp_core.posterior.GraspModels.load()` (safetensors).",
+        "Trained by `scripts/train_pipeline.sh` on data this project generated in its own pybullet cell; nothing was",
+        "downloaded. Load with `bayesgrasp_core.posterior.GraspModels.load()` (safetensors, no pickle). The steps:",
+        "",
+        "```bash",
+        "python -m sim_bridge.sim.datagen --out data/train --scenes 320 --workers 2 --seed 100000 --objects train",
+        "python -m sim_bridge.sim.datagen --out data/test --scenes 40 --workers 2 --seed 0 --objects test",
+        f"python -m bayesgrasp_core.train.segmentation --out RUNS --steps {seg.get('steps', '?')}",
+        f"python -m bayesgrasp_core.train.occupancy --out RUNS --steps {occ.get('steps', '?')}",
+        f"python -m bayesgrasp_core.train.ratio --out RUNS --occupancy RUNS/occupancy.pt --members {cfgs.get('ratio_members', '?')}"
+        f" --steps {ratio.get('training', [{}])[0].get('steps', '?')}",
+        "python -m bayesgrasp_core.train.export --runs RUNS --to bayesgrasp_core/src/bayesgrasp_core/weights/default",
+        "```",
         "",
         "## Data",
         f"- train: {seg.get('train_scenes', '?')} packed scenes of 5 objects from the train split (random_urdfs 000-899),"
@@ -104,6 +114,8 @@ def write_model_card(to: Path, train_dir: Path, test_dir: Path) -> str:
         "- Trained on simulated random_urdfs blocks with a single noisy view and a free-floating Franka hand; not validated"
         " on real objects or cameras. Small CPU configuration (see above), far from the paper's training budget.",
     ]
+    if notes:
+        lines += ["", "## Provenance notes"] + [f"- {n}" for n in notes]
     text = "\n".join(lines) + "\n"
     (to / "MODEL_CARD.md").write_text(text)
     return text
@@ -116,9 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--members", type=int, default=6)
     parser.add_argument("--train-data", type=Path, default=Path("data/train"))
     parser.add_argument("--test-data", type=Path, default=Path("data/test"))
+    parser.add_argument("--note", action="append", default=[], help="a provenance line for the model card")
     args = parser.parse_args(argv)
     export(args.runs, args.to, args.members)
-    write_model_card(args.to, args.train_data, args.test_data)
+    write_model_card(args.to, args.train_data, args.test_data, args.note)
     size = sum(p.stat().st_size for p in args.to.glob("*.safetensors"))
     print(f"wrote {args.to} ({size / 1e6:.2f} MB of safetensors)")
     return 0
