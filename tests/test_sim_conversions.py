@@ -20,11 +20,10 @@ from sim_bridge.conversions import (  # noqa: E402
     intrinsics_to_camera_info,
     matrix_to_pose,
     msg_to_transform,
-    pose_to_matrix,
     trajectory_to_arrays,
     transform_to_msg,
 )
-from sim_bridge.sim.geometry import make_transform, rot_x, rot_z  # noqa: E402
+from bayesgrasp_core.frames import make_transform, pose7_to_matrix, rot_x, rot_z  # noqa: E402
 
 
 def _depth() -> np.ndarray:
@@ -84,9 +83,9 @@ def test_transform_and_pose_round_trip() -> None:
     assert np.allclose(msg_to_transform(msg), T)
     pose = matrix_to_pose(T)
     o = pose.orientation
-    assert np.allclose(pose_to_matrix([pose.position.x, pose.position.y, pose.position.z], [o.x, o.y, o.z, o.w]), T)
+    assert np.allclose(pose7_to_matrix([pose.position.x, pose.position.y, pose.position.z, o.x, o.y, o.z, o.w]), T)
     with pytest.raises(ValueError):
-        pose_to_matrix([0, 0, 0], [0, 0, 0, 0])
+        pose7_to_matrix([0, 0, 0, 0, 0, 0, 0])
 
 
 def test_trajectory_reorders_joints_and_reads_times() -> None:

@@ -2,22 +2,32 @@
 
 Grasps follow :mod:`bayesgrasp_core.grasp`: h = (x_S, q) with x_S the TCP position in the workspace frame S
 (metres) and q = (cos theta, sin theta) the yaw; the pose orientation is Rz(theta) Rx(pi) (approach along -z of S).
-Every function is pure and has an inverse; each pair is round-trip tested.
+Depth images follow REP 118: ``32FC1`` is metres, ``16UC1`` millimetres, 0 (or NaN) means no reading; CameraInfo is
+plumb bob. Every function is pure and has an inverse; each pair is round-trip tested.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
+from bayesgrasp_core.frames import matrix_to_quat_xyzw
 from bayesgrasp_core.grasp import tcp_quaternion_xyzw, yaw_from_tcp_quaternion_xyzw
 from bayesgrasp_interfaces.msg import GraspCandidate
 
 __all__ = [
+    "DEPTH_ENCODINGS",
+    "depth_to_image",
+    "image_to_depth",
+    "intrinsics_to_camera_info",
+    "camera_info_to_intrinsics",
+    "matrix_to_pose",
     "ScoredGrasp",
     "grasp_to_pose",
     "pose_to_grasp",
@@ -29,6 +39,8 @@ __all__ = [
 ]
 
 _NS_PER_S = 1_000_000_000
+_MM_PER_M = 1000.0
+DEPTH_ENCODINGS = ("32FC1", "16UC1")
 
 
 @dataclass(frozen=True)
@@ -92,6 +104,70 @@ def msg_to_scored_grasp(msg: GraspCandidate) -> ScoredGrasp:
         log_ratio=msg.log_ratio,
         log_prior=msg.log_prior,
     )
+
+
+def depth_to_image(depth_m: np.ndarray, header: Header, encoding: str = "32FC1") -> Image:
+    """Metric depth (H, W) (0 = no reading) -> sensor_msgs/Image in 32FC1 metres or 16UC1 millimetres."""
+    if encoding == "32FC1":
+        data = np.ascontiguousarray(depth_m, dtype="<f4")
+        step = 4 * depth_m.shape[1]
+    elif encoding == "16UC1":
+        mm = np.where(np.isfinite(depth_m), np.round(depth_m * _MM_PER_M), 0.0)
+        data = np.ascontiguousarray(np.clip(mm, 0, np.iinfo(np.uint16).max), dtype="<u2")
+        step = 2 * depth_m.shape[1]
+    else:
+        raise ValueError(f"unsupported depth encoding {encoding!r}; use one of {DEPTH_ENCODINGS}")
+    return Image(header=header, height=depth_m.shape[0], width=depth_m.shape[1], encoding=encoding,
+                 is_bigendian=0, step=step, data=data.tobytes())
+
+
+def image_to_depth(msg: Image) -> np.ndarray:
+    """sensor_msgs/Image (32FC1 metres or 16UC1 millimetres) -> float32 metres (H, W); NaN/inf/negative -> 0.
+
+    Raises:
+        ValueError: unsupported encoding, big-endian data, or a step / data size that does not match the size.
+    """
+    if msg.encoding not in DEPTH_ENCODINGS:
+        raise ValueError(f"unsupported depth encoding {msg.encoding!r} (expected one of {DEPTH_ENCODINGS})")
+    if msg.is_bigendian:
+        raise ValueError("big-endian depth images are not supported")
+    itemsize = 4 if msg.encoding == "32FC1" else 2
+    if msg.step != itemsize * msg.width:
+        raise ValueError(f"image step {msg.step} != {itemsize} bytes x width {msg.width} for {msg.encoding}")
+    if len(msg.data) != msg.step * msg.height:
+        raise ValueError(f"image data has {len(msg.data)} bytes, expected step {msg.step} x height {msg.height}")
+    dtype = "<f4" if msg.encoding == "32FC1" else "<u2"
+    raw = np.frombuffer(bytes(msg.data), dtype=dtype).reshape(msg.height, msg.width)
+    depth = raw.astype(np.float32) / (1.0 if msg.encoding == "32FC1" else np.float32(_MM_PER_M))
+    depth[~np.isfinite(depth) | (depth < 0)] = 0.0
+    return depth
+
+
+def intrinsics_to_camera_info(K: np.ndarray, width: int, height: int, header: Header) -> CameraInfo:
+    """K (3, 3) and the image size -> sensor_msgs/CameraInfo (plumb bob, no distortion, P = [K | 0])."""
+    P = np.zeros((3, 4))
+    P[:, :3] = K
+    return CameraInfo(header=header, height=height, width=width, distortion_model="plumb_bob", d=[0.0] * 5,
+                      k=K.astype(float).ravel().tolist(), r=np.eye(3).ravel().tolist(), p=P.ravel().tolist())
+
+
+def camera_info_to_intrinsics(msg: CameraInfo) -> tuple[np.ndarray, int, int]:
+    """sensor_msgs/CameraInfo -> (K (3, 3), width, height). Raises ValueError for an empty or invalid K."""
+    K = np.asarray(msg.k, dtype=float).reshape(3, 3)
+    if not (np.isfinite(K).all() and K[0, 0] > 0 and K[1, 1] > 0 and K[2, 2] == 1.0):
+        raise ValueError(f"CameraInfo K is not a valid pinhole matrix: {K.ravel().tolist()}")
+    if msg.width == 0 or msg.height == 0:
+        raise ValueError("CameraInfo has a zero image size")
+    return K, int(msg.width), int(msg.height)
+
+
+def matrix_to_pose(T: np.ndarray) -> Pose:
+    """4x4 -> geometry_msgs/Pose."""
+    q = matrix_to_quat_xyzw(T[:3, :3])
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in T[:3, 3])
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
+    return pose
 
 
 def seconds_to_duration(seconds: float) -> Duration:

@@ -37,6 +37,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 
+from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_interfaces.srv import NewScene, SceneStatus
 from sim_bridge.conversions import (
     DEPTH_ENCODINGS,
@@ -44,7 +45,6 @@ from sim_bridge.conversions import (
     intrinsics_to_camera_info,
     joint_state_msg,
     matrix_to_pose,
-    pose_to_matrix,
     trajectory_to_arrays,
     transform_to_msg,
 )
@@ -64,7 +64,7 @@ class SimNode(Node):
         super().__init__("sim_node")
         p = self._declare_parameters()
         intr = CameraIntrinsics(width=p["width"], height=p["height"], fx=p["fx"], fy=p["fy"], cx=p["cx"], cy=p["cy"])
-        T_WC = pose_to_matrix(p["camera_pose_W"][:3], p["camera_pose_W"][3:]) if p["camera_pose_W"] else None
+        T_WC = pose7_to_matrix(p["camera_pose_W"]) if p["camera_pose_W"] else None
         self.scene = SceneConfig(scene_type=p["scene_type"], num_objects=p["num_objects"], object_set=p["object_set"])
         cfg = CellConfig(scene=self.scene, camera=intr, noise=NoiseConfig(enabled=p["noise"]),
                          camera_radius_m=p["camera_radius_m"], camera_polar_rad=p["camera_polar_rad"],

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bayesgrasp_core.frames import back_project, invert_transform, transform_points
+
 __all__ = ["CloudConfig", "PerceptionError", "EmptyMaskError", "InsufficientPointsError", "InvalidFrameError",
            "depth_to_cloud_S"]
 
@@ -73,11 +75,7 @@ def depth_to_cloud_S(
     valid = mask.astype(bool) & np.isfinite(depth_m) & (depth_m > 0)
     if not mask.any():
         raise EmptyMaskError("no object pixel in the mask (empty workspace?)")
-    v, u = np.nonzero(valid)
-    z = depth_m[v, u].astype(np.float64)
-    p_C = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
-    T_SC = np.linalg.inv(T_WS) @ T_WC
-    p_S = p_C @ T_SC[:3, :3].T + T_SC[:3, 3]
+    p_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(depth_m.astype(np.float64), K, valid))
     inside = np.all((p_S >= 0.0) & (p_S <= cfg.workspace_size_m), axis=1)
     p_S = p_S[inside]
     n = len(p_S)

@@ -13,6 +13,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bayesgrasp_core.frames import (  # noqa: F401  (re-exported: the shared frame conventions)
+    back_project,
+    invert_transform,
+    make_transform,
+    matrix_to_quat_xyzw,
+    quat_xyzw_to_matrix,
+    rot_x,
+    rot_z,
+    transform_points,
+)
+
 __all__ = [
     "WorkspaceConfig",
     "CameraIntrinsics",
@@ -29,68 +40,6 @@ __all__ = [
     "back_project",
     "project",
 ]
-
-
-def make_transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """4x4 transform from a rotation (3, 3) and a translation (3,) in metres."""
-    T = np.eye(4)
-    T[:3, :3] = rotation
-    T[:3, 3] = translation
-    return T
-
-
-def invert_transform(T: np.ndarray) -> np.ndarray:
-    """The inverse of a rigid transform (4, 4)."""
-    R, t = T[:3, :3], T[:3, 3]
-    return make_transform(R.T, -R.T @ t)
-
-
-def rot_x(angle_rad: float) -> np.ndarray:
-    """Rotation about x, (3, 3)."""
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_z(angle_rad: float) -> np.ndarray:
-    """Rotation about z, (3, 3)."""
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) -> rotation matrix (3, 3)."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) -> unit quaternion (x, y, z, w) with w >= 0 (Shepperd's method)."""
-    m = np.asarray(R, dtype=float)
-    trace = np.trace(m)
-    if trace > 0:
-        s = 2.0 * math.sqrt(trace + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    quat = np.array(q)
-    quat /= np.linalg.norm(quat)
-    return quat if quat[3] >= 0 else -quat
-
-
-def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Apply T (4, 4) to points (N, 3)."""
-    return points @ T[:3, :3].T + T[:3, 3]
 
 
 @dataclass
@@ -177,22 +126,6 @@ def camera_pose_on_sphere(
 def grasp_pose_S(x_S: np.ndarray, yaw_rad: float) -> np.ndarray:
     """T_SE of the TCP for a top-down grasp: R = Rz(yaw) Rx(pi), position x_S (metres)."""
     return make_transform(rot_z(yaw_rad) @ rot_x(math.pi), np.asarray(x_S, dtype=float))
-
-
-def back_project(depth_m: np.ndarray, K: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """Pixels with depth > 0 (and mask, if given) -> points in the camera frame, (N, 3) metres.
-
-    depth_m: (H, W) metric depth along the optical axis; 0 or non-finite = no reading.
-    """
-    h, w = depth_m.shape
-    v, u = np.mgrid[0:h, 0:w]
-    valid = np.isfinite(depth_m) & (depth_m > 0)
-    if mask is not None:
-        valid &= mask.astype(bool)
-    z = depth_m[valid]
-    x = (u[valid] - K[0, 2]) * z / K[0, 0]
-    y = (v[valid] - K[1, 2]) * z / K[1, 1]
-    return np.stack([x, y, z], axis=-1)
 
 
 def project(points_C: np.ndarray, K: np.ndarray) -> np.ndarray:
