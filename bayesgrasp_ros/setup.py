@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["config/infer_node.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -19,6 +20,7 @@ setup(
     entry_points={
         "console_scripts": [
             "request_grasp = bayesgrasp_ros.request_grasp:main",
+            "infer_node = bayesgrasp_ros.infer_node:main",
         ],
     },
 )

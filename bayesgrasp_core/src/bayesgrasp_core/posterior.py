@@ -192,7 +192,7 @@ class PlanConfig:
 @dataclass
 class PlanResult:
     """The outcome of plan(): the MAP grasp h* (5,) = (x, y, z, cos, sin) in S, its scores, posterior samples
-    (N, 5) best first with their log posteriors (N,), the prior samples (P, 5) with theirs, and per-stage wall
+    (N, 5) best first with their log posteriors (N,) and log ratios (N,), the prior samples (P, 5) with theirs, and per-stage wall
     times (ms; ``frame_to_map`` is the sum of the stages up to the MAP)."""
 
     h_map: np.ndarray
@@ -201,6 +201,7 @@ class PlanResult:
     log_prior_map: float
     samples: np.ndarray
     sample_log_posterior: np.ndarray
+    sample_log_ratio: np.ndarray
     prior_samples: np.ndarray
     prior_log_posterior: np.ndarray
     num_object_points: int
@@ -335,10 +336,13 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
     samples, log_post, acceptance = post.sample_posterior(chain_starts(h_prior, cfg.posterior_chains), g)
     lap("posterior_sampling")
     order = torch.argsort(log_post, descending=True)
+    samples = samples[order]
     with torch.no_grad():
+        sample_log_ratio = post.log_ratio(samples)
         lr_map = float(post.log_ratio(h_map[None])[0])
         lpr_map = float(post.log_prior(h_map[None])[0])
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
-        log_prior_map=lpr_map, samples=samples[order].numpy(), sample_log_posterior=log_post[order].numpy(),
+        log_prior_map=lpr_map, samples=samples.numpy(), sample_log_posterior=log_post[order].numpy(),
+        sample_log_ratio=sample_log_ratio.numpy(),
         prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(), num_object_points=n_valid, timings_ms=timings, acceptance_rate=acceptance)

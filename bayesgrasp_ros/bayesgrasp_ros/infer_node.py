@@ -1,0 +1,368 @@
+"""``ros2 run bayesgrasp_ros infer_node``: the posterior-inference node (a lifecycle node).
+
+* **configure** loads the weights (``weights_dir``; empty = the shipped ones) and reads the camera and workspace
+  poses; a missing or corrupt weight file fails the transition with the reason in the log.
+* **activate** subscribes the depth image and its CameraInfo (sensor-data QoS; an image is used with the CameraInfo
+  of the same stamp, which it is checked against) and serves
+  ``/bayesgrasp/request_grasp`` (bayesgrasp_interfaces/srv/RequestGrasp). With ``autostart`` (default) the node
+  configures and activates itself; otherwise drive it with the lifecycle services.
+* A request waits for a depth frame **received after the request** (at most the request's timeout, or
+  ``timeout_s``), runs :func:`bayesgrasp_core.posterior.plan` on it and answers the ranked candidates (the MAP and
+  the best posterior samples, best first by log posterior; ``best`` is the first) with their log posterior, log
+  ratio and log prior.
+  Every outcome that is not a grasp is ``success = false`` with the reason: no frame (or only stale ones) in time,
+  bad input (encoding, size not matching CameraInfo, no valid depth), an empty workspace, no camera pose.
+* It publishes ``/bayesgrasp/grasp`` (PoseStamped of the best candidate, latched), ``/bayesgrasp/grasp_candidates``
+  (GraspCandidateArray), ``/bayesgrasp/posterior_samples`` (PoseArray) and ``/bayesgrasp/markers`` (MarkerArray: the
+  gripper at the MAP, samples as arrows coloured by score), all in the workspace frame.
+* ``continuous: true`` also plans on every new frame (skipping frames while busy).
+
+Camera callbacks, the service and the continuous timer run in separate callback groups of a multi-threaded executor,
+so a long sampling run never blocks the camera. The camera pose T_WC comes from ``camera_pose_W`` (7 numbers, the
+optical frame in ``world``) or, when that is empty, from the latched PoseStamped on ``camera_pose_topic`` (what
+``sim_node`` and a calibration publisher give; tf2 is not on PyPI, so /tf_static is not read).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point, PoseArray, PoseStamped, Vector3
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from bayesgrasp_core.frames import pose7_to_matrix
+from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, PerceptionError
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError, plan
+from bayesgrasp_interfaces.msg import GraspCandidateArray
+from bayesgrasp_interfaces.srv import RequestGrasp
+from bayesgrasp_ros.conversions import (
+    ScoredGrasp,
+    camera_info_to_intrinsics,
+    duration_to_seconds,
+    grasp_to_pose,
+    image_to_depth,
+    scored_grasp_to_msg,
+)
+from bayesgrasp_ros.qos import LATCHED, SENSOR
+
+GRIPPER_OPENING_M = 0.08
+"""Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
+_PAIRING_BUFFER = 5
+"""Images and CameraInfos kept while waiting for their partner of the same stamp."""
+
+
+def _stamp_key(header: Header) -> tuple[int, int]:
+    return header.stamp.sec, header.stamp.nanosec
+
+
+@dataclass
+class Frame:
+    """The latest depth frame: metric depth (H, W), K (3, 3), header stamp, monotonic receive time (s)."""
+
+    depth_m: np.ndarray
+    K: np.ndarray
+    header: Header
+    received_s: float
+
+
+class InferNode(LifecycleNode):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("infer_node")
+        self._declare()
+        self.models: GraspModels | None = None
+        self.T_WC: np.ndarray | None = None
+        self.T_WS: np.ndarray | None = None
+        self._infos: dict[tuple[int, int], CameraInfo] = {}
+        self._pending_images: dict[tuple[int, int], Image] = {}
+        self.frame: Frame | None = None
+        self.last_input_error = ""
+        self._frame_cv = threading.Condition()
+        self._plan_lock = threading.Lock()
+        self._handles: list = []
+        self._camera_group = MutuallyExclusiveCallbackGroup()
+        self._service_group = ReentrantCallbackGroup()
+        self._timer_group = MutuallyExclusiveCallbackGroup()
+        self._last_continuous_stamp = -1.0
+
+    # ------------------------------------------------------------------------------------------ parameters
+    def _declare(self) -> None:
+        d = self.declare_parameter
+        d("weights_dir", "", ParameterDescriptor(description="weights directory; empty: the shipped default"))
+        d("autostart", True)
+        d("continuous", False)
+        d("timeout_s", 5.0)
+        d("num_samples", 320)
+        d("max_candidates", 10)
+        d("seed", 0)
+        d("image_topic", "/camera/depth/image_raw")
+        d("camera_info_topic", "/camera/depth/camera_info")
+        d("camera_pose_topic", "/camera/depth/pose")
+        d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY,
+          ParameterDescriptor(description="[x, y, z, qx, qy, qz, qw] of the optical frame in world; unset: topic"))
+        d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0])
+        d("workspace_frame", "workspace")
+        d("grasp_topic", "/bayesgrasp/grasp")
+        d("candidates_topic", "/bayesgrasp/grasp_candidates")
+        d("samples_topic", "/bayesgrasp/posterior_samples")
+        d("markers_topic", "/bayesgrasp/markers")
+        d("service", "/bayesgrasp/request_grasp")
+
+    def p(self, name: str):  # noqa: ANN201 - a parameter's value
+        return self.get_parameter(name).value
+
+    # ------------------------------------------------------------------------------------------- lifecycle
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        weights = self.p("weights_dir") or str(DEFAULT_WEIGHTS_DIR)
+        try:
+            self.models = GraspModels.load(weights)
+            self.T_WS = pose7_to_matrix(self.p("workspace_pose_W"))
+            cam = self.p("camera_pose_W")
+            self.T_WC = pose7_to_matrix(cam) if cam else None
+            for name in ("timeout_s",):
+                if not self.p(name) > 0:
+                    raise ValueError(f"{name} must be > 0")
+        except (WeightsError, ValueError) as err:
+            self.get_logger().error(f"configure failed: {err}")
+            return TransitionCallbackReturn.FAILURE
+        self.grasp_pub = self.create_lifecycle_publisher(PoseStamped, self.p("grasp_topic"), LATCHED)
+        self.candidates_pub = self.create_lifecycle_publisher(GraspCandidateArray, self.p("candidates_topic"), LATCHED)
+        self.samples_pub = self.create_lifecycle_publisher(PoseArray, self.p("samples_topic"), LATCHED)
+        self.markers_pub = self.create_lifecycle_publisher(MarkerArray, self.p("markers_topic"), LATCHED)
+        self.get_logger().info(f"configured: weights {weights}, camera pose "
+                               f"{'parameter' if self.T_WC is not None else 'topic ' + self.p('camera_pose_topic')}")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._handles = [
+            self.create_subscription(Image, self.p("image_topic"), self._on_image, SENSOR,
+                                     callback_group=self._camera_group),
+            self.create_subscription(CameraInfo, self.p("camera_info_topic"), self._on_info, SENSOR,
+                                     callback_group=self._camera_group),
+            self.create_service(RequestGrasp, self.p("service"), self._on_request, callback_group=self._service_group),
+        ]
+        if self.T_WC is None:
+            self._handles.append(self.create_subscription(PoseStamped, self.p("camera_pose_topic"), self._on_camera_pose,
+                                                          LATCHED, callback_group=self._camera_group))
+        if self.p("continuous"):
+            self._handles.append(self.create_timer(0.05, self._continuous, callback_group=self._timer_group))
+        self.get_logger().info(f"active: serving {self.p('service')}")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._destroy_handles()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._destroy_handles()
+        for pub in (self.grasp_pub, self.candidates_pub, self.samples_pub, self.markers_pub):
+            self.destroy_lifecycle_publisher(pub)
+        self.models = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def _destroy_handles(self) -> None:
+        for h in self._handles:
+            if hasattr(h, "srv_name"):
+                self.destroy_service(h)
+            elif hasattr(h, "timer_period_ns"):
+                self.destroy_timer(h)
+            else:
+                self.destroy_subscription(h)
+        self._handles = []
+
+    # ------------------------------------------------------------------------------------------ camera input
+    def _on_camera_pose(self, msg: PoseStamped) -> None:
+        o, t = msg.pose.orientation, msg.pose.position
+        self.T_WC = pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        image = self._pending_images.pop(_stamp_key(msg.header), None)
+        self._infos[_stamp_key(msg.header)] = msg
+        while len(self._infos) > _PAIRING_BUFFER:
+            self._infos.pop(next(iter(self._infos)))
+        if image is not None:
+            self._accept(image, msg)
+
+    def _input_error(self, reason: str) -> None:
+        self.last_input_error = reason
+        self.get_logger().warn(f"frame dropped: {reason}", throttle_duration_sec=5.0)
+
+    def _on_image(self, msg: Image) -> None:
+        """Pair the image with the CameraInfo of the same stamp (as an image_transport camera subscriber does)."""
+        info = self._infos.get(_stamp_key(msg.header))
+        if info is None:
+            self._pending_images[_stamp_key(msg.header)] = msg
+            while len(self._pending_images) > _PAIRING_BUFFER:
+                self._pending_images.pop(next(iter(self._pending_images)))
+                self._input_error("images arrive without a CameraInfo of the same stamp")
+            return
+        self._accept(msg, info)
+
+    def _accept(self, msg: Image, info: CameraInfo) -> None:
+        try:
+            K, width, height = camera_info_to_intrinsics(info)
+            if (msg.width, msg.height) != (width, height):
+                raise ValueError(f"image is {msg.width}x{msg.height} but CameraInfo says {width}x{height}")
+            depth = image_to_depth(msg)
+        except ValueError as err:
+            self._input_error(str(err))
+            return
+        with self._frame_cv:
+            self.frame = Frame(depth, K, msg.header, time.monotonic())
+            self.last_input_error = ""
+            self._frame_cv.notify_all()
+
+    def _wait_for_frame(self, newer_than_s: float, timeout_s: float) -> Frame | None:
+        deadline = newer_than_s + timeout_s
+        with self._frame_cv:
+            while self.frame is None or self.frame.received_s <= newer_than_s:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not self._frame_cv.wait(timeout=remaining):
+                    if self.frame is None or self.frame.received_s <= newer_than_s:
+                        return None
+            return self.frame
+
+    # ----------------------------------------------------------------------------------------------- service
+    def _on_request(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
+        t_request = time.monotonic()
+        timeout = duration_to_seconds(request.timeout) or float(self.p("timeout_s"))
+        frame = self._wait_for_frame(t_request, timeout)
+        if frame is None:
+            age = "no frame received yet" if self.frame is None else \
+                f"the last frame is {time.monotonic() - self.frame.received_s:.2f} s old"
+            extra = f"; last input error: {self.last_input_error}" if self.last_input_error else ""
+            response.success, response.message = False, f"no depth frame newer than the request within {timeout:.2f} s ({age}){extra}"
+            return response
+        response.observation_stamp = frame.header.stamp
+        num_samples = request.num_samples or int(self.p("num_samples"))
+        max_candidates = request.max_candidates or int(self.p("max_candidates"))
+        outcome = self._plan(frame, num_samples)
+        if isinstance(outcome, str):
+            response.success, response.message = False, outcome
+            return response
+        result, elapsed_ms = outcome
+        candidates = self._candidates(result, frame.header, max_candidates)
+        response.success = True
+        response.best = candidates[0]
+        response.candidates = candidates
+        response.message = (f"ok: MAP log posterior {result.log_posterior_map:.2f}, {len(result.samples)} samples, "
+                            f"{elapsed_ms:.0f} ms")
+        return response
+
+    def _plan(self, frame: Frame, num_samples: int) -> tuple[PlanResult, float] | str:
+        """plan() on the frame and publish; the reason as a string when there is no grasp."""
+        if self.models is None:
+            return "the node is not configured"
+        if self.T_WC is None:
+            return f"no camera pose (set camera_pose_W or publish {self.p('camera_pose_topic')})"
+        cfg = PlanConfig(seed=int(self.p("seed")))
+        kept = cfg.posterior_hmc.num_transitions - cfg.posterior_hmc.burn_in
+        cfg.posterior_chains = max(1, math.ceil(num_samples / max(1, kept)))
+        t0 = time.perf_counter()
+        with self._plan_lock:
+            try:
+                result = plan(frame.depth_m, frame.K, self.T_WC, self.T_WS, self.models, cfg)
+            except (EmptyMaskError, InsufficientPointsError) as err:
+                return f"no grasp: no object in the workspace ({err})"
+            except PerceptionError as err:
+                return f"no grasp: {err}"
+            except (RuntimeError, ValueError) as err:
+                self.get_logger().error(f"inference failed: {err}\n{traceback.format_exc()}")
+                return f"inference failed: {err}"
+        elapsed_ms = 1000.0 * (time.perf_counter() - t0)
+        self._publish(result, frame.header)
+        return result, elapsed_ms
+
+    def _continuous(self) -> None:
+        frame = self.frame
+        if frame is None or frame.received_s == self._last_continuous_stamp or self._plan_lock.locked():
+            return
+        self._last_continuous_stamp = frame.received_s
+        outcome = self._plan(frame, int(self.p("num_samples")))
+        if isinstance(outcome, str):
+            self.get_logger().info(outcome, throttle_duration_sec=5.0)
+
+    # -------------------------------------------------------------------------------------------- publishing
+    def _candidates(self, result: PlanResult, header: Header, max_candidates: int) -> list:
+        h_header = Header(stamp=header.stamp, frame_id=self.p("workspace_frame"))
+        rows = [(result.h_map, result.log_posterior_map, result.log_ratio_map, result.log_prior_map)]
+        for h, lp, lr in zip(result.samples[: max_candidates], result.sample_log_posterior, result.sample_log_ratio):
+            rows.append((h, float(lp), float(lr), float(lp - lr)))
+        rows = sorted(rows, key=lambda row: row[1], reverse=True)[:max_candidates]  # best first
+        return [scored_grasp_to_msg(ScoredGrasp(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3]),
+                                                GRIPPER_OPENING_M, lp, lr, lpr), h_header)
+                for h, lp, lr, lpr in rows]
+
+    def _publish(self, result: PlanResult, header: Header) -> None:
+        h_header = Header(stamp=header.stamp, frame_id=self.p("workspace_frame"))
+        best = self._candidates(result, header, int(self.p("max_candidates")))
+        self.grasp_pub.publish(best[0].pose)
+        self.candidates_pub.publish(GraspCandidateArray(header=h_header, candidates=best))
+        self.samples_pub.publish(PoseArray(header=h_header, poses=[
+            grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])) for h in result.samples]))
+        self.markers_pub.publish(self._markers(result, h_header))
+
+    def _markers(self, result: PlanResult, header: Header) -> MarkerArray:
+        """The gripper at the MAP (finger lines) and the samples as arrows coloured from red (low) to green (high)."""
+        delete_all = Marker(header=header, action=Marker.DELETEALL)
+        gripper = Marker(header=header, ns="map_gripper", id=0, type=Marker.LINE_LIST, action=Marker.ADD,
+                         pose=grasp_to_pose(tuple(result.h_map[:3]), math.atan2(result.h_map[4], result.h_map[3])),
+                         scale=Vector3(x=0.004), color=ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0))
+        half, depth = 0.5 * GRIPPER_OPENING_M, 0.05
+        for a, b in (((-half, 0, 0), (-half, 0, -depth)), ((half, 0, 0), (half, 0, -depth)),
+                     ((-half, 0, -depth), (half, 0, -depth)), ((0, 0, -depth), (0, 0, -depth - 0.05))):
+            # in the TCP frame: fingers along the closing axis (y of the TCP), pointing back along -z (up in S)
+            gripper.points += [Point(x=0.0, y=float(a[0]), z=float(a[2])), Point(x=0.0, y=float(b[0]), z=float(b[2]))]
+        scores = result.sample_log_posterior
+        lo, hi = float(np.min(scores)), float(np.max(scores))
+        arrows = []
+        for k, (h, s) in enumerate(zip(result.samples, scores)):
+            w = 0.0 if hi <= lo else (float(s) - lo) / (hi - lo)
+            arrows.append(Marker(header=header, ns="samples", id=k, type=Marker.ARROW, action=Marker.ADD,
+                                 pose=grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])),
+                                 scale=Vector3(x=0.03, y=0.002, z=0.002), color=ColorRGBA(r=1.0 - w, g=w, b=0.0, a=0.6)))
+        return MarkerArray(markers=[delete_all, gripper, *arrows])
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run bayesgrasp_ros infer_node``."""
+    rclpy.init(args=args)
+    node = InferNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    code = 0
+    try:
+        if node.p("autostart"):
+            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                node.get_logger().error("autostart: configure failed; the node stays unconfigured (see above)")
+                code = 1
+            else:
+                node.trigger_activate()
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

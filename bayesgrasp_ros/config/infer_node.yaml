@@ -1,0 +1,21 @@
+# Parameters of `ros2 run bayesgrasp_ros infer_node` (metres, radians, seconds; frames: world, workspace, camera).
+infer_node:
+  ros__parameters:
+    weights_dir: ""                  # empty: the shipped weights (bayesgrasp_core/weights/default)
+    autostart: true                  # configure + activate at start; false: drive the lifecycle services
+    continuous: false                # also plan on every new frame
+    timeout_s: 5.0                   # default wait for a fresh frame + inference when a request gives 0
+    num_samples: 320                 # default posterior samples per request
+    max_candidates: 10
+    seed: 0
+    image_topic: /camera/depth/image_raw
+    camera_info_topic: /camera/depth/camera_info
+    camera_pose_topic: /camera/depth/pose     # latched PoseStamped of the optical frame in world (if camera_pose_W unset)
+    # camera_pose_W: [x, y, z, qx, qy, qz, qw]   # the camera calibration; set it on a real cell
+    workspace_pose_W: [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]   # T_WS, as sim_bridge's WorkspaceConfig
+    workspace_frame: workspace
+    grasp_topic: /bayesgrasp/grasp
+    candidates_topic: /bayesgrasp/grasp_candidates
+    samples_topic: /bayesgrasp/posterior_samples
+    markers_topic: /bayesgrasp/markers
+    service: /bayesgrasp/request_grasp

@@ -1,0 +1,204 @@
+"""``ros2 run bayesgrasp_ros infer_node`` in its own process, fed real topics from this one: the grasp service on a
+fixture frame, what it publishes, and bad input answered with a reason while the node keeps serving."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+import rclpy  # noqa: E402
+from geometry_msgs.msg import PoseArray, PoseStamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from bayesgrasp_core.frames import matrix_to_quat_xyzw  # noqa: E402
+from bayesgrasp_core.perception import depth_to_cloud_S  # noqa: E402
+from bayesgrasp_interfaces.srv import RequestGrasp  # noqa: E402
+from bayesgrasp_ros.conversions import (  # noqa: E402
+    depth_to_image,
+    intrinsics_to_camera_info,
+    msg_to_scored_grasp,
+    seconds_to_duration,
+)
+from bayesgrasp_ros.qos import LATCHED, SENSOR  # noqa: E402
+
+FIXTURE = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
+DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
+WAIT_S = 60.0
+
+
+def _pose7(T: np.ndarray) -> str:
+    values = list(T[:3, 3]) + list(matrix_to_quat_xyzw(T[:3, :3]))
+    return "[" + ", ".join(f"{v:.9f}" for v in values) + "]"
+
+
+def _start(extra: list[str]) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen(["ros2", "run", "bayesgrasp_ros", "infer_node", "--ros-args",
+                             "-p", f"camera_pose_W:={_pose7(FIXTURE['T_WC'])}", *extra],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(proc: subprocess.Popen) -> str:
+    proc.terminate()
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out
+
+
+class Camera:
+    """A test-side camera: publishes whatever frame it is told to, at 5 Hz, from a background executor."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = Node("fake_camera", context=self.context)
+        self.image_pub = self.node.create_publisher(Image, "/camera/depth/image_raw", SENSOR)
+        self.info_pub = self.node.create_publisher(CameraInfo, "/camera/depth/camera_info", SENSOR)
+        self.latest: dict[str, object] = {}
+        for topic, kind in (("/bayesgrasp/grasp", PoseStamped), ("/bayesgrasp/posterior_samples", PoseArray),
+                            ("/bayesgrasp/markers", MarkerArray)):
+            self.node.create_subscription(kind, topic, lambda m, t=topic: self.latest.__setitem__(t, m), LATCHED)
+        self.client = self.node.create_client(RequestGrasp, "/bayesgrasp/request_grasp")
+        self.depth: np.ndarray | None = DEPTH
+        self.encoding = "32FC1"
+        self.info_size = (DEPTH.shape[1], DEPTH.shape[0])
+        self.node.create_timer(0.2, self._publish)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _publish(self) -> None:
+        if self.depth is None:
+            return
+        header = Header(stamp=self.node.get_clock().now().to_msg(), frame_id="camera_depth_optical_frame")
+        img = depth_to_image(self.depth, header, "32FC1")
+        if self.encoding != "32FC1":
+            img.encoding = self.encoding
+        self.image_pub.publish(img)
+        self.info_pub.publish(intrinsics_to_camera_info(FIXTURE["K"].astype(float), *self.info_size, header))
+
+    def request(self, timeout_s: float = 20.0, num_samples: int = 64) -> RequestGrasp.Response:
+        assert self.client.wait_for_service(timeout_sec=WAIT_S), "infer_node did not come up"
+        event = threading.Event()
+        future = self.client.call_async(RequestGrasp.Request(num_samples=num_samples,
+                                                             timeout=seconds_to_duration(timeout_s), max_candidates=5))
+        future.add_done_callback(lambda _: event.set())
+        assert event.wait(WAIT_S + timeout_s), "no response"
+        return future.result()
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture(scope="module")
+def infer_node() -> Iterator[subprocess.Popen]:
+    proc = _start([])
+    try:
+        yield proc
+    finally:
+        print(_stop(proc))
+
+
+@pytest.fixture
+def camera(infer_node: subprocess.Popen) -> Iterator[Camera]:
+    cam = Camera()
+    try:
+        yield cam
+    finally:
+        cam.close()
+
+
+def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
+    resp = camera.request()
+    assert resp.success, resp.message
+    assert resp.message.startswith("ok:")
+    assert 1 <= len(resp.candidates) <= 5 and resp.best == resp.candidates[0]
+    scores = [c.log_posterior for c in resp.candidates]
+    assert scores == sorted(scores, reverse=True)
+    best = msg_to_scored_grasp(resp.best)
+    assert resp.best.pose.header.frame_id == "workspace"
+    truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+    assert np.linalg.norm(truth[:, :2] - np.array(best.x_S[:2]), axis=1).min() < 0.015  # above an object
+    assert best.log_posterior == pytest.approx(best.log_ratio + best.log_prior, abs=1e-4)
+    # and what it published
+    assert camera_spin_until(camera, lambda: all(t in camera.latest for t in (
+        "/bayesgrasp/grasp", "/bayesgrasp/posterior_samples", "/bayesgrasp/markers")))
+    assert len(camera.latest["/bayesgrasp/posterior_samples"].poses) >= 64
+    assert camera.latest["/bayesgrasp/grasp"].pose == resp.best.pose.pose
+    assert len(camera.latest["/bayesgrasp/markers"].markers) >= 2
+
+
+def camera_spin_until(camera: Camera, predicate, timeout_s: float = WAIT_S) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return predicate()
+
+
+def test_bad_input_gets_a_reason_and_the_node_keeps_serving(camera: Camera) -> None:
+    camera.encoding = "rgb8"
+    resp = camera.request(timeout_s=1.5)
+    assert not resp.success and "unsupported depth encoding 'rgb8'" in resp.message
+    camera.encoding = "32FC1"
+    camera.info_size = (320, 240)
+    resp = camera.request(timeout_s=1.5)
+    assert not resp.success and "CameraInfo says 320x240" in resp.message
+    camera.info_size = (DEPTH.shape[1], DEPTH.shape[0])
+    for bad in (np.full_like(DEPTH, np.nan), np.zeros_like(DEPTH), np.full_like(DEPTH, np.inf)):
+        camera.depth = bad  # no valid reading at all
+        resp = camera.request(timeout_s=3.0)
+        assert not resp.success and resp.message.startswith("no grasp: no object in the workspace"), resp.message
+    camera.depth = None  # the camera goes silent: only stale frames remain
+    resp = camera.request(timeout_s=0.8)
+    assert not resp.success and "no depth frame newer than the request" in resp.message and "old" in resp.message
+    camera.depth = DEPTH
+    resp = camera.request()
+    assert resp.success, resp.message  # still serving
+
+
+def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
+    from sim_bridge.sim.geometry import CameraIntrinsics
+    from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
+
+    with SimWorld() as world:
+        world.new_scene(SceneConfig(num_objects=0), seed=0)
+        empty = world.render_depth(CameraIntrinsics(), FIXTURE["T_WC"], NoiseConfig()).depth_m
+    camera.depth = empty
+    resp = camera.request(timeout_s=3.0)
+    assert not resp.success and "no object in the workspace" in resp.message, resp.message
+
+
+def test_missing_weights_fail_configure_with_the_reason() -> None:
+    proc = _start(["-p", "weights_dir:=/no/such/weights", "-p", "service:=/bayesgrasp/unconfigured"])
+    try:
+        deadline = time.monotonic() + WAIT_S
+        lines = []
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "configure failed" in line:
+                break
+        assert any("configure failed: no /no/such/weights/configs.json" in x for x in lines), lines
+    finally:
+        _stop(proc)
