@@ -21,6 +21,7 @@ setup(
         "console_scripts": [
             "request_grasp = bayesgrasp_ros.request_grasp:main",
             "infer_node = bayesgrasp_ros.infer_node:main",
+            "segmentation_node = bayesgrasp_ros.segmentation_node:main",
         ],
     },
 )

@@ -78,6 +78,8 @@ class Camera:
         self.depth: np.ndarray | None = DEPTH
         self.encoding = "32FC1"
         self.info_size = (DEPTH.shape[1], DEPTH.shape[0])
+        self.published = 0
+        self._published_cv = threading.Condition()
         self.node.create_timer(0.2, self._publish)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -93,6 +95,18 @@ class Camera:
             img.encoding = self.encoding
         self.image_pub.publish(img)
         self.info_pub.publish(intrinsics_to_camera_info(FIXTURE["K"].astype(float), *self.info_size, header))
+        with self._published_cv:
+            self.published += 1
+            self._published_cv.notify_all()
+
+    def set(self, **changes: object) -> None:
+        """Change what is published and return once two frames of the new kind have gone out, so that no frame of
+        the old kind can arrive after a request made next (frames of one publisher arrive in order)."""
+        for name, value in changes.items():
+            setattr(self, name, value)
+        with self._published_cv:
+            target = self.published + 2
+            assert self._published_cv.wait_for(lambda: self.published >= target or self.depth is None, timeout=WAIT_S)
 
     def request(self, timeout_s: float = 20.0, num_samples: int = 64) -> RequestGrasp.Response:
         assert self.client.wait_for_service(timeout_sec=WAIT_S), "infer_node did not come up"
@@ -157,22 +171,21 @@ def camera_spin_until(camera: Camera, predicate, timeout_s: float = WAIT_S) -> b
 
 
 def test_bad_input_gets_a_reason_and_the_node_keeps_serving(camera: Camera) -> None:
-    camera.encoding = "rgb8"
+    camera.set(encoding="rgb8")
     resp = camera.request(timeout_s=1.5)
     assert not resp.success and "unsupported depth encoding 'rgb8'" in resp.message
-    camera.encoding = "32FC1"
-    camera.info_size = (320, 240)
+    camera.set(encoding="32FC1", info_size=(320, 240))
     resp = camera.request(timeout_s=1.5)
     assert not resp.success and "CameraInfo says 320x240" in resp.message
-    camera.info_size = (DEPTH.shape[1], DEPTH.shape[0])
+    camera.set(info_size=(DEPTH.shape[1], DEPTH.shape[0]))
     for bad in (np.full_like(DEPTH, np.nan), np.zeros_like(DEPTH), np.full_like(DEPTH, np.inf)):
-        camera.depth = bad  # no valid reading at all
+        camera.set(depth=bad)  # no valid reading at all
         resp = camera.request(timeout_s=3.0)
         assert not resp.success and resp.message.startswith("no grasp: no object in the workspace"), resp.message
-    camera.depth = None  # the camera goes silent: only stale frames remain
+    camera.set(depth=None)  # the camera goes silent: only stale frames remain
     resp = camera.request(timeout_s=0.8)
     assert not resp.success and "no depth frame newer than the request" in resp.message and "old" in resp.message
-    camera.depth = DEPTH
+    camera.set(depth=DEPTH)
     resp = camera.request()
     assert resp.success, resp.message  # still serving
 
@@ -184,7 +197,7 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     with SimWorld() as world:
         world.new_scene(SceneConfig(num_objects=0), seed=0)
         empty = world.render_depth(CameraIntrinsics(), FIXTURE["T_WC"], NoiseConfig()).depth_m
-    camera.depth = empty
+    camera.set(depth=empty)
     resp = camera.request(timeout_s=3.0)
     assert not resp.success and "no object in the workspace" in resp.message, resp.message
 
@@ -200,5 +213,32 @@ def test_missing_weights_fail_configure_with_the_reason() -> None:
             if "configure failed" in line:
                 break
         assert any("configure failed: no /no/such/weights/configs.json" in x for x in lines), lines
+    finally:
+        _stop(proc)
+
+
+def test_segmentation_node_publishes_mask_and_object_cloud(camera: Camera) -> None:
+    from bayesgrasp_ros.conversions import cloud_msg_to_points, image_to_mask
+
+    proc = subprocess.Popen(["ros2", "run", "bayesgrasp_ros", "segmentation_node", "--ros-args",
+                             "-p", f"camera_pose_W:={_pose7(FIXTURE['T_WC'])}"],
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    got: dict[str, object] = {}
+    from sensor_msgs.msg import PointCloud2
+
+    camera.node.create_subscription(Image, "/bayesgrasp/mask", lambda m: got.__setitem__("mask", m), SENSOR)
+    camera.node.create_subscription(PointCloud2, "/bayesgrasp/object_points", lambda m: got.__setitem__("cloud", m), SENSOR)
+    try:
+        assert camera_spin_until(camera, lambda: "mask" in got and "cloud" in got), _stop(proc)
+        mask = image_to_mask(got["mask"])
+        iou = (mask & FIXTURE["mask"]).sum() / (mask | FIXTURE["mask"]).sum()
+        assert iou > 0.6, iou
+        points = cloud_msg_to_points(got["cloud"])
+        assert points.shape == (2048, 3) and got["cloud"].header.frame_id == "workspace"
+        truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+        from scipy.spatial import cKDTree
+
+        assert np.median(cKDTree(truth).query(points)[0]) < 0.005  # the cloud lies on the objects
     finally:
         _stop(proc)

@@ -92,3 +92,21 @@ def test_durations() -> None:
     assert seconds_to_duration(2.75) == Duration(sec=2, nanosec=750_000_000)
     with pytest.raises(ValueError):
         seconds_to_duration(-1.0)
+
+
+def test_cloud_and_mask_conversions_round_trip() -> None:
+    import numpy as np
+
+    from bayesgrasp_ros.conversions import cloud_msg_to_points, image_to_mask, mask_to_image, points_to_cloud_msg
+
+    pts = np.random.default_rng(0).uniform(0, 0.3, size=(2048, 3)).astype(np.float32)
+    msg = points_to_cloud_msg(pts, Header(frame_id="workspace"))
+    assert msg.width == 2048 and msg.point_step == 12
+    assert np.array_equal(cloud_msg_to_points(rclpy_serialization.deserialize_message(
+        rclpy_serialization.serialize_message(msg), type(msg))), pts)
+    mask = np.random.default_rng(1).random((48, 64)) > 0.7
+    assert np.array_equal(image_to_mask(mask_to_image(mask, Header())), mask)
+    with pytest.raises(ValueError, match="mono8"):
+        bad = mask_to_image(mask, Header())
+        bad.encoding = "rgb8"
+        image_to_mask(bad)

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
 from bayesgrasp_core.frames import matrix_to_quat_xyzw
@@ -28,6 +28,10 @@ __all__ = [
     "intrinsics_to_camera_info",
     "camera_info_to_intrinsics",
     "matrix_to_pose",
+    "points_to_cloud_msg",
+    "cloud_msg_to_points",
+    "mask_to_image",
+    "image_to_mask",
     "ScoredGrasp",
     "grasp_to_pose",
     "pose_to_grasp",
@@ -168,6 +172,38 @@ def matrix_to_pose(T: np.ndarray) -> Pose:
     pose.position.x, pose.position.y, pose.position.z = (float(v) for v in T[:3, 3])
     pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
     return pose
+
+
+def points_to_cloud_msg(points: np.ndarray, header: Header) -> PointCloud2:
+    """Points (N, 3) in metres -> an unorganised sensor_msgs/PointCloud2 with float32 fields x, y, z."""
+    pts = np.ascontiguousarray(points, dtype="<f4").reshape(-1, 3)
+    fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1) for i, n in enumerate("xyz")]
+    return PointCloud2(header=header, height=1, width=len(pts), fields=fields, is_bigendian=False, point_step=12,
+                       row_step=12 * len(pts), data=pts.tobytes(), is_dense=True)
+
+
+def cloud_msg_to_points(msg: PointCloud2) -> np.ndarray:
+    """sensor_msgs/PointCloud2 with float32 x, y, z fields (any offsets) -> points (N, 3) float32."""
+    offsets = {f.name: f.offset for f in msg.fields if f.datatype == PointField.FLOAT32}
+    if not {"x", "y", "z"} <= set(offsets) or msg.is_bigendian:
+        raise ValueError("the cloud needs little-endian float32 fields x, y, z")
+    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(-1, msg.point_step)
+    cols = [raw[:, offsets[n]:offsets[n] + 4].copy().view("<f4").ravel() for n in "xyz"]
+    return np.stack(cols, axis=1)
+
+
+def mask_to_image(mask: np.ndarray, header: Header) -> Image:
+    """Boolean mask (H, W) -> mono8 Image, 255 on objects."""
+    data = np.ascontiguousarray(mask.astype(np.uint8) * 255)
+    return Image(header=header, height=mask.shape[0], width=mask.shape[1], encoding="mono8", is_bigendian=0,
+                 step=mask.shape[1], data=data.tobytes())
+
+
+def image_to_mask(msg: Image) -> np.ndarray:
+    """mono8 Image -> boolean mask (H, W) (non-zero = object)."""
+    if msg.encoding != "mono8" or msg.step != msg.width:
+        raise ValueError(f"a mask must be mono8 with step = width, got {msg.encoding} step {msg.step}")
+    return np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.width) > 0
 
 
 def seconds_to_duration(seconds: float) -> Duration:

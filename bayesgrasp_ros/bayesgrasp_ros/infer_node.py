@@ -30,7 +30,6 @@ import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass
 
 import numpy as np
 import rclpy
@@ -49,36 +48,12 @@ from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, 
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError, plan
 from bayesgrasp_interfaces.msg import GraspCandidateArray
 from bayesgrasp_interfaces.srv import RequestGrasp
-from bayesgrasp_ros.conversions import (
-    ScoredGrasp,
-    camera_info_to_intrinsics,
-    duration_to_seconds,
-    grasp_to_pose,
-    image_to_depth,
-    scored_grasp_to_msg,
-)
+from bayesgrasp_ros.camera_input import DepthCamera, Frame
+from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_to_pose, scored_grasp_to_msg
 from bayesgrasp_ros.qos import LATCHED, SENSOR
 
 GRIPPER_OPENING_M = 0.08
 """Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
-_PAIRING_BUFFER = 5
-"""Images and CameraInfos kept while waiting for their partner of the same stamp."""
-
-
-def _stamp_key(header: Header) -> tuple[int, int]:
-    return header.stamp.sec, header.stamp.nanosec
-
-
-@dataclass
-class Frame:
-    """The latest depth frame: metric depth (H, W), K (3, 3), header stamp, monotonic receive time (s)."""
-
-    depth_m: np.ndarray
-    K: np.ndarray
-    header: Header
-    received_s: float
-
-
 class InferNode(LifecycleNode):
     """See the module docstring."""
 
@@ -88,11 +63,7 @@ class InferNode(LifecycleNode):
         self.models: GraspModels | None = None
         self.T_WC: np.ndarray | None = None
         self.T_WS: np.ndarray | None = None
-        self._infos: dict[tuple[int, int], CameraInfo] = {}
-        self._pending_images: dict[tuple[int, int], Image] = {}
-        self.frame: Frame | None = None
-        self.last_input_error = ""
-        self._frame_cv = threading.Condition()
+        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
         self._plan_lock = threading.Lock()
         self._handles: list = []
         self._camera_group = MutuallyExclusiveCallbackGroup()
@@ -150,9 +121,9 @@ class InferNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._handles = [
-            self.create_subscription(Image, self.p("image_topic"), self._on_image, SENSOR,
+            self.create_subscription(Image, self.p("image_topic"), self.camera.on_image, SENSOR,
                                      callback_group=self._camera_group),
-            self.create_subscription(CameraInfo, self.p("camera_info_topic"), self._on_info, SENSOR,
+            self.create_subscription(CameraInfo, self.p("camera_info_topic"), self.camera.on_info, SENSOR,
                                      callback_group=self._camera_group),
             self.create_service(RequestGrasp, self.p("service"), self._on_request, callback_group=self._service_group),
         ]
@@ -190,63 +161,14 @@ class InferNode(LifecycleNode):
         o, t = msg.pose.orientation, msg.pose.position
         self.T_WC = pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
 
-    def _on_info(self, msg: CameraInfo) -> None:
-        image = self._pending_images.pop(_stamp_key(msg.header), None)
-        self._infos[_stamp_key(msg.header)] = msg
-        while len(self._infos) > _PAIRING_BUFFER:
-            self._infos.pop(next(iter(self._infos)))
-        if image is not None:
-            self._accept(image, msg)
-
-    def _input_error(self, reason: str) -> None:
-        self.last_input_error = reason
-        self.get_logger().warn(f"frame dropped: {reason}", throttle_duration_sec=5.0)
-
-    def _on_image(self, msg: Image) -> None:
-        """Pair the image with the CameraInfo of the same stamp (as an image_transport camera subscriber does)."""
-        info = self._infos.get(_stamp_key(msg.header))
-        if info is None:
-            self._pending_images[_stamp_key(msg.header)] = msg
-            while len(self._pending_images) > _PAIRING_BUFFER:
-                self._pending_images.pop(next(iter(self._pending_images)))
-                self._input_error("images arrive without a CameraInfo of the same stamp")
-            return
-        self._accept(msg, info)
-
-    def _accept(self, msg: Image, info: CameraInfo) -> None:
-        try:
-            K, width, height = camera_info_to_intrinsics(info)
-            if (msg.width, msg.height) != (width, height):
-                raise ValueError(f"image is {msg.width}x{msg.height} but CameraInfo says {width}x{height}")
-            depth = image_to_depth(msg)
-        except ValueError as err:
-            self._input_error(str(err))
-            return
-        with self._frame_cv:
-            self.frame = Frame(depth, K, msg.header, time.monotonic())
-            self.last_input_error = ""
-            self._frame_cv.notify_all()
-
-    def _wait_for_frame(self, newer_than_s: float, timeout_s: float) -> Frame | None:
-        deadline = newer_than_s + timeout_s
-        with self._frame_cv:
-            while self.frame is None or self.frame.received_s <= newer_than_s:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or not self._frame_cv.wait(timeout=remaining):
-                    if self.frame is None or self.frame.received_s <= newer_than_s:
-                        return None
-            return self.frame
-
     # ----------------------------------------------------------------------------------------------- service
     def _on_request(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
         t_request = time.monotonic()
         timeout = duration_to_seconds(request.timeout) or float(self.p("timeout_s"))
-        frame = self._wait_for_frame(t_request, timeout)
+        frame = self.camera.wait_for_frame(t_request, timeout)
         if frame is None:
-            age = "no frame received yet" if self.frame is None else \
-                f"the last frame is {time.monotonic() - self.frame.received_s:.2f} s old"
-            extra = f"; last input error: {self.last_input_error}" if self.last_input_error else ""
-            response.success, response.message = False, f"no depth frame newer than the request within {timeout:.2f} s ({age}){extra}"
+            response.success = False
+            response.message = f"no depth frame newer than the request within {timeout:.2f} s ({self.camera.staleness()})"
             return response
         response.observation_stamp = frame.header.stamp
         num_samples = request.num_samples or int(self.p("num_samples"))
@@ -289,7 +211,7 @@ class InferNode(LifecycleNode):
         return result, elapsed_ms
 
     def _continuous(self) -> None:
-        frame = self.frame
+        frame = self.camera.frame
         if frame is None or frame.received_s == self._last_continuous_stamp or self._plan_lock.locked():
             return
         self._last_continuous_stamp = frame.received_s

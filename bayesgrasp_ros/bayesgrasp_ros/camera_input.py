@@ -1,0 +1,108 @@
+"""Depth-camera input shared by the nodes: image + CameraInfo paired by stamp, checked, kept as the latest frame.
+
+An image is used with the CameraInfo of the same header stamp (as an image_transport camera subscriber pairs them),
+checked against it (size, encoding, step) and converted to metric depth (REP 118; NaN / inf / negative read as "no
+reading"). Bad input never raises: the reason is kept in ``last_input_error`` and given to the ``warn`` callback.
+Threads: the callbacks and :meth:`DepthCamera.wait_for_frame` may run on different executor threads.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
+
+from bayesgrasp_ros.conversions import camera_info_to_intrinsics, image_to_depth
+
+__all__ = ["Frame", "DepthCamera"]
+
+PAIRING_BUFFER = 5
+"""Images and CameraInfos kept while waiting for their partner of the same stamp."""
+
+
+@dataclass
+class Frame:
+    """A checked depth frame: metric depth (H, W) float32, K (3, 3), its header, monotonic receive time (s)."""
+
+    depth_m: np.ndarray
+    K: np.ndarray
+    header: Header
+    received_s: float
+
+
+def _stamp_key(header: Header) -> tuple[int, int]:
+    return header.stamp.sec, header.stamp.nanosec
+
+
+class DepthCamera:
+    """The latest checked frame of a depth camera (see the module docstring); on_frame is called with each new one."""
+
+    def __init__(self, warn: Callable[[str], None], on_frame: Callable[[Frame], None] | None = None) -> None:
+        self.warn = warn
+        self.on_frame = on_frame
+        self.frame: Frame | None = None
+        self.last_input_error = ""
+        self._infos: dict[tuple[int, int], CameraInfo] = {}
+        self._pending: dict[tuple[int, int], Image] = {}
+        self._cv = threading.Condition()
+
+    def on_info(self, msg: CameraInfo) -> None:
+        key = _stamp_key(msg.header)
+        image = self._pending.pop(key, None)
+        self._infos[key] = msg
+        while len(self._infos) > PAIRING_BUFFER:
+            self._infos.pop(next(iter(self._infos)))
+        if image is not None:
+            self._accept(image, msg)
+
+    def on_image(self, msg: Image) -> None:
+        info = self._infos.get(_stamp_key(msg.header))
+        if info is None:
+            self._pending[_stamp_key(msg.header)] = msg
+            while len(self._pending) > PAIRING_BUFFER:
+                self._pending.pop(next(iter(self._pending)))
+                self._error("images arrive without a CameraInfo of the same stamp")
+            return
+        self._accept(msg, info)
+
+    def _error(self, reason: str) -> None:
+        self.last_input_error = reason
+        self.warn(f"frame dropped: {reason}")
+
+    def _accept(self, msg: Image, info: CameraInfo) -> None:
+        try:
+            K, width, height = camera_info_to_intrinsics(info)
+            if (msg.width, msg.height) != (width, height):
+                raise ValueError(f"image is {msg.width}x{msg.height} but CameraInfo says {width}x{height}")
+            depth = image_to_depth(msg)
+        except ValueError as err:
+            self._error(str(err))
+            return
+        with self._cv:
+            self.frame = Frame(depth, K, msg.header, time.monotonic())
+            self.last_input_error = ""
+            self._cv.notify_all()
+        if self.on_frame is not None:
+            self.on_frame(self.frame)
+
+    def wait_for_frame(self, newer_than_s: float, timeout_s: float) -> Frame | None:
+        """The first frame received after the monotonic time newer_than_s, waiting at most timeout_s; else None."""
+        deadline = newer_than_s + timeout_s
+        with self._cv:
+            while self.frame is None or self.frame.received_s <= newer_than_s:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                self._cv.wait(timeout=remaining)
+            return self.frame
+
+    def staleness(self) -> str:
+        """A human-readable note on the latest frame, for "no fresh frame" answers."""
+        age = "no frame received yet" if self.frame is None else \
+            f"the last frame is {time.monotonic() - self.frame.received_s:.2f} s old"
+        return age + (f"; last input error: {self.last_input_error}" if self.last_input_error else "")

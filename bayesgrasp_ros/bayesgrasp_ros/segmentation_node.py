@@ -1,0 +1,98 @@
+"""``ros2 run bayesgrasp_ros segmentation_node``: depth image -> object mask and object cloud in the workspace frame.
+
+Subscribes the depth Image (32FC1 metres or 16UC1 millimetres, any size whose CameraInfo of the same stamp matches)
+and its CameraInfo; for every frame publishes ``/bayesgrasp/mask`` (mono8, 255 on objects, the image's header) and
+``/bayesgrasp/object_points`` (PointCloud2 in the workspace frame, exactly 2048 points: ``bayesgrasp_core.perception``).
+The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W`` or the latched
+PoseStamped on ``camera_pose_topic``; the workspace pose ``workspace_pose_W``. A frame without objects publishes the
+(empty) mask and no cloud, with a log line; bad input is logged and skipped.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from std_msgs.msg import Header
+
+from bayesgrasp_core.frames import pose7_to_matrix
+from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
+from bayesgrasp_ros.camera_input import DepthCamera, Frame
+from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
+from bayesgrasp_ros.qos import LATCHED, SENSOR
+
+
+class SegmentationNode(Node):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("segmentation_node")
+        d = self.declare_parameter
+        weights = d("weights_dir", "").value or str(DEFAULT_WEIGHTS_DIR)
+        image_topic = d("image_topic", "/camera/depth/image_raw").value
+        info_topic = d("camera_info_topic", "/camera/depth/camera_info").value
+        pose_topic = d("camera_pose_topic", "/camera/depth/pose").value
+        cam = d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY,
+                ParameterDescriptor(description="[x, y, z, qx, qy, qz, qw] of the optical frame in world")).value
+        self.T_WS = pose7_to_matrix(d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]).value)
+        self.workspace_frame = d("workspace_frame", "workspace").value
+        self.T_WC = pose7_to_matrix(cam) if cam else None
+        self.segmenter = GraspModels.load(weights).segmenter  # raises WeightsError with the reason
+        self.cloud_config = CloudConfig()
+        self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask").value, SENSOR)
+        self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points").value, SENSOR)
+        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment)
+        self.create_subscription(Image, image_topic, self.camera.on_image, SENSOR)
+        self.create_subscription(CameraInfo, info_topic, self.camera.on_info, SENSOR)
+        if self.T_WC is None:
+            self.create_subscription(PoseStamped, pose_topic, self._on_pose, LATCHED)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        t, o = msg.pose.position, msg.pose.orientation
+        self.T_WC = pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
+
+    def _segment(self, frame: Frame) -> None:
+        mask = self.segmenter.mask(frame.depth_m)
+        self.mask_pub.publish(mask_to_image(mask, frame.header))
+        if self.T_WC is None:
+            self.get_logger().warn("no camera pose yet: mask published, no cloud", throttle_duration_sec=5.0)
+            return
+        try:
+            points, _ = depth_to_cloud_S(frame.depth_m, mask, frame.K, self.T_WC, self.T_WS, self.cloud_config)
+        except PerceptionError as err:
+            self.get_logger().info(f"no object cloud: {err}", throttle_duration_sec=5.0)
+            return
+        header = Header(stamp=frame.header.stamp, frame_id=self.workspace_frame)
+        self.cloud_pub.publish(points_to_cloud_msg(np.asarray(points), header))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run bayesgrasp_ros segmentation_node``."""
+    rclpy.init(args=args)
+    node: SegmentationNode | None = None
+    try:
+        node = SegmentationNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (WeightsError, ValueError) as err:
+        print(f"segmentation_node: {err}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
