@@ -22,6 +22,8 @@ setup(
             "request_grasp = bayesgrasp_ros.request_grasp:main",
             "infer_node = bayesgrasp_ros.infer_node:main",
             "segmentation_node = bayesgrasp_ros.segmentation_node:main",
+            "record_bag = bayesgrasp_ros.bags:main_record",
+            "play_bag = bayesgrasp_ros.bags:main_play",
         ],
     },
 )

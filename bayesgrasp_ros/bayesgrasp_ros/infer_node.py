@@ -50,7 +50,7 @@ from bayesgrasp_interfaces.msg import GraspCandidateArray
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_to_pose, scored_grasp_to_msg
-from bayesgrasp_ros.qos import LATCHED, SENSOR
+from bayesgrasp_ros.qos import LATCHED, camera_qos
 
 GRIPPER_OPENING_M = 0.08
 """Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
@@ -81,11 +81,13 @@ class InferNode(LifecycleNode):
         d("num_samples", 320)
         d("max_candidates", 10)
         d("seed", 0)
+        d("camera_qos", "sensor_data", ParameterDescriptor(description="sensor_data (best effort) or reliable"))
         d("image_topic", "/camera/depth/image_raw")
         d("camera_info_topic", "/camera/depth/camera_info")
         d("camera_pose_topic", "/camera/depth/pose")
-        d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY,
-          ParameterDescriptor(description="[x, y, z, qx, qy, qz, qw] of the optical frame in world; unset: topic"))
+        # typed without a default: unset means "from the topic" (its value is None until set)
+        self._camera_pose_W = d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="[x, y, z, qx, qy, qz, qw] of the optical frame in world; unset: topic")).value
         d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0])
         d("workspace_frame", "workspace")
         d("grasp_topic", "/bayesgrasp/grasp")
@@ -103,12 +105,13 @@ class InferNode(LifecycleNode):
         try:
             self.models = GraspModels.load(weights)
             self.T_WS = pose7_to_matrix(self.p("workspace_pose_W"))
-            cam = self.p("camera_pose_W")
+            self._camera_qos = camera_qos(self.p("camera_qos"))
+            cam = self._camera_pose_W
             self.T_WC = pose7_to_matrix(cam) if cam else None
             for name in ("timeout_s",):
                 if not self.p(name) > 0:
                     raise ValueError(f"{name} must be > 0")
-        except (WeightsError, ValueError) as err:
+        except (WeightsError, ValueError, OSError) as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
         self.grasp_pub = self.create_lifecycle_publisher(PoseStamped, self.p("grasp_topic"), LATCHED)
@@ -121,9 +124,9 @@ class InferNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._handles = [
-            self.create_subscription(Image, self.p("image_topic"), self.camera.on_image, SENSOR,
+            self.create_subscription(Image, self.p("image_topic"), self.camera.on_image, self._camera_qos,
                                      callback_group=self._camera_group),
-            self.create_subscription(CameraInfo, self.p("camera_info_topic"), self.camera.on_info, SENSOR,
+            self.create_subscription(CameraInfo, self.p("camera_info_topic"), self.camera.on_info, self._camera_qos,
                                      callback_group=self._camera_group),
             self.create_service(RequestGrasp, self.p("service"), self._on_request, callback_group=self._service_group),
         ]

@@ -27,7 +27,7 @@ from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cl
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
-from bayesgrasp_ros.qos import LATCHED, SENSOR
+from bayesgrasp_ros.qos import LATCHED, SENSOR, camera_qos
 
 
 class SegmentationNode(Node):
@@ -50,8 +50,9 @@ class SegmentationNode(Node):
         self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask").value, SENSOR)
         self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points").value, SENSOR)
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment)
-        self.create_subscription(Image, image_topic, self.camera.on_image, SENSOR)
-        self.create_subscription(CameraInfo, info_topic, self.camera.on_info, SENSOR)
+        qos = camera_qos(d("camera_qos", "sensor_data").value)
+        self.create_subscription(Image, image_topic, self.camera.on_image, qos)
+        self.create_subscription(CameraInfo, info_topic, self.camera.on_info, qos)
         if self.T_WC is None:
             self.create_subscription(PoseStamped, pose_topic, self._on_pose, LATCHED)
 
