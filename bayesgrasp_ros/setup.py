@@ -10,6 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", ["config/infer_node.yaml"]),
+        ("share/" + package_name + "/launch", ["launch/cell.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -24,6 +25,8 @@ setup(
             "segmentation_node = bayesgrasp_ros.segmentation_node:main",
             "record_bag = bayesgrasp_ros.bags:main_record",
             "play_bag = bayesgrasp_ros.bags:main_play",
+            "planner_node = bayesgrasp_ros.planner_node:main",
+            "cell = bayesgrasp_ros.cell:main",
         ],
     },
 )

@@ -24,5 +24,5 @@ RUN source /opt/ros/jazzy/setup.bash && bash scripts/setup.sh
 # Every shell of the image has the project's environment.
 RUN echo "source /opt/bayesgrasp/ros2_ws/setup_env.bash" >> /etc/bash.bashrc
 ENTRYPOINT ["/bin/bash", "-c", "source /opt/ros/jazzy/setup.bash && source /opt/bayesgrasp/ros2_ws/setup_env.bash && exec \"$@\"", "--"]
-# Until infer_node exists (the node-suite issue), the default command is the main job of the README.
-CMD ["bash", "scripts/run_main.sh"]
+# A real cell runs the inference node by default (with the camera driver and the arm controller beside it).
+CMD ["ros2", "run", "bayesgrasp_ros", "infer_node", "--ros-args", "--params-file", "/opt/bayesgrasp/bayesgrasp_ros/config/infer_node.yaml"]

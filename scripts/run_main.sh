@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The main job of the README: set up (idempotent), then run it.
-# Today that is the seed paper's toy problem (NRE + geodesic HMC on S^1 and S^3, Appendix B), which prints the MMD
-# table and writes runs/toy/{toy_results.json,toy_table.md,toy_posterior_S1.png}. The node-suite issue replaces it
-# with the sim-in-the-loop cell (sim_bridge + the nodes). Arguments go to the job (e.g. --out DIR, --quick for a seconds-long smoke run).
+# The main job of the README: set up (idempotent), then the sim-in-the-loop cell on the shipped weights:
+# sim_node + segmentation_node + infer_node + planner_node over ROS topics clear packed scenes of 5 test objects,
+# printing every grasp and each round's success rate and percent cleared (node logs in ./cell_logs/).
+# Arguments go to the cell (e.g. --rounds 10 --seed 0 --objects test --num-objects 5 --scene-type packed).
+# The paper's toy problem (the previous main job) is `python -m bayesgrasp_core.toy.run`.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
-exec python -m bayesgrasp_core.toy.run "$@"
+exec ros2 run bayesgrasp_ros cell --rounds 5 "$@"
