@@ -76,7 +76,7 @@ def test_module_imports_no_ros() -> None:
     roots |= {node.module.split(".")[0] for node in ast.walk(tree)
               if isinstance(node, ast.ImportFrom) and node.module}
     assert roots <= {"__future__", "dataclasses", "importlib", "math", "pathlib", "site", "sys", "numpy",
-                     "pybullet", "pybullet_data", "sim_bridge"}, roots
+                     "pybullet", "pybullet_data", "sim_bridge", "bayesgrasp_core"}, roots
 
 
 def test_pinocchio_urdf_is_example_robot_data() -> None:

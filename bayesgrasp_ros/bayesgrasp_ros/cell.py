@@ -23,21 +23,12 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_interfaces.srv import ExecuteGrasp, NewScene, RequestGrasp, SceneStatus
 from bayesgrasp_ros.conversions import msg_to_scored_grasp, seconds_to_duration
 
 MAX_CONSECUTIVE_FAILURES = 2
 WAIT_S = 120.0
-
-
-def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def _config_file(package: str, name: str) -> str | None:
@@ -162,8 +153,8 @@ def main(argv: list[str] | None = None) -> int:
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-    lo, hi = _wilson(totals["successes"], totals["grasps"])
-    clo, chi = _wilson(totals["cleared"], totals["placed"])
+    lo, hi = wilson_interval(totals["successes"], totals["grasps"])
+    clo, chi = wilson_interval(totals["cleared"], totals["placed"])
     sr = totals["successes"] / totals["grasps"] if totals["grasps"] else 0.0
     pc = totals["cleared"] / totals["placed"] if totals["placed"] else 0.0
     print(f"cell: {args.rounds} rounds, success rate {100 * sr:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] of "

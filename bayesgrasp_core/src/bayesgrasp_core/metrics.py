@@ -1,5 +1,7 @@
 r"""Sample-set comparisons: maximum mean discrepancy and Fréchet (geodesic) means on a manifold.
 
+Also the Wilson score interval used by the benchmarks' success rates.
+
 MMD (Gretton et al. 2012), the biased V-statistic with a Gaussian RBF kernel on ambient coordinates,
 
 .. math::  \widehat{\mathrm{MMD}}^2_b(X, Y) = \frac{1}{n^2}\sum_{i,j} k(x_i, x_j) + \frac{1}{m^2}\sum_{i,j} k(y_i, y_j)
@@ -14,12 +16,14 @@ Fréchet mean: :math:`\mu^* = \arg\min_\mu \sum_i d(\mu, x_i)^2`, found by the f
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import Tensor
 
 from bayesgrasp_core.manifolds import Manifold
 
-__all__ = ["median_bandwidth", "mmd_squared", "frechet_mean"]
+__all__ = ["median_bandwidth", "mmd_squared", "frechet_mean", "wilson_interval"]
 
 
 def median_bandwidth(x: Tensor) -> float:
@@ -52,3 +56,14 @@ def frechet_mean(manifold: Manifold, x: Tensor, max_iters: int = 100, tol: float
         if float(step.square().sum()) < tol:
             break
     return mu
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % (z = 1.96) Wilson score interval of a binomial proportion, as fractions; (0, 1) without trials."""
+    if trials == 0:
+        return (0.0, 1.0)
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))

@@ -81,10 +81,7 @@ sample the final waypoint is held for ``settle_time_s`` (default 0). :class:`Tra
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
-import site
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -92,6 +89,7 @@ import numpy as np
 import pybullet
 import pybullet_data
 
+from bayesgrasp_core.planning import panda_urdf_path
 from sim_bridge.sim.geometry import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 
 __all__ = [
@@ -113,8 +111,6 @@ FINGER_JOINT_NAMES: tuple[str, ...] = ("panda_finger_joint1", "panda_finger_join
 GRASPTARGET_MINUS_PINOCCHIO_TCP_Z_M: float = 0.105 - 0.1034
 """pybullet ``panda_grasptarget`` minus example-robot-data ``panda_hand_tcp``, along ``panda_hand`` z (metres)."""
 
-_ERD_PANDA_SUBPATH = Path("robots") / "panda_description" / "urdf" / "panda.urdf"
-_ERD_SHARE_SUBPATH = Path("cmeel.prefix") / "share" / "example-robot-data"
 _NUM_ARM_JOINTS = len(ARM_JOINT_NAMES)
 _STEP_ROUNDING = 1e-9  # a duration within this many steps of a whole number of steps is that number
 
@@ -124,41 +120,8 @@ def _default_urdf_path() -> str:
 
 
 def pinocchio_panda_urdf_path() -> Path:
-    """The example-robot-data Panda URDF (the model Pinocchio loads), found without importing example_robot_data.
-
-    Looks, in order, at the installed files of the ``example-robot-data`` distribution (its cmeel wheel has no
-    Python module in 6.x), then at ``<dir>/cmeel.prefix/share/example-robot-data`` for every ``dir`` on
-    ``sys.path`` and in the site-packages directories.
-
-    Returns:
-        The absolute path of ``.../example-robot-data/robots/panda_description/urdf/panda.urdf``.
-
-    Raises:
-        FileNotFoundError: if example-robot-data is not installed.
-    """
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        dist = None
-    if dist is not None:
-        for f in dist.files or ():
-            if str(f).replace("\\", "/").endswith(str(_ERD_PANDA_SUBPATH).replace("\\", "/")):
-                candidate = Path(str(dist.locate_file(f))).resolve()
-                if candidate.is_file():
-                    return candidate
-    roots: list[str] = list(sys.path)
-    try:
-        roots += site.getsitepackages()
-    except AttributeError:  # some virtualenv flavours lack it
-        pass
-    roots.append(site.getusersitepackages())
-    for root in roots:
-        candidate = Path(root or ".") / _ERD_SHARE_SUBPATH / _ERD_PANDA_SUBPATH
-        if candidate.is_file():
-            return candidate.resolve()
-    raise FileNotFoundError(
-        f"example-robot-data's Panda URDF ({_ERD_SHARE_SUBPATH / _ERD_PANDA_SUBPATH}) was not found on sys.path "
-        "or in site-packages: install the 'example-robot-data' wheel")
+    """The example-robot-data Panda URDF (the model Pinocchio loads): :func:`bayesgrasp_core.planning.panda_urdf_path`."""
+    return panda_urdf_path()
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
-from sim_bridge.sim.harness import wilson_interval
+from bayesgrasp_core.metrics import wilson_interval
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["EvidenceConfig", "run_evidence", "main"]

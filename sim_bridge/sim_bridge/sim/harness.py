@@ -27,8 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from bayesgrasp_core.metrics import wilson_interval
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
-from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
+from sim_bridge.sim.gripper import FrankaHand, GripperConfig
 from sim_bridge.sim.policies import HeuristicPolicy, Observation, Policy, RandomPolicy
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
@@ -65,17 +66,6 @@ class RoundLog:
     objects_fell_out: int = 0
     end_reason: str = ""
     wall_s: float = 0.0
-
-
-def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion (as fractions)."""
-    if trials == 0:
-        return (0.0, 1.0)
-    p = successes / trials
-    denom = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: int) -> RoundLog:
