@@ -6,6 +6,7 @@ there). The core reads them as plain arrays and imports nothing from the simulat
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from collections.abc import Callable
@@ -16,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["load_scenes", "Checkpoint", "run_steps", "binary_auc", "save_json"]
+__all__ = ["load_scenes", "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
 SCHEMA_VERSION = 1
 
@@ -136,3 +137,10 @@ def binary_auc(scores: np.ndarray, labels: np.ndarray) -> float:
         ranks[order[i:j + 1]] = 0.5 * (i + j) + 1.0
         i = j + 1
     return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
+
+
+def add_data_arguments(parser: argparse.ArgumentParser) -> None:
+    """The data and output options every training command takes: --train, --test, --out."""
+    parser.add_argument("--train", type=Path, default=Path("data/train"), help="training shards")
+    parser.add_argument("--test", type=Path, default=Path("data/test"), help="test shards")
+    parser.add_argument("--out", type=Path, default=Path("runs/train"), help="checkpoints and metrics")

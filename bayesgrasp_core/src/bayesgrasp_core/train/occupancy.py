@@ -21,7 +21,7 @@ import torch
 from torch.nn import functional as F
 
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
-from bayesgrasp_core.train.common import Checkpoint, load_scenes, run_steps, save_json
+from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, load_scenes, run_steps, save_json
 
 __all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou"]
 
@@ -96,9 +96,7 @@ def load_occupancy_checkpoint(path: Path) -> ConvONet:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--train", type=Path, default=Path("data/train"))
-    parser.add_argument("--test", type=Path, default=Path("data/test"))
-    parser.add_argument("--out", type=Path, default=Path("runs/train"))
+    add_data_arguments(parser)
     parser.add_argument("--steps", type=int, default=OccTrainConfig.steps)
     parser.add_argument("--resolution", type=int, default=ConvONetConfig.resolution)
     parser.add_argument("--feature-dim", type=int, default=ConvONetConfig.feature_dim)

@@ -27,7 +27,7 @@ import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes
 from bayesgrasp_core.models.ratio import RatioConfig, RatioNet, nre_loss_within_scene
-from bayesgrasp_core.train.common import Checkpoint, binary_auc, load_scenes, run_steps, save_json
+from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json
 
 __all__ = ["RatioTrainConfig", "encode_scenes", "train_ratio_member", "evaluate_ratios", "main"]
 
@@ -139,9 +139,7 @@ def evaluate_ratios(occupancy: ConvONet, members: list[RatioNet], planes: Planes
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--train", type=Path, default=Path("data/train"))
-    parser.add_argument("--test", type=Path, default=Path("data/test"))
-    parser.add_argument("--out", type=Path, default=Path("runs/train"))
+    add_data_arguments(parser)
     parser.add_argument("--occupancy", type=Path, default=Path("runs/train/occupancy.pt"))
     parser.add_argument("--members", type=int, default=6)
     parser.add_argument("--steps", type=int, default=RatioTrainConfig.steps)

@@ -20,7 +20,7 @@ import torch
 from torch.nn import functional as F
 
 from bayesgrasp_core.posterior import Segmenter, SegmenterConfig
-from bayesgrasp_core.train.common import Checkpoint, load_scenes, run_steps, save_json
+from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, load_scenes, run_steps, save_json
 
 __all__ = ["SegTrainConfig", "train_segmenter", "segmentation_iou"]
 
@@ -80,9 +80,7 @@ def train_segmenter(train_dir: Path, test_dir: Path, out: Path, cfg: SegTrainCon
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--train", type=Path, default=Path("data/train"))
-    parser.add_argument("--test", type=Path, default=Path("data/test"))
-    parser.add_argument("--out", type=Path, default=Path("runs/train"))
+    add_data_arguments(parser)
     parser.add_argument("--steps", type=int, default=SegTrainConfig.steps)
     args = parser.parse_args(argv)
     metrics = train_segmenter(args.train, args.test, args.out, SegTrainConfig(steps=args.steps))
