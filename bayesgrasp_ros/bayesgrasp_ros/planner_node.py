@@ -8,7 +8,8 @@ With ``execute`` it first brings the arm to its ready pose, opens the gripper, s
 ``/panda_arm_controller/joint_trajectory``, waits until ``/joint_states`` reaches its last point, closes the gripper on
 ``/panda_hand_controller/joint_trajectory``, waits, sends the lift and waits again (each wait bounded by
 ``motion_timeout_s``, and ended early when the arm stops short of the goal); after a failed motion the arm goes back
-to its ready pose. Grasp poses are converted from the workspace frame with ``workspace_pose_W``; the robot base is
+to its ready pose, and so it does after every executed grasp (a lifted arm over the workspace would be in the next
+camera frame). Grasp poses are converted from the workspace frame with ``workspace_pose_W``; the robot base is
 at the world origin.
 """
 
@@ -151,7 +152,8 @@ class PlannerNode(Node):
         ok, what = self._execute(response.approach, response.lift)
         if not ok:
             self._gripper(self.gripper_open_m)
-            self._go_home()
+        # back out of the camera's view: a lifted arm over the workspace is seen (and segmented) in the next frame
+        self._go_home()
         response.success = ok
         response.message = f"candidate {response.chosen}: {what}{note}"
         return response
