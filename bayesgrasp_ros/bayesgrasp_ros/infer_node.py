@@ -32,11 +32,9 @@ import time
 import traceback
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, PoseArray, PoseStamped, Vector3
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
@@ -51,6 +49,7 @@ from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_to_pose, scored_grasp_to_msg
 from bayesgrasp_ros.qos import LATCHED, camera_qos
+from bayesgrasp_ros.node_main import run_node
 
 GRIPPER_OPENING_M = 0.08
 """Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
@@ -264,29 +263,20 @@ class InferNode(LifecycleNode):
         return MarkerArray(markers=[delete_all, gripper, *arrows])
 
 
+def _autostart(node: InferNode) -> int:
+    """configure + activate when the autostart parameter is set; 1 when configure fails (the node stays up)."""
+    if not node.p("autostart"):
+        return 0
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        node.get_logger().error("autostart: configure failed; the node stays unconfigured (see above)")
+        return 1
+    node.trigger_activate()
+    return 0
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run bayesgrasp_ros infer_node``."""
-    rclpy.init(args=args)
-    node = InferNode()
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    code = 0
-    try:
-        if node.p("autostart"):
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                node.get_logger().error("autostart: configure failed; the node stays unconfigured (see above)")
-                code = 1
-            else:
-                node.trigger_activate()
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
+    return run_node(InferNode, "infer_node", threads=4, on_start=_autostart, args=args)
 
 
 if __name__ == "__main__":

@@ -21,10 +21,8 @@ import threading
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -42,6 +40,7 @@ from bayesgrasp_core.planning import (
 from bayesgrasp_interfaces.srv import ExecuteGrasp
 from bayesgrasp_ros.conversions import cloud_msg_to_points, msg_to_scored_grasp
 from bayesgrasp_ros.qos import COMMANDS, SENSOR
+from bayesgrasp_ros.node_main import run_node
 
 ARM_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
 FINGER_JOINTS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -206,20 +205,7 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run bayesgrasp_ros planner_node``."""
-    rclpy.init(args=args)
-    node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(PlannerNode, "planner_node", threads=3, args=args)
 
 
 if __name__ == "__main__":

@@ -13,10 +13,8 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
@@ -28,6 +26,7 @@ from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsE
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
 from bayesgrasp_ros.qos import LATCHED, SENSOR, camera_qos
+from bayesgrasp_ros.node_main import run_node
 
 
 class SegmentationNode(Node):
@@ -77,22 +76,7 @@ class SegmentationNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run bayesgrasp_ros segmentation_node``."""
-    rclpy.init(args=args)
-    node: SegmentationNode | None = None
-    try:
-        node = SegmentationNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (WeightsError, ValueError) as err:
-        print(f"segmentation_node: {err}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(SegmentationNode, "segmentation_node", config_errors=(WeightsError, ValueError), args=args)
 
 
 if __name__ == "__main__":

@@ -26,10 +26,8 @@ from __future__ import annotations
 import math
 import sys
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -39,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_interfaces.srv import NewScene, SceneStatus
+from bayesgrasp_ros.node_main import run_node
 from sim_bridge.conversions import (
     DEPTH_ENCODINGS,
     depth_to_image,
@@ -86,6 +85,11 @@ class SimNode(Node):
         self.create_service(SceneStatus, p["scene_status_service"], self._on_scene_status)
         self.create_timer(1.0 / p["camera_rate_hz"], self._publish_frame)
         self.create_timer(1.0 / p["joint_state_rate_hz"], self._publish_joints)
+
+    def destroy_node(self) -> None:
+        """Disconnect the simulator with the node."""
+        self.cell.close()
+        super().destroy_node()
 
     # ---------------------------------------------------------------------------------------------- params
     def _declare_parameters(self) -> dict:
@@ -201,23 +205,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run sim_bridge sim_node``."""
-    rclpy.init(args=args)
-    node: SimNode | None = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:
-        print(f"sim_node: bad configuration: {err}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.cell.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(SimNode, "sim_node: bad configuration", args=args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,50 @@
+"""The one ``main()`` body of the suite's nodes: init, build, spin, shut down cleanly (ros2/examples' pattern)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+
+__all__ = ["run_node"]
+
+
+def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
+             config_errors: tuple[type[BaseException], ...] = (ValueError,),
+             on_start: Callable[[Node], int] | None = None, args: list[str] | None = None) -> int:
+    """Run a node until shutdown; returns the process exit code.
+
+    Args:
+        make_node: builds the node (after rclpy.init).
+        name: prefix of the message printed when building fails with one of config_errors (exit code 2).
+        threads: executor threads (1: a single-threaded executor).
+        on_start: called once before spinning; its return value becomes the exit code (e.g. 1 when autostart fails).
+        args: ROS arguments (default: sys.argv).
+    """
+    rclpy.init(args=args)
+    node: Node | None = None
+    executor = None
+    code = 0
+    try:
+        node = make_node()
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+        executor.add_node(node)
+        if on_start is not None:
+            code = on_start(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except config_errors as err:
+        print(f"{name}: {err}", file=sys.stderr)
+        code = 2
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
