@@ -1,7 +1,8 @@
 # bayesgrasp for a real cell on a regular ROS 2 Jazzy install (apt ROS from the ros:jazzy image, pip for the rest).
 #
 #   docker build -f docker/Dockerfile -t bayesgrasp .
-#   docker run --rm -it --network host bayesgrasp                  # the default command (see CMD)
+#   docker run --rm -it --network host --ipc host bayesgrasp       # the default command (see CMD)
+#   (--ipc host: Fast DDS shared memory with the camera driver's container; see config/fastdds_large_messages.xml)
 #   docker run --rm -it --network host bayesgrasp bash scripts/run_tests.sh
 #
 # scripts/setup.sh sees the sourced Jazzy (ROS_DISTRO=jazzy) and builds a venv with --system-site-packages on the

@@ -140,6 +140,8 @@ tmp_env="$(mktemp)"
     echo "export PATH='$ROOT/scripts/ros2_standin':\"\$PATH\""
   fi
   echo "export RMW_IMPLEMENTATION=\${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+  echo "# Large depth images over Fast DDS: 16 MB shared-memory segments (bayesgrasp_ros/config/fastdds_large_messages.xml)."
+  echo "export FASTRTPS_DEFAULT_PROFILES_FILE=\${FASTRTPS_DEFAULT_PROFILES_FILE:-'$ROOT/bayesgrasp_ros/config/fastdds_large_messages.xml'}"
   echo "# Discovery stays on loopback unless you widen it for a real multi-host cell."
   echo "export ROS_AUTOMATIC_DISCOVERY_RANGE=\${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
   echo "if [ -f '$WS/install/setup.bash' ]; then source '$WS/install/setup.bash'; fi"

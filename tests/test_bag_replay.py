@@ -1,5 +1,6 @@
 """Bag replay: the committed sim bag (tests/fixtures/bags/sim_seed3, 4 frames of sim_node seed 3) is played twice
-into segmentation_node + infer_node (continuous mode) in their own processes; every published grasp lies on an
+into segmentation_node + infer_node (continuous mode, on segmentation_node's masks) in their own processes; every
+published grasp lies on an
 object (by the object cloud segmentation_node published for the same frame) and each frame gets the same grasp in
 both replays (seeded inference)."""
 
@@ -45,10 +46,11 @@ def _stop(proc: subprocess.Popen) -> str:
 
 
 def test_replay_gives_grasps_on_objects_and_the_same_grasp_twice() -> None:
-    reliable = ["-p", "camera_qos:=reliable"]  # large best-effort images get lost right after discovery
-    nodes = [_run(["segmentation_node", "--ros-args", *reliable]),
+    # sensor-data QoS as a camera driver: Fast DDS with the project's profile (16 MB shared-memory segments,
+    # bayesgrasp_ros/config/fastdds_large_messages.xml) carries the 1.2 MB images without loss
+    nodes = [_run(["segmentation_node", "--ros-args"]),
              _run(["infer_node", "--ros-args", "-p", "continuous:=true", "-p", "num_samples:=64", "-p", "seed:=7",
-                   *reliable])]
+                   "-p", "mask_topic:=/bayesgrasp/mask"])]
     context = rclpy.context.Context()
     rclpy.init(context=context)
     probe = Node("replay_probe", context=context)
@@ -74,10 +76,11 @@ def test_replay_gives_grasps_on_objects_and_the_same_grasp_twice() -> None:
         # wait until infer_node serves (it is active) and segmentation_node listens before playing
         assert probe.create_client(RequestGrasp, "/bayesgrasp/request_grasp").wait_for_service(timeout_sec=60)
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and probe.count_subscribers("/camera/depth/image_raw") < 2:
+        while time.monotonic() < deadline and (probe.count_subscribers("/camera/depth/image_raw") < 2
+                                               or probe.count_subscribers("/bayesgrasp/mask") < 1):
             time.sleep(0.1)
         player = subprocess.run(["ros2", "run", "bayesgrasp_ros", "play_bag", "--bag", str(BAG), "--period", "1.5",
-                                 "--loop", "2", "--qos", "reliable"], env=dict(os.environ), capture_output=True, text=True, timeout=300)
+                                 "--loop", "2"], env=dict(os.environ), capture_output=True, text=True, timeout=300)
         assert player.returncode == 0, player.stderr
         assert f"played {2 * FRAMES_IN_BAG} frames" in player.stdout
         deadline = time.monotonic() + 10
@@ -89,7 +92,7 @@ def test_replay_gives_grasps_on_objects_and_the_same_grasp_twice() -> None:
         rclpy.shutdown(context=context)
         outputs = [_stop(p) for p in nodes]
     twice = {k: v for k, v in grasps.items() if len(v) >= 2}
-    assert len(twice) >= FRAMES_IN_BAG - 1, (grasps.keys(), outputs)
+    assert len(twice) >= FRAMES_IN_BAG - 1, (grasps.keys(), outputs)  # the first may precede the camera pose
     for key, poses in twice.items():
         assert np.allclose(poses[0], poses[1], atol=1e-6), (key, poses)  # the same grasp in both replays
     on_object = 0

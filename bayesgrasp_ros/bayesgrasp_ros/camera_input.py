@@ -3,6 +3,10 @@
 An image is used with the CameraInfo of the same header stamp (as an image_transport camera subscriber pairs them),
 checked against it (size, encoding, step) and converted to metric depth (REP 118; NaN / inf / negative read as "no
 reading"). Bad input never raises: the reason is kept in ``last_input_error`` and given to the ``warn`` callback.
+
+With ``require_mask`` a frame is complete only with its object mask (``segmentation_node``'s mono8 image of the same
+stamp, :meth:`DepthCamera.on_mask`): checked frames wait in a short buffer for their mask, and only a frame with a
+mask becomes the latest one.
 Threads: the callbacks and :meth:`DepthCamera.wait_for_frame` may run on different executor threads.
 """
 
@@ -17,7 +21,7 @@ import numpy as np
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
-from bayesgrasp_ros.conversions import camera_info_to_intrinsics, image_to_depth
+from bayesgrasp_ros.conversions import camera_info_to_intrinsics, image_to_depth, image_to_mask
 
 __all__ = ["Frame", "DepthCamera"]
 
@@ -27,12 +31,14 @@ PAIRING_BUFFER = 5
 
 @dataclass
 class Frame:
-    """A checked depth frame: metric depth (H, W) float32, K (3, 3), its header, monotonic receive time (s)."""
+    """A checked depth frame: metric depth (H, W) float32, K (3, 3), its header, monotonic receive time (s), and
+    the object mask (H, W) bool when the frame was paired with one."""
 
     depth_m: np.ndarray
     K: np.ndarray
     header: Header
     received_s: float
+    mask: np.ndarray | None = None
 
 
 def _stamp_key(header: Header) -> tuple[int, int]:
@@ -42,13 +48,17 @@ def _stamp_key(header: Header) -> tuple[int, int]:
 class DepthCamera:
     """The latest checked frame of a depth camera (see the module docstring); on_frame is called with each new one."""
 
-    def __init__(self, warn: Callable[[str], None], on_frame: Callable[[Frame], None] | None = None) -> None:
+    def __init__(self, warn: Callable[[str], None], on_frame: Callable[[Frame], None] | None = None,
+                 require_mask: bool = False) -> None:
         self.warn = warn
         self.on_frame = on_frame
+        self.require_mask = require_mask
         self.frame: Frame | None = None
         self.last_input_error = ""
         self._infos: dict[tuple[int, int], CameraInfo] = {}
         self._pending: dict[tuple[int, int], Image] = {}
+        self._unmasked: dict[tuple[int, int], Frame] = {}
+        self._masks: dict[tuple[int, int], Image] = {}
         self._cv = threading.Condition()
 
     def on_info(self, msg: CameraInfo) -> None:
@@ -83,12 +93,50 @@ class DepthCamera:
         except ValueError as err:
             self._error(str(err))
             return
+        frame = Frame(depth, K, msg.header, time.monotonic())
+        if not self.require_mask:
+            self._publish(frame)
+            return
+        key = _stamp_key(msg.header)
+        mask = self._masks.pop(key, None)
+        if mask is not None:
+            self._attach_mask(frame, mask)
+            return
+        self._unmasked[key] = frame
+        while len(self._unmasked) > PAIRING_BUFFER:
+            self._unmasked.pop(next(iter(self._unmasked)))
+
+    def on_mask(self, msg: Image) -> None:
+        """The object mask of a frame (mono8, same stamp as its depth image)."""
+        key = _stamp_key(msg.header)
+        frame = self._unmasked.pop(key, None)
+        if frame is None:
+            self._masks[key] = msg
+            while len(self._masks) > PAIRING_BUFFER:
+                self._masks.pop(next(iter(self._masks)))
+                self._error("masks arrive without a depth frame of the same stamp")
+            return
+        self._attach_mask(frame, msg)
+
+    def _attach_mask(self, frame: Frame, msg: Image) -> None:
+        try:
+            mask = image_to_mask(msg)
+            if mask.shape != frame.depth_m.shape:
+                raise ValueError(f"mask is {mask.shape[1]}x{mask.shape[0]} but the depth image is "
+                                 f"{frame.depth_m.shape[1]}x{frame.depth_m.shape[0]}")
+        except ValueError as err:
+            self._error(str(err))
+            return
+        frame.mask = mask
+        self._publish(frame)
+
+    def _publish(self, frame: Frame) -> None:
         with self._cv:
-            self.frame = Frame(depth, K, msg.header, time.monotonic())
+            self.frame = frame
             self.last_input_error = ""
             self._cv.notify_all()
         if self.on_frame is not None:
-            self.on_frame(self.frame)
+            self.on_frame(frame)
 
     def wait_for_frame(self, newer_than_s: float, timeout_s: float) -> Frame | None:
         """The first frame received after the monotonic time newer_than_s, waiting at most timeout_s; else None."""
@@ -103,6 +151,10 @@ class DepthCamera:
 
     def staleness(self) -> str:
         """A human-readable note on the latest frame, for "no fresh frame" answers."""
-        age = "no frame received yet" if self.frame is None else \
-            f"the last frame is {time.monotonic() - self.frame.received_s:.2f} s old"
+        if self.frame is None and self._unmasked:
+            age = "depth frames arrive but no object mask of the same stamp (is segmentation_node running?)"
+        elif self.frame is None:
+            age = "no frame received yet"
+        else:
+            age = f"the last frame is {time.monotonic() - self.frame.received_s:.2f} s old"
         return age + (f"; last input error: {self.last_input_error}" if self.last_input_error else "")

@@ -1,7 +1,7 @@
 """``ros2 run bayesgrasp_ros cell``: the sim-in-the-loop cell over ROS topics, clutter-removal rounds.
 
 Starts (as their own processes, with the packages' YAML parameters) ``sim_node``, ``segmentation_node``,
-``infer_node`` and ``planner_node`` (the pip-only bringup; ``launch/cell.launch.py`` starts the same on a regular
+``infer_node`` and ``planner_node`` (the pip-only bringup, infer_node on segmentation_node's masks; ``launch/cell.launch.py`` starts the same on a regular
 install, then run this with ``--no-bringup``). Each round: ``/sim/new_scene`` (seed = base seed + round); then per
 step ``/bayesgrasp/request_grasp`` -> ``/bayesgrasp/execute_grasp`` (plan + execute on the arm) ->
 ``/sim/scene_status`` (did the grasp hold? the sim then removes the object); the round ends when no object is left,
@@ -28,6 +28,8 @@ from bayesgrasp_interfaces.srv import ExecuteGrasp, NewScene, RequestGrasp, Scen
 from bayesgrasp_ros.conversions import msg_to_scored_grasp, seconds_to_duration
 
 MAX_CONSECUTIVE_FAILURES = 2
+MASK_TOPIC = "/bayesgrasp/mask"
+"""segmentation_node's output; infer_node plans on these masks in the cell (as launch/cell.launch.py sets it)."""
 WAIT_S = 120.0
 
 
@@ -45,7 +47,8 @@ def bringup(sim_args: list[str]) -> list[subprocess.Popen]:
     logs.mkdir(exist_ok=True)
     procs = []
     for package, exe, extra in (("sim_bridge", "sim_node", sim_args), ("bayesgrasp_ros", "segmentation_node", []),
-                                ("bayesgrasp_ros", "infer_node", []), ("bayesgrasp_ros", "planner_node", [])):
+                                ("bayesgrasp_ros", "infer_node", ["-p", f"mask_topic:={MASK_TOPIC}"]),
+                                ("bayesgrasp_ros", "planner_node", [])):
         cmd = ["ros2", "run", package, exe, "--ros-args"]
         yaml = _config_file(package, f"{exe}.yaml")
         if yaml:

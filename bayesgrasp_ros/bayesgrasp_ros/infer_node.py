@@ -3,7 +3,10 @@
 * **configure** loads the weights (``weights_dir``; empty = the shipped ones) and reads the camera and workspace
   poses; a missing or corrupt weight file fails the transition with the reason in the log.
 * **activate** subscribes the depth image and its CameraInfo (sensor-data QoS; an image is used with the CameraInfo
-  of the same stamp, which it is checked against) and serves
+  of the same stamp, which it is checked against) and, with ``mask_topic`` set (the cell's YAML:
+  ``/bayesgrasp/mask``), the object mask ``segmentation_node`` publishes for each frame: a frame is used with the mask
+  of its stamp, so the segmented depth becomes the cloud here. With ``mask_topic`` empty (the node's own default) the
+  node runs the same shipped U-Net itself and needs nothing but a camera. It serves
   ``/bayesgrasp/request_grasp`` (bayesgrasp_interfaces/srv/RequestGrasp). With ``autostart`` (default) the node
   configures and activates itself; otherwise drive it with the lifecycle services.
 * A request waits for a depth frame **received after the request** (at most the request's timeout, or
@@ -84,6 +87,8 @@ class InferNode(LifecycleNode):
         d("image_topic", "/camera/depth/image_raw")
         d("camera_info_topic", "/camera/depth/camera_info")
         d("camera_pose_topic", "/camera/depth/pose")
+        d("mask_topic", "", ParameterDescriptor(description="segmentation_node's mask (mono8, the depth's stamp); "
+                                                             "empty: segment in this node"))
         # typed without a default: unset means "from the topic" (its value is None until set)
         self._camera_pose_W = d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
             description="[x, y, z, qx, qy, qz, qw] of the optical frame in world; unset: topic")).value
@@ -107,6 +112,7 @@ class InferNode(LifecycleNode):
             self._camera_qos = camera_qos(self.p("camera_qos"))
             cam = self._camera_pose_W
             self.T_WC = pose7_to_matrix(cam) if cam else None
+            self.camera.require_mask = bool(self.p("mask_topic"))
             for name in ("timeout_s",):
                 if not self.p(name) > 0:
                     raise ValueError(f"{name} must be > 0")
@@ -118,7 +124,8 @@ class InferNode(LifecycleNode):
         self.samples_pub = self.create_lifecycle_publisher(PoseArray, self.p("samples_topic"), LATCHED)
         self.markers_pub = self.create_lifecycle_publisher(MarkerArray, self.p("markers_topic"), LATCHED)
         self.get_logger().info(f"configured: weights {weights}, camera pose "
-                               f"{'parameter' if self.T_WC is not None else 'topic ' + self.p('camera_pose_topic')}")
+                               f"{'parameter' if self.T_WC is not None else 'topic ' + self.p('camera_pose_topic')}, "
+                               f"mask {self.p('mask_topic') or 'segmented here'}")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -129,6 +136,9 @@ class InferNode(LifecycleNode):
                                      callback_group=self._camera_group),
             self.create_service(RequestGrasp, self.p("service"), self._on_request, callback_group=self._service_group),
         ]
+        if self.p("mask_topic"):
+            self._handles.append(self.create_subscription(Image, self.p("mask_topic"), self.camera.on_mask,
+                                                          self._camera_qos, callback_group=self._camera_group))
         if self.T_WC is None:
             self._handles.append(self.create_subscription(PoseStamped, self.p("camera_pose_topic"), self._on_camera_pose,
                                                           LATCHED, callback_group=self._camera_group))
@@ -200,7 +210,7 @@ class InferNode(LifecycleNode):
         t0 = time.perf_counter()
         with self._plan_lock:
             try:
-                result = plan(frame.depth_m, frame.K, self.T_WC, self.T_WS, self.models, cfg)
+                result = plan(frame.depth_m, frame.K, self.T_WC, self.T_WS, self.models, cfg, mask=frame.mask)
             except (EmptyMaskError, InsufficientPointsError) as err:
                 return f"no grasp: no object in the workspace ({err})"
             except PerceptionError as err:

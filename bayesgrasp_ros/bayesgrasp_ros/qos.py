@@ -18,8 +18,9 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=Relia
 COMMANDS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE_STREAM = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-"""For camera streams that must not lose frames (bag replay): large best-effort images over Fast DDS's default
-transports were measured to arrive 2 times in 12 right after discovery."""
+"""For camera streams that must not lose a frame. With Fast DDS's built-in transports, best-effort 1.2 MB depth
+images were measured to arrive 6-7 times in 50 (UDP fragments); the project's participant profile
+(config/fastdds_large_messages.xml: 16 MB shared-memory segments) delivered 50 of 50, so sensor_data serves."""
 
 CAMERA_QOS = {"sensor_data": SENSOR, "reliable": RELIABLE_STREAM}
 

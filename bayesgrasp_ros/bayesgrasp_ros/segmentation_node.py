@@ -3,7 +3,8 @@
 Subscribes the depth Image (32FC1 metres or 16UC1 millimetres, any size whose CameraInfo of the same stamp matches)
 and its CameraInfo; for every frame publishes ``/bayesgrasp/mask`` (mono8, 255 on objects, the image's header) and
 ``/bayesgrasp/object_points`` (PointCloud2 in the workspace frame, exactly 2048 points: ``bayesgrasp_core.perception``).
-The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W`` or the latched
+Both outputs use the input's ``camera_qos`` (sensor_data or reliable). ``infer_node`` with ``mask_topic`` set
+consumes the mask. The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W`` or the latched
 PoseStamped on ``camera_pose_topic``; the workspace pose ``workspace_pose_W``. A frame without objects publishes the
 (empty) mask and no cloud, with a log line; bad input is logged and skipped.
 """
@@ -25,7 +26,7 @@ from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cl
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
-from bayesgrasp_ros.qos import LATCHED, SENSOR, camera_qos
+from bayesgrasp_ros.qos import LATCHED, camera_qos
 from bayesgrasp_ros.node_main import run_node
 
 
@@ -46,10 +47,10 @@ class SegmentationNode(Node):
         self.T_WC = pose7_to_matrix(cam) if cam else None
         self.segmenter = GraspModels.load(weights).segmenter  # raises WeightsError with the reason
         self.cloud_config = CloudConfig()
-        self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask").value, SENSOR)
-        self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points").value, SENSOR)
-        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment)
         qos = camera_qos(d("camera_qos", "sensor_data").value)
+        self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask").value, qos)
+        self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points").value, qos)
+        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment)
         self.create_subscription(Image, image_topic, self.camera.on_image, qos)
         self.create_subscription(CameraInfo, info_topic, self.camera.on_info, qos)
         if self.T_WC is None:

@@ -11,6 +11,7 @@ infer_node:
     image_topic: /camera/depth/image_raw
     camera_info_topic: /camera/depth/camera_info
     camera_pose_topic: /camera/depth/pose     # latched PoseStamped of the optical frame in world (if camera_pose_W unset)
+    mask_topic: ""                   # "": segment here; /bayesgrasp/mask: use segmentation_node's (the cell, the launch file)
     # camera_pose_W: [x, y, z, qx, qy, qz, qw]   # the camera calibration; set it on a real cell
     workspace_pose_W: [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]   # T_WS, as sim_bridge's WorkspaceConfig
     workspace_frame: workspace

@@ -24,7 +24,8 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="sim_bridge", executable="sim_node", parameters=[sim_cfg], output="screen",
              condition=IfCondition(LaunchConfiguration("sim"))),
         Node(package="bayesgrasp_ros", executable="segmentation_node", output="screen"),
-        Node(package="bayesgrasp_ros", executable="infer_node", parameters=[os.path.join(ros_cfg, "infer_node.yaml")],
-             output="screen"),
+        # infer_node plans on segmentation_node's masks (as `ros2 run bayesgrasp_ros cell` starts it)
+        Node(package="bayesgrasp_ros", executable="infer_node", output="screen",
+             parameters=[os.path.join(ros_cfg, "infer_node.yaml"), {"mask_topic": "/bayesgrasp/mask"}]),
         Node(package="bayesgrasp_ros", executable="planner_node", output="screen"),
     ])
