@@ -18,6 +18,8 @@
 * It publishes ``/bayesgrasp/grasp`` (PoseStamped of the best candidate, latched), ``/bayesgrasp/grasp_candidates``
   (GraspCandidateArray), ``/bayesgrasp/posterior_samples`` (PoseArray) and ``/bayesgrasp/markers`` (MarkerArray: the
   gripper at the MAP, samples as arrows coloured by score), all in the workspace frame.
+* A request with ``map_only`` skips the posterior sampling (the candidates are then the MAP and the ranked prior
+  samples); every answer carries the per-stage times (``stage_names`` / ``stage_ms``).
 * ``continuous: true`` also plans on every new frame (skipping frames while busy).
 
 Camera callbacks, the service and the continuous timer run in separate callback groups of a multi-threaded executor,
@@ -183,7 +185,8 @@ class InferNode(LifecycleNode):
             response.message = f"no depth frame newer than the request within {timeout:.2f} s ({self.camera.staleness()})"
             return response
         response.observation_stamp = frame.header.stamp
-        num_samples = request.num_samples or int(self.p("num_samples"))
+        wait_ms = 1000.0 * (time.monotonic() - t_request)
+        num_samples = 0 if request.map_only else (request.num_samples or int(self.p("num_samples")))
         max_candidates = request.max_candidates or int(self.p("max_candidates"))
         outcome = self._plan(frame, num_samples)
         if isinstance(outcome, str):
@@ -196,17 +199,21 @@ class InferNode(LifecycleNode):
         response.candidates = candidates
         response.message = (f"ok: MAP log posterior {result.log_posterior_map:.2f}, {len(result.samples)} samples, "
                             f"{elapsed_ms:.0f} ms")
+        stages = {"wait_for_frame": wait_ms, **{k: v for k, v in result.timings_ms.items() if k != "frame_to_map"},
+                  "plan_total": elapsed_ms}
+        response.stage_names, response.stage_ms = list(stages), [float(v) for v in stages.values()]
         return response
 
     def _plan(self, frame: Frame, num_samples: int) -> tuple[PlanResult, float] | str:
-        """plan() on the frame and publish; the reason as a string when there is no grasp."""
+        """plan() on the frame (num_samples = 0: no posterior sampling) and publish; the reason as a string when
+        there is no grasp."""
         if self.models is None:
             return "the node is not configured"
         if self.T_WC is None:
             return f"no camera pose (set camera_pose_W or publish {self.p('camera_pose_topic')})"
         cfg = PlanConfig(seed=int(self.p("seed")))
         kept = cfg.posterior_hmc.num_transitions - cfg.posterior_hmc.burn_in
-        cfg.posterior_chains = max(1, math.ceil(num_samples / max(1, kept)))
+        cfg.posterior_chains = math.ceil(num_samples / max(1, kept))
         t0 = time.perf_counter()
         with self._plan_lock:
             try:
@@ -235,7 +242,12 @@ class InferNode(LifecycleNode):
     def _candidates(self, result: PlanResult, header: Header, max_candidates: int) -> list:
         h_header = Header(stamp=header.stamp, frame_id=self.p("workspace_frame"))
         rows = [(result.h_map, result.log_posterior_map, result.log_ratio_map, result.log_prior_map)]
-        for h, lp, lr in zip(result.samples[: max_candidates], result.sample_log_posterior, result.sample_log_ratio):
+        if len(result.samples):  # the posterior samples, best first
+            ranked = zip(result.samples, result.sample_log_posterior, result.sample_log_ratio)
+        else:  # no posterior sampling: the prior samples, ranked by log posterior
+            ranked = sorted(zip(result.prior_samples, result.prior_log_posterior, result.prior_log_ratio),
+                            key=lambda row: float(row[1]), reverse=True)
+        for h, lp, lr in list(ranked)[:max_candidates]:
             rows.append((h, float(lp), float(lr), float(lp - lr)))
         rows = sorted(rows, key=lambda row: row[1], reverse=True)[:max_candidates]  # best first
         return [scored_grasp_to_msg(ScoredGrasp(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3]),
@@ -247,8 +259,9 @@ class InferNode(LifecycleNode):
         best = self._candidates(result, header, int(self.p("max_candidates")))
         self.grasp_pub.publish(best[0].pose)
         self.candidates_pub.publish(GraspCandidateArray(header=h_header, candidates=best))
+        samples, _ = _shown_samples(result)
         self.samples_pub.publish(PoseArray(header=h_header, poses=[
-            grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])) for h in result.samples]))
+            grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])) for h in samples]))
         self.markers_pub.publish(self._markers(result, h_header))
 
     def _markers(self, result: PlanResult, header: Header) -> MarkerArray:
@@ -262,15 +275,22 @@ class InferNode(LifecycleNode):
                      ((-half, 0, -depth), (half, 0, -depth)), ((0, 0, -depth), (0, 0, -depth - 0.05))):
             # in the TCP frame: fingers along the closing axis (y of the TCP), pointing back along -z (up in S)
             gripper.points += [Point(x=0.0, y=float(a[0]), z=float(a[2])), Point(x=0.0, y=float(b[0]), z=float(b[2]))]
-        scores = result.sample_log_posterior
+        samples, scores = _shown_samples(result)
         lo, hi = float(np.min(scores)), float(np.max(scores))
         arrows = []
-        for k, (h, s) in enumerate(zip(result.samples, scores)):
+        for k, (h, s) in enumerate(zip(samples, scores)):
             w = 0.0 if hi <= lo else (float(s) - lo) / (hi - lo)
             arrows.append(Marker(header=header, ns="samples", id=k, type=Marker.ARROW, action=Marker.ADD,
                                  pose=grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])),
                                  scale=Vector3(x=0.03, y=0.002, z=0.002), color=ColorRGBA(r=1.0 - w, g=w, b=0.0, a=0.6)))
         return MarkerArray(markers=[delete_all, gripper, *arrows])
+
+
+def _shown_samples(result: PlanResult) -> tuple[np.ndarray, np.ndarray]:
+    """The samples published (N, 5) with their log posteriors (N,): the posterior's, or the prior's without them."""
+    if len(result.samples):
+        return result.samples, result.sample_log_posterior
+    return result.prior_samples, result.prior_log_posterior
 
 
 def _autostart(node: InferNode) -> int:

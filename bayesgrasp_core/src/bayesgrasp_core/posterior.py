@@ -17,6 +17,9 @@ with :math:`p(x)` uniform on the workspace box and :math:`q` uniform on :math:`\
   path is segmentation, cloud, encoding, prior sampling and the ascent; the gHMC samples come after it).
 
 The occupancy planes are computed once per observation and reused by every evaluation.
+
+Ablations (``PlanConfig.prior = "uniform"``, ``PlanConfig.use_ratio = False``) replace a term by a constant and keep
+everything else, so the benchmark compares like with like; ``posterior_chains = 0`` skips the gHMC samples.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from bayesgrasp_core.perception import CloudConfig, EmptyMaskError, depth_to_clo
 from bayesgrasp_core.samplers import GHMCConfig, geodesic_hmc, hmc_box
 
 __all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan", "chain_starts",
-           "WeightsError", "DEFAULT_WEIGHTS_DIR"]
+           "WeightsError", "DEFAULT_WEIGHTS_DIR", "PRIORS"]
 
 DEFAULT_WEIGHTS_DIR = Path(__file__).parent / "weights" / "default"
 
@@ -173,7 +176,7 @@ class PlanConfig:
     prior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.004, num_steps=5,
                                                                      num_transitions=10, burn_in=9, thin=1))
     posterior_chains: int = 32
-    """gHMC chains, started from prior samples."""
+    """gHMC chains, started from prior samples; 0 skips the posterior sampling (the MAP needs none)."""
     posterior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.1, num_steps=5,
                                                                          num_transitions=20, burn_in=10, thin=1,
                                                                          prior_in_kicks=True))
@@ -186,14 +189,27 @@ class PlanConfig:
     table_height_m: float = 0.05
     min_height_above_table_m: float = 0.005
     """The position box of h starts this far above the table (the TCP never goes into it)."""
+    prior: str = "occupancy"
+    """"occupancy": p(x | o=1, P) as the paper; "uniform": p(x) uniform on the box (an ablation: the prior's samples
+    are then uniform in the box and log p(o=1 | x, P) leaves the posterior)."""
+    use_ratio: bool = True
+    """False drops the ratio from the posterior (an ablation: "prior only")."""
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.prior not in PRIORS:
+            raise ValueError(f"prior must be one of {PRIORS}, got {self.prior!r}")
+
+
+PRIORS = ("occupancy", "uniform")
 
 
 @dataclass
 class PlanResult:
     """The outcome of plan(): the MAP grasp h* (5,) = (x, y, z, cos, sin) in S, its scores, posterior samples
-    (N, 5) best first with their log posteriors (N,) and log ratios (N,), the prior samples (P, 5) with theirs, and per-stage wall
-    times (ms; ``frame_to_map`` is the sum of the stages up to the MAP)."""
+    (N, 5) best first with their log posteriors (N,) and log ratios (N,) (N = 0 without posterior sampling), the prior
+    samples (P, 5) with their log posteriors and log ratios (P,), and per-stage wall times (ms; ``frame_to_map`` is the
+    sum of the stages up to the MAP)."""
 
     h_map: np.ndarray
     log_posterior_map: float
@@ -204,6 +220,7 @@ class PlanResult:
     sample_log_ratio: np.ndarray
     prior_samples: np.ndarray
     prior_log_posterior: np.ndarray
+    prior_log_ratio: np.ndarray
     num_object_points: int
     timings_ms: dict[str, float]
     acceptance_rate: float
@@ -238,35 +255,49 @@ class GraspPosterior:
     def _batch(self, x: Tensor) -> Tensor:
         return x.reshape(1, -1, x.shape[-1])
 
+    @staticmethod
+    def _zero(h: Tensor) -> Tensor:
+        """A constant 0 of shape h.shape[:-1] that keeps h's autograd graph (the ablations' constant terms)."""
+        return 0.0 * h[..., 0]
+
     def log_prior(self, h: Tensor) -> Tensor:
-        """log p(o=1 | x, P) for h (..., 5) or x (..., 3); shape (...)."""
+        """log p(o=1 | x, P) for h (..., 5) or x (..., 3) (0 with the uniform prior); shape (...)."""
         x = h[..., :3]
+        if self.config.prior == "uniform":
+            return self._zero(x)
         logits = self.models.occupancy.decode(self.planes, self._batch(x))
         return F.logsigmoid(logits).reshape(x.shape[:-1])
 
     def log_ratio(self, h: Tensor) -> Tensor:
-        """Ensemble log r(S=1 | h, P) for h (..., 5); shape (...)."""
+        """Ensemble log r(S=1 | h, P) for h (..., 5) (0 without the ratio); shape (...)."""
+        if not self.config.use_ratio:
+            return self._zero(h)
         hb = self._batch(h)
         psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
         return self.models.ratio(self.planes, psi, hb).reshape(h.shape[:-1])
 
     def log_posterior(self, h: Tensor) -> Tensor:
         """log p^ up to a constant for h (..., 5); shape (...)."""
-        hb = self._batch(h)
+        if self.config.prior == "uniform" or not self.config.use_ratio:
+            return self.log_ratio(h) + self.log_prior(h)
+        hb = self._batch(h)  # both terms share the point features
         psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
         log_r = self.models.ratio(self.planes, psi, hb)
         log_p = F.logsigmoid(self.models.occupancy.decode(self.planes, hb[..., :3], psi))
         return (log_r + log_p).reshape(h.shape[:-1])
 
     def sample_prior(self, num_chains: int, generator: torch.Generator) -> Tensor:
-        """Prior samples h (num_chains, 5): x by box HMC on the occupancy, q uniform."""
+        """Prior samples h (num_chains, 5): x by box HMC on the occupancy (uniform in the box with the uniform
+        prior), q uniform."""
         cfg = self.config
-        lo = torch.maximum(self.points_S.min(0).values, self.lower)
-        hi = torch.minimum(self.points_S.max(0).values, self.upper)
-        hi = torch.maximum(hi, lo + 1e-3)
-        x0 = Euclidean(3, lo, hi).random_uniform(num_chains, generator=generator, dtype=self.dtype)
-        res = hmc_box(x0, self.log_prior, self.lower, self.upper, cfg.prior_hmc, generator)
-        x = res.final
+        if cfg.prior == "uniform":
+            x = Euclidean(3, self.lower, self.upper).random_uniform(num_chains, generator=generator, dtype=self.dtype)
+        else:
+            lo = torch.maximum(self.points_S.min(0).values, self.lower)
+            hi = torch.minimum(self.points_S.max(0).values, self.upper)
+            hi = torch.maximum(hi, lo + 1e-3)
+            x0 = Euclidean(3, lo, hi).random_uniform(num_chains, generator=generator, dtype=self.dtype)
+            x = hmc_box(x0, self.log_prior, self.lower, self.upper, cfg.prior_hmc, generator).final
         theta = 2.0 * math.pi * torch.rand(num_chains, generator=generator, dtype=self.dtype)
         return torch.cat([x, torch.cos(theta)[:, None], torch.sin(theta)[:, None]], dim=-1)
 
@@ -333,16 +364,22 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
     h_map, lp_map = post.map_estimate(starts)
     lap("map")
     timings["frame_to_map"] = sum(timings.values())
-    samples, log_post, acceptance = post.sample_posterior(chain_starts(h_prior, cfg.posterior_chains), g)
+    if cfg.posterior_chains > 0:
+        samples, log_post, acceptance = post.sample_posterior(chain_starts(h_prior, cfg.posterior_chains), g)
+    else:
+        samples, log_post, acceptance = h_prior[:0], prior_log_post[:0], float("nan")
     lap("posterior_sampling")
     order = torch.argsort(log_post, descending=True)
     samples = samples[order]
     with torch.no_grad():
-        sample_log_ratio = post.log_ratio(samples)
+        sample_log_ratio = post.log_ratio(samples) if len(samples) else log_post[:0]
+        prior_log_ratio = post.log_ratio(h_prior)
         lr_map = float(post.log_ratio(h_map[None])[0])
         lpr_map = float(post.log_prior(h_map[None])[0])
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
         log_prior_map=lpr_map, samples=samples.numpy(), sample_log_posterior=log_post[order].numpy(),
         sample_log_ratio=sample_log_ratio.numpy(),
-        prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(), num_object_points=n_valid, timings_ms=timings, acceptance_rate=acceptance)
+        prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(),
+        prior_log_ratio=prior_log_ratio.numpy(), num_object_points=n_valid, timings_ms=timings,
+        acceptance_rate=acceptance)

@@ -139,25 +139,33 @@ def summarize(logs: list[RoundLog]) -> dict:
 
 
 def run_benchmark(policy_factory: Callable[[], Policy], cfg: HarnessConfig, rounds: int, out: Path | None = None,
-                  show_progress: bool = True) -> dict:
-    """Run rounds with a fresh world; write rounds.jsonl and summary.json into out (if given)."""
+                  show_progress: bool = True, resume: bool = False) -> dict:
+    """Run rounds with a fresh world; write rounds.jsonl and summary.json into out (if given). With resume, the
+    rounds already in out/rounds.jsonl are kept and only the missing ones run (a round is fully determined by its
+    scene seed, which also seeds the depth noise)."""
     from tqdm.auto import tqdm
 
-    policy = policy_factory()
     logs: list[RoundLog] = []
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "rounds.jsonl").write_text("")
-    world = SimWorld(seed=cfg.seed)
-    try:
-        for r in tqdm(range(rounds), desc="rounds", disable=not show_progress):
-            log = run_round(world, policy, cfg, r)
-            logs.append(log)
-            if out is not None:
-                with (out / "rounds.jsonl").open("a") as f:
-                    f.write(json.dumps(asdict(log)) + "\n")
-    finally:
-        world.close()
+        path = out / "rounds.jsonl"
+        if resume and path.exists():
+            logs = [RoundLog(**json.loads(line)) for line in path.read_text().splitlines()][:rounds]
+            path.write_text("".join(json.dumps(asdict(log)) + "\n" for log in logs))
+        else:
+            path.write_text("")
+    if len(logs) < rounds:
+        policy = policy_factory()
+        world = SimWorld(seed=cfg.seed)
+        try:
+            for r in tqdm(range(len(logs), rounds), desc="rounds", disable=not show_progress):
+                log = run_round(world, policy, cfg, r)
+                logs.append(log)
+                if out is not None:
+                    with (out / "rounds.jsonl").open("a") as f:
+                        f.write(json.dumps(asdict(log)) + "\n")
+        finally:
+            world.close()
     summary = summarize(logs)
     if out is not None:
         (out / "summary.json").write_text(json.dumps(summary, indent=2))

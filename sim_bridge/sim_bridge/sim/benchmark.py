@@ -1,0 +1,388 @@
+r"""The simulation half of the benchmark report: clutter removal against ablations and baselines, and sample efficiency.
+
+No ROS here (``bayesgrasp_ros.report`` adds the latency through ROS and writes the report). All on the VGN/GIGA
+protocol of :mod:`sim_bridge.sim.harness` (one noisy side view, the free Franka hand, a round ends when the scene is
+cleared, no grasp is proposed, or 2 grasps fail in a row), every method on the same seeded scenes (round r uses scene
+seed ``seed + r``; the scene seed also seeds the depth noise, so all methods see the same first frame).
+
+Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one thing changed):
+
+* ``full``: occupancy prior + ensemble of 6 ratios + MAP by Riemannian ascent (the paper's method);
+* ``uniform_prior``: p(x) uniform on the box instead of p(x | o=1, P) (samples uniform, no occupancy term);
+* ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
+* ``one_ratio``: the first ensemble member instead of the six;
+* ``best_sample``: the gHMC sample of highest posterior density instead of the MAP;
+* ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`.
+
+Sample efficiency (Sec. 2 of the issue), on packed test scenes: the number of simulated trials until the first
+success when drawing h i.i.d. from uniform, from the prior and from the posterior (each trial from the same settled
+scene; capped at ``max_trials``, a censored count), and the success of posterior samples against the number of gHMC
+transitions (chains fixed) and of chains (transitions fixed).
+
+Every run appends to JSON lines under ``out`` and resumes where it stopped (refusing a directory made with other
+settings). ``python -m sim_bridge.sim.benchmark --rounds 200 --out runs/report/sim`` runs this part alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from bayesgrasp_core.metrics import wilson_interval
+from bayesgrasp_core.models.ratio import RatioEnsemble
+from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts, plan
+from bayesgrasp_core.samplers import GHMCConfig
+from sim_bridge.sim.geometry import camera_pose_on_sphere
+from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
+from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, run_benchmark
+from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy
+from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
+
+__all__ = ["METHODS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
+           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES"]
+
+METHODS = ("full", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic")
+
+PUBLISHED = {
+    # success rate %, percent cleared %: packed scenes, single side view, as reported
+    "paper (occupancy prior + NRE + gHMC/MAP)": (91.1, 77.0),
+    "VGN": (91.5, 79.0),
+    "GPD": (73.7, 72.8),
+    "GIGA (single side view, packed)": (83.5, 84.3),
+}
+PUBLISHED_DIFFERENCES = (
+    "The published figures are from other set-ups: VGN's object sets and its 6-DoF grasps (ours: 4-DoF h in "
+    "R^3 x S^1, top-down), their simulated Franka hand and Bullet settings, models trained on GPUs on ~10^6 "
+    "grasps (ours: small CPU models on 20,480 simulated trials), and full-resolution feature planes (ours: "
+    "R = 32, C = 16). Only the rows measured here compare like with like."
+)
+
+FAILURE_CAUSES = {
+    GraspOutcome.MISSED.value: "missed object (closed on nothing)",
+    GraspOutcome.SLIPPED.value: "slip (lost during the lift)",
+    GraspOutcome.COLLISION_PREGRASP.value: "collision at the pre-grasp",
+    GraspOutcome.COLLISION_APPROACH.value: "collision on the approach",
+}
+"""Outcome label -> cause, for the failure breakdown (IK / planning failures exist only on the arm, in the ROS cell)."""
+
+
+class PosteriorPolicy:
+    """plan() on the observation; the MAP or the best gHMC sample as the grasp; None when no object is seen."""
+
+    def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map") -> None:
+        if pick not in ("map", "best_sample"):
+            raise ValueError(f"pick must be 'map' or 'best_sample', got {pick!r}")
+        self.models, self.config, self.pick = models, config, pick
+        self.plan_ms: list[float] = []
+
+    def __call__(self, observation: Observation) -> Grasp | None:
+        t0 = time.perf_counter()
+        try:
+            result = plan(observation.depth_m, observation.K, observation.T_WC, observation.workspace.T_WS,
+                          self.models, self.config)
+        except PerceptionError:
+            return None
+        finally:
+            self.plan_ms.append(1000.0 * (time.perf_counter() - t0))
+        h = result.h_map if self.pick == "map" else result.samples[0]
+        return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
+
+
+def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
+    """The policy of a method name (see the module docstring)."""
+    map_only = PlanConfig(posterior_chains=0, seed=seed)  # the MAP needs no gHMC samples
+    if method == "full":
+        return PosteriorPolicy(models, map_only)
+    if method == "uniform_prior":
+        return PosteriorPolicy(models, replace(map_only, prior="uniform"))
+    if method == "prior_only":
+        return PosteriorPolicy(models, replace(map_only, use_ratio=False))
+    if method == "one_ratio":
+        one = GraspModels(models.segmenter, models.occupancy, RatioEnsemble([models.ratio.members[0]]))
+        return PosteriorPolicy(one, map_only)
+    if method == "best_sample":
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="best_sample")
+    if method == "random":
+        return RandomPolicy(seed)
+    if method == "heuristic":
+        return HeuristicPolicy()
+    raise ValueError(f"unknown method {method!r}; one of {METHODS}")
+
+
+def run_clutter_removal(models: GraspModels, methods: list[str], cfg: HarnessConfig, rounds: int, out: Path,
+                        show_progress: bool = True) -> dict[str, dict]:
+    """Every method on the same rounds; out/<method>/{rounds.jsonl, summary.json} (resumed). Summaries by method,
+    with the failure breakdown by cause and the mean planning time of the learned methods."""
+    summaries = {}
+    for method in methods:
+        _check_run_config(out / method, {"harness": asdict(cfg), "method": method})
+        policies: list[Policy] = []
+
+        def factory(method: str = method) -> Policy:
+            policies.append(make_policy(method, models, cfg.seed))
+            return policies[-1]
+
+        summary = run_benchmark(factory, cfg, rounds, out / method, show_progress=show_progress, resume=True)
+        summary["failure_causes"] = {FAILURE_CAUSES.get(k, k): v for k, v in summary["outcomes"].items()
+                                     if k != GraspOutcome.SUCCESS.value}
+        times = [t for p in policies for t in getattr(p, "plan_ms", [])]
+        summary["plan_ms_mean_this_session"] = float(np.mean(times)) if times else None
+        (out / method / "summary.json").write_text(json.dumps(summary, indent=2))
+        summaries[method] = summary
+    return summaries
+
+
+def _check_run_config(directory: Path, config: dict) -> None:
+    """Resuming is only sound with the same settings: record them, refuse a directory made with others."""
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "run_config.json"
+    text = json.dumps(config, indent=2, sort_keys=True, default=str)
+    if path.exists() and json.loads(path.read_text()) != json.loads(text):
+        raise ValueError(f"{directory} holds results made with other settings ({path}); use another --out or "
+                         f"delete it")
+    path.write_text(text)
+
+
+@dataclass
+class SampleEfficiencyConfig:
+    """Scenes and budgets of the sample-efficiency study."""
+
+    scenes: int = 10
+    seed: int = 5000
+    """Scene seeds seed .. seed + scenes - 1 (apart from the clutter-removal rounds' seeds 0..N)."""
+    max_trials: int = 64
+    """Trials per source and scene before giving up (the count is then censored at max_trials)."""
+    grasps_per_config: int = 16
+    """Posterior samples executed per (transitions, chains) setting and scene."""
+    transitions: tuple[int, ...] = (2, 5, 10, 20, 40)
+    """gHMC transitions (the second half kept) at ``fixed_chains`` chains."""
+    chains: tuple[int, ...] = (2, 8, 32, 64)
+    """gHMC chains at ``fixed_transitions`` transitions."""
+    fixed_chains: int = 32
+    fixed_transitions: int = 20
+    scene: SceneConfig = field(default_factory=lambda: SceneConfig(object_set="test"))
+    harness: HarnessConfig = field(default_factory=HarnessConfig)
+
+
+def _posterior_samples(post: GraspPosterior, h_prior: torch.Tensor, transitions: int, chains: int,
+                       generator: torch.Generator) -> np.ndarray:
+    base = post.config.posterior_hmc
+    post.config = replace(post.config, posterior_hmc=replace(base, num_transitions=transitions,
+                                                              burn_in=transitions // 2, thin=1))
+    try:
+        samples, _, _ = post.sample_posterior(chain_starts(h_prior, chains), generator)
+    finally:
+        post.config = replace(post.config, posterior_hmc=base)
+    return samples.numpy()
+
+
+def _trials(world: SimWorld, hand: FrankaHand, state: int, h: np.ndarray, stop_at_success: bool) -> list[str]:
+    outcomes = []
+    for row in h:
+        world.restore_state(state)
+        outcomes.append(hand.execute(row[:3], float(math.atan2(row[4], row[3]))).outcome.value)
+        if stop_at_success and outcomes[-1] == GraspOutcome.SUCCESS.value:
+            break
+    return outcomes
+
+
+def _scene_record(world: SimWorld, models: GraspModels, cfg: SampleEfficiencyConfig, seed: int) -> dict | None:
+    world.new_scene(cfg.scene, seed=seed)
+    if not world.objects:
+        return None
+    hc = cfg.harness
+    T_WC = camera_pose_on_sphere(world.workspace, hc.camera_radius_m, hc.camera_polar_rad, hc.camera_azimuth_rad)
+    frame = world.render_depth(hc.camera, T_WC, hc.noise)
+    plan_cfg = PlanConfig(seed=seed)
+    try:
+        points, _ = depth_to_cloud_S(frame.depth_m, models.segmenter.mask(frame.depth_m), frame.K, T_WC,
+                                     world.workspace.T_WS, plan_cfg.cloud)
+    except PerceptionError:
+        return None
+    post = GraspPosterior(models, points, plan_cfg)
+    g = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    n = cfg.max_trials
+    theta = rng.uniform(0.0, 2.0 * math.pi, n)
+    lo, hi = post.lower.numpy(), post.upper.numpy()
+    draws = {
+        "uniform": np.column_stack([rng.uniform(lo, hi, size=(n, 3)), np.cos(theta), np.sin(theta)]),
+        "prior": post.sample_prior(n, g).numpy(),
+    }
+    h_prior = post.sample_prior(max(cfg.chains + (cfg.fixed_chains,)), g)
+    post_draws = _posterior_samples(post, h_prior, cfg.fixed_transitions, cfg.fixed_chains, g)
+    draws["posterior"] = post_draws[rng.permutation(len(post_draws))[:n]]
+    hand = FrankaHand(world, hc.gripper)
+    state = world.save_state()
+    try:
+        first = {}
+        for source, h in draws.items():
+            outcomes = _trials(world, hand, state, h, stop_at_success=True)
+            found = outcomes[-1] == GraspOutcome.SUCCESS.value
+            first[source] = {"trials": len(outcomes), "found": found}
+        quality: dict[str, dict[str, float]] = {"transitions": {}, "chains": {}}
+        for key, settings in (("transitions", [(t, cfg.fixed_chains) for t in cfg.transitions]),
+                              ("chains", [(cfg.fixed_transitions, c) for c in cfg.chains])):
+            for transitions, chains in settings:
+                s = _posterior_samples(post, h_prior, transitions, chains, g)
+                pick = s[rng.choice(len(s), min(cfg.grasps_per_config, len(s)), replace=False)]
+                outcomes = _trials(world, hand, state, pick, stop_at_success=False)
+                value = transitions if key == "transitions" else chains
+                quality[key][str(value)] = float(np.mean([o == GraspOutcome.SUCCESS.value for o in outcomes]))
+    finally:
+        hand.close()
+    return {"seed": seed, "objects": len(world.objects), "first_success": first, "quality": quality}
+
+
+def run_sample_efficiency(models: GraspModels, cfg: SampleEfficiencyConfig, out: Path,
+                          show_progress: bool = True) -> dict:
+    """out/sample_efficiency/scenes.jsonl (one scene per line, resumed) and the summary (returned and in
+    out/sample_efficiency/summary.json)."""
+    from tqdm.auto import tqdm
+
+    _check_run_config(out / "sample_efficiency", asdict(cfg))
+    path = out / "sample_efficiency" / "scenes.jsonl"
+    records = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+    done = {r["seed"] for r in records}
+    world = SimWorld(seed=cfg.seed)
+    try:
+        for k in tqdm(range(cfg.scenes), desc="sample efficiency scenes", disable=not show_progress):
+            seed = cfg.seed + k
+            if seed in done:
+                continue
+            record = _scene_record(world, models, cfg, seed) or {"seed": seed, "skipped": "no object seen"}
+            records.append(record)
+            with path.open("a") as f:
+                f.write(json.dumps(record) + "\n")
+    finally:
+        world.close()
+    used = [r for r in records if "first_success" in r]
+    summary: dict = {"scenes": len(used), "max_trials": cfg.max_trials, "first_success": {}, "quality": {}}
+    for source in ("uniform", "prior", "posterior"):
+        trials = np.array([r["first_success"][source]["trials"] for r in used])
+        found = np.array([r["first_success"][source]["found"] for r in used])
+        summary["first_success"][source] = {
+            "median_trials": float(np.median(trials)) if len(trials) else None,
+            "mean_trials_censored": float(trials.mean()) if len(trials) else None,
+            "found_within_max": int(found.sum()), "trials": trials.tolist(), "found": found.tolist()}
+    for key in ("transitions", "chains"):
+        values = sorted({int(v) for r in used for v in r["quality"][key]})
+        n_each = cfg.grasps_per_config * len(used)
+        rows = {}
+        for v in values:
+            rate = float(np.mean([r["quality"][key][str(v)] for r in used]))
+            lo, hi = wilson_interval(round(rate * n_each), n_each)
+            rows[str(v)] = {"success_rate": rate, "ci95": [lo, hi], "grasps": n_each}
+        summary["quality"][key] = rows
+    summary["config"] = {k: v for k, v in asdict(cfg).items() if k not in ("scene", "harness")}
+    (out / "sample_efficiency" / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def plot_sample_efficiency(summary: dict, path: Path) -> None:
+    """Trials to the first success (per scene, sorted) and posterior success against transitions and chains."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for source, rec in summary["first_success"].items():
+        trials = np.sort(np.array(rec["trials"]))
+        if len(trials):
+            axes[0].step(trials, np.arange(1, len(trials) + 1) / len(trials), where="post", label=source)
+    axes[0].set_xscale("log")
+    axes[0].set_xlabel(f"trials until the first success (cap {summary['max_trials']})")
+    axes[0].set_ylabel("fraction of scenes")
+    axes[0].legend()
+    for ax, key, label in ((axes[1], "transitions", "gHMC transitions"), (axes[2], "chains", "gHMC chains")):
+        rows = summary["quality"].get(key, {})
+        xs = [int(k) for k in rows]
+        ys = np.array([100 * rows[k]["success_rate"] for k in rows])
+        ci = np.array([[100 * c for c in rows[k]["ci95"]] for k in rows]).reshape(-1, 2)
+        if xs:
+            ax.errorbar(xs, ys, yerr=np.abs(ci.T - ys), marker="o", capsize=3)
+        ax.set_xscale("log")
+        ax.set_xlabel(label)
+        ax.set_ylabel("success of posterior samples (%)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The simulation benchmark's settings (shared with ``bayesgrasp_ros.report``)."""
+    parser.add_argument("--rounds", type=int, default=200, help="clutter-removal rounds on packed scenes")
+    parser.add_argument("--pile-rounds", type=int, default=100, help="rounds on pile scenes (0: none)")
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="packed scenes")
+    parser.add_argument("--pile-methods", nargs="+", choices=METHODS, default=["full", "random", "heuristic"])
+    parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
+    parser.add_argument("--num-objects", type=int, default=5)
+    parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
+    parser.add_argument("--camera-radius", type=float, default=0.6, help="m from the workspace centre")
+    parser.add_argument("--camera-polar", type=float, default=math.pi / 3, help="rad from the vertical")
+    parser.add_argument("--camera-azimuth", type=float, default=0.0, help="rad")
+    parser.add_argument("--no-noise", action="store_true", help="noise-free depth")
+    parser.add_argument("--seed", type=int, default=0, help="round r uses scene seed seed + r")
+    parser.add_argument("--efficiency-scenes", type=int, default=10, help="sample-efficiency scenes (0: skip)")
+    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS_DIR)
+
+
+def harness_config(args: argparse.Namespace, scene_type: str) -> HarnessConfig:
+    """The harness settings of the parsed arguments for a scene type ("packed" or "pile")."""
+    return HarnessConfig(
+        scene=SceneConfig(scene_type=scene_type, num_objects=args.num_objects, object_set=args.objects,
+                          scale_range=tuple(args.scale_range)),
+        noise=NoiseConfig(enabled=not args.no_noise), camera_radius_m=args.camera_radius,
+        camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed)
+
+
+def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = True) -> dict:
+    """Clutter removal (packed, pile) and sample efficiency as the arguments say; results under out (resumed)."""
+    models = GraspModels.load(args.weights)
+    results: dict = {"clutter": {}}
+    for scene_type, rounds, methods in (("packed", args.rounds, args.methods),
+                                        ("pile", args.pile_rounds, args.pile_methods)):
+        if rounds > 0 and methods:
+            cfg = harness_config(args, scene_type)
+            results["clutter"][scene_type] = run_clutter_removal(models, list(methods), cfg, rounds,
+                                                                 out / scene_type, show_progress)
+    if args.efficiency_scenes > 0:
+        packed = harness_config(args, "packed")
+        se_cfg = SampleEfficiencyConfig(scenes=args.efficiency_scenes, scene=packed.scene, harness=packed)
+        results["sample_efficiency"] = run_sample_efficiency(models, se_cfg, out, show_progress)
+        plot_sample_efficiency(results["sample_efficiency"], out / "sample_efficiency.png")
+    for scene_type, summaries in results["clutter"].items():
+        plot_summaries(summaries, out / f"clutter_{scene_type}.png")
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sim_bridge.sim.benchmark``: the simulation part alone (``ros2 run bayesgrasp_ros report`` runs it
+    too, and resumes from the same --out)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    parser.add_argument("--out", type=Path, default=Path("runs/report/sim"))
+    args = parser.parse_args(argv)
+    results = run_simulation(args, args.out)
+    for scene_type, summaries in results["clutter"].items():
+        print(f"{scene_type}:")
+        for name, summary in summaries.items():
+            print("  " + format_summary(name, summary))
+    print(f"results in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
