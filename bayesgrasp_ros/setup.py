@@ -27,6 +27,7 @@ setup(
             "play_bag = bayesgrasp_ros.bags:main_play",
             "planner_node = bayesgrasp_ros.planner_node:main",
             "cell = bayesgrasp_ros.cell:main",
+            "report = bayesgrasp_ros.report:main",
         ],
     },
 )

@@ -81,8 +81,11 @@ def record(out: Path, topics: dict[str, str], frames: int, duration_s: float) ->
     return counts
 
 
-def play(bag: Path, period_s: float, loops: int, qos: str = "sensor_data", wait_for_subscribers_s: float = 10.0) -> int:
-    """Publish the bag's messages again, frame by frame (see the module docstring); returns the frames published."""
+def play(bag: Path, period_s: float, loops: int, qos: str = "sensor_data", wait_for_subscribers_s: float = 10.0,
+         restamp: bool = False) -> int:
+    """Publish the bag's messages again, frame by frame (see the module docstring); returns the frames published.
+    loops = 0 plays until interrupted; restamp gives each frame (image and CameraInfo alike) the current time, as a
+    live camera (benchmarks of frame-to-grasp latency need it)."""
     from rosbags.rosbag2 import Reader
 
     rclpy.init()
@@ -102,8 +105,15 @@ def play(bag: Path, period_s: float, loops: int, qos: str = "sensor_data", wait_
         deadline = time.monotonic() + wait_for_subscribers_s
         while time.monotonic() < deadline and not any(p.get_subscription_count() for p in pubs.values()):
             executor.spin_once(timeout_sec=0.05)
-        for _ in range(loops):
+        loop = 0
+        stamp = node.get_clock().now().to_msg()  # a CameraInfo takes the stamp of the image before it
+        while loops == 0 or loop < loops:
+            loop += 1
             for topic, msgtype, msg in messages:
+                if restamp and msgtype in (_IMAGE_TYPE, _INFO_TYPE):
+                    if msgtype == _IMAGE_TYPE:
+                        stamp = node.get_clock().now().to_msg()
+                    msg.header.stamp = stamp
                 pubs[topic].publish(msg)
                 published += msgtype == _IMAGE_TYPE
                 if msgtype == _INFO_TYPE:  # a frame is complete once its CameraInfo is out
@@ -141,12 +151,13 @@ def main_play(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="play_bag", description="Replay a camera bag frame by frame.")
     parser.add_argument("--bag", type=Path, required=True)
     parser.add_argument("--period", type=float, default=1.0, help="seconds between depth frames")
-    parser.add_argument("--loop", type=int, default=1, help="how many times to play the bag")
+    parser.add_argument("--loop", type=int, default=1, help="how many times to play the bag (0: until stopped)")
+    parser.add_argument("--restamp", action="store_true", help="stamp each frame with the current time (a live camera)")
     parser.add_argument("--qos", choices=["sensor_data", "reliable"], default="sensor_data",
                         help="camera topics' QoS (reliable loses no frame; the subscribers must be reliable too)")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
     try:
-        n = play(args.bag, args.period, args.loop, args.qos)
+        n = play(args.bag, args.period, args.loop, args.qos, restamp=args.restamp)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 1
     print(f"played {n} frames from {args.bag}")

@@ -25,8 +25,9 @@ from bayesgrasp_ros.conversions import camera_info_to_intrinsics, image_to_depth
 
 __all__ = ["Frame", "DepthCamera"]
 
-PAIRING_BUFFER = 5
-"""Images and CameraInfos kept while waiting for their partner of the same stamp."""
+PAIRING_BUFFER = 30
+"""Images, CameraInfos and unmasked frames kept while waiting for their partner of the same stamp (1 s at 30 Hz: a
+segmentation node that lags a few frames behind still finds its depth frame)."""
 
 
 @dataclass

@@ -5,7 +5,7 @@ infer_node:
     autostart: true                  # configure + activate at start; false: drive the lifecycle services
     continuous: false                # also plan on every new frame
     timeout_s: 5.0                   # default wait for a fresh frame + inference when a request gives 0
-    num_samples: 320                 # default posterior samples per request
+    num_samples: 320                 # default posterior samples per request (0: the MAP only, no gHMC)
     max_candidates: 10
     seed: 0
     image_topic: /camera/depth/image_raw

@@ -1,0 +1,46 @@
+"""The benchmark report end to end at CI size (``ros2 run bayesgrasp_ros report --quick``): it runs its own
+simulation rounds and ROS nodes and writes a well-formed report (markdown sections, JSON fields, PNGs). The numbers
+are not checked here (a few rounds say nothing); the report command's full size is what the README quotes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    out = tmp_path / "report"
+    proc = subprocess.run(["ros2", "run", "bayesgrasp_ros", "report", "--quick", "--out", str(out)], env=ros_env,
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    report = json.loads((out / "report.json").read_text())
+    packed = report["simulation"]["clutter"]["packed"]
+    assert set(packed) == {"full", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic"}
+    for summary in packed.values():
+        assert summary["rounds"] == 3 and summary["objects_placed"] > 0
+        assert 0.0 <= summary["success_rate"] <= 1.0
+        lo, hi = summary["success_rate_ci95"]
+        assert 0.0 <= lo <= summary["success_rate"] <= hi <= 1.0
+    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "random", "heuristic"}
+    assert set(report["simulation"]["sample_efficiency"]["first_success"]) == {"uniform", "prior", "posterior"}
+    ros = report["ros"]
+    for key in ("service_map_only", "service_default"):
+        assert ros[key]["requests"] == 5 and ros[key]["succeeded"] >= 1
+        assert "plan_total" in ros[key]["stages_ms"] and "wait_for_frame" in ros[key]["stages_ms"]
+    assert ros["soak"]["requests"] == 20 and ros["soak"]["lost"] == 0 and ros["soak"]["duplicated"] == 0
+    assert ros["concurrent"]["requests"] == 9 and ros["concurrent"]["lost"] == 0
+    assert ros["topic_frame_to_grasp_ms"]["n"] >= 1
+    assert ros["exited_early"] == []
+    text = (out / "report.md").read_text()
+    for heading in ("## 1. Clutter removal", "### Pile scenes", "### Published numbers", "## 2. Sample efficiency",
+                    "## 3. Latency and cost through ROS 2", "## 4. Load and soak"):
+        assert heading in text
+    for png in ("clutter_packed.png", "clutter_pile.png", "sample_efficiency.png", "latency.png"):
+        assert (out / png).read_bytes()[:8] == PNG_MAGIC, png
