@@ -149,7 +149,7 @@ tmp_env="$(mktemp)"
 mv "$tmp_env" "$ENV_FILE"
 
 # --------------------------------------------------------------------------------- colcon workspace
-src_hash="$(cd "$ROOT" && find ros2_ws/src/ bayesgrasp_ros sim_bridge -type f \
+src_hash="$(cd "$ROOT" && find ros2_ws/src/ ros2_ws/pypi_only/ bayesgrasp_ros sim_bridge -type f \
   -not -path '*/__pycache__/*' -not -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)"
 build_stamp="$WS/install/.bayesgrasp-build-stamp"
 build_want="$src_hash $STAMP_WANT $VENV"
@@ -163,7 +163,10 @@ else
     # shellcheck disable=SC1090
     source "$ENV_FILE"
     cd "$WS"
-    "$VENV/bin/colcon" build --symlink-install --event-handlers console_direct- \
+    # ros2_ws/pypi_only holds what PyPI lacks (tf2_msgs' TFMessage); a system ROS has the real packages
+    skip=()
+    if [[ "$MODE" == system-ros ]]; then skip=(--packages-ignore tf2_msgs); fi
+    "$VENV/bin/colcon" build --symlink-install --event-handlers console_direct- "${skip[@]}" \
       --cmake-args -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF
   ) >"$LOG_DIR/colcon.log" 2>&1 || { tail -n 60 "$LOG_DIR/colcon.log" >&2; die "colcon build failed"; }
   echo "$build_want" >"$build_stamp"

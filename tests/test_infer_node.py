@@ -242,3 +242,59 @@ def test_segmentation_node_publishes_mask_and_object_cloud(camera: Camera) -> No
         assert np.median(cKDTree(truth).query(points)[0]) < 0.005  # the cloud lies on the objects
     finally:
         _stop(proc)
+
+
+def test_camera_pose_from_tf_static_and_map_only(camera: Camera) -> None:
+    """Without camera_pose_W (and with no pose topic) the node answers "no camera pose" until /tf_static connects
+    world to the image's frame (through an intermediate frame); then it plans as with the parameter. A map_only
+    request returns the same MAP without posterior samples, with the per-stage times."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    from bayesgrasp_core.frames import invert_transform, make_transform, rot_z
+    from bayesgrasp_ros.camera_pose import TF_STATIC_QOS
+
+    proc = subprocess.Popen(["ros2", "run", "bayesgrasp_ros", "infer_node", "--ros-args", "-p", "camera_pose_topic:=''",
+                             "-p", "service:=/tf_test/request_grasp", "-p", "grasp_topic:=/tf_test/grasp"],
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    client = camera.node.create_client(RequestGrasp, "/tf_test/request_grasp")
+    tf_pub = camera.node.create_publisher(TFMessage, "/tf_static", TF_STATIC_QOS)
+
+    def call(**fields: object) -> RequestGrasp.Response:
+        assert client.wait_for_service(timeout_sec=WAIT_S), "the second infer_node did not come up"
+        event = threading.Event()
+        future = client.call_async(RequestGrasp.Request(num_samples=64, max_candidates=5,
+                                                        timeout=seconds_to_duration(20.0), **fields))
+        future.add_done_callback(lambda _: event.set())
+        assert event.wait(WAIT_S + 20.0), "no response"
+        return future.result()
+
+    def transform(T: np.ndarray, parent: str, child: str) -> TransformStamped:
+        t = TransformStamped()
+        t.header.frame_id, t.child_frame_id = parent, child
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in T[:3, 3])
+        q = matrix_to_quat_xyzw(T[:3, :3])
+        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = (
+            float(v) for v in q)
+        return t
+
+    try:
+        resp = call()
+        assert not resp.success and "no camera pose for frame 'camera_depth_optical_frame'" in resp.message
+        T_W_mount = make_transform(rot_z(0.3), np.array([0.1, -0.2, 0.5]))
+        T_mount_C = invert_transform(T_W_mount) @ FIXTURE["T_WC"]
+        tf_pub.publish(TFMessage(transforms=[transform(T_W_mount, "world", "camera_mount"),
+                                             transform(T_mount_C, "camera_mount", "camera_depth_optical_frame")]))
+        with_tf = call()
+        with_parameter = camera.request()
+        assert with_tf.success and with_parameter.success, (with_tf.message, with_parameter.message)
+        a, b = msg_to_scored_grasp(with_tf.best), msg_to_scored_grasp(with_parameter.best)
+        assert np.allclose(a.x_S, b.x_S, atol=2e-3) and abs(a.log_posterior - b.log_posterior) < 0.05
+        fast = call(map_only=True)
+        assert fast.success and "0 samples" in fast.message, fast.message
+        stages = dict(zip(fast.stage_names, fast.stage_ms))
+        assert {"wait_for_frame", "cloud", "encoding", "prior_sampling", "map", "plan_total"} <= set(stages)
+        assert stages["posterior_sampling"] < stages["map"]  # none drawn
+    finally:
+        print(_stop(proc))

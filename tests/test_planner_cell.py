@@ -7,7 +7,6 @@ import math
 import os
 import subprocess
 import threading
-import time
 from collections.abc import Iterator
 
 import numpy as np

@@ -13,15 +13,17 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Transform
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
-from bayesgrasp_core.frames import matrix_to_quat_xyzw
+from bayesgrasp_core.frames import matrix_to_quat_xyzw, pose7_to_matrix
 from bayesgrasp_core.grasp import tcp_quaternion_xyzw, yaw_from_tcp_quaternion_xyzw
 from bayesgrasp_interfaces.msg import GraspCandidate
 
 __all__ = [
+    "pose_msg_to_matrix",
+    "transform_msg_to_matrix",
     "DEPTH_ENCODINGS",
     "depth_to_image",
     "image_to_depth",
@@ -172,6 +174,18 @@ def matrix_to_pose(T: np.ndarray) -> Pose:
     pose.position.x, pose.position.y, pose.position.z = (float(v) for v in T[:3, 3])
     pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
     return pose
+
+
+def pose_msg_to_matrix(pose: Pose) -> np.ndarray:
+    """geometry_msgs/Pose -> 4x4."""
+    t, o = pose.position, pose.orientation
+    return pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
+
+
+def transform_msg_to_matrix(transform: Transform) -> np.ndarray:
+    """geometry_msgs/Transform (of a TransformStamped: child frame in its parent) -> 4x4 T_parent_child."""
+    t, o = transform.translation, transform.rotation
+    return pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
 
 
 def points_to_cloud_msg(points: np.ndarray, header: Header) -> PointCloud2:

@@ -23,9 +23,9 @@
 * ``continuous: true`` also plans on every new frame (skipping frames while busy).
 
 Camera callbacks, the service and the continuous timer run in separate callback groups of a multi-threaded executor,
-so a long sampling run never blocks the camera. The camera pose T_WC comes from ``camera_pose_W`` (7 numbers, the
-optical frame in ``world``) or, when that is empty, from the latched PoseStamped on ``camera_pose_topic`` (what
-``sim_node`` and a calibration publisher give; tf2 is not on PyPI, so /tf_static is not read).
+so a long sampling run never blocks the camera. The camera pose T_WC of each frame comes from ``camera_pose_W`` (7
+numbers, the optical frame in ``world``) or, when that is unset, from /tf_static (``world_frame`` -> the image's
+frame) or the latched PoseStamped on ``camera_pose_topic`` (:mod:`bayesgrasp_ros.camera_pose`).
 """
 
 from __future__ import annotations
@@ -52,6 +52,7 @@ from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConf
 from bayesgrasp_interfaces.msg import GraspCandidateArray
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
+from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_to_pose, scored_grasp_to_msg
 from bayesgrasp_ros.qos import LATCHED, camera_qos
 from bayesgrasp_ros.node_main import run_node
@@ -65,7 +66,7 @@ class InferNode(LifecycleNode):
         super().__init__("infer_node")
         self._declare()
         self.models: GraspModels | None = None
-        self.T_WC: np.ndarray | None = None
+        self.camera_pose: CameraPose | None = None
         self.T_WS: np.ndarray | None = None
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
         self._plan_lock = threading.Lock()
@@ -88,7 +89,9 @@ class InferNode(LifecycleNode):
         d("camera_qos", "sensor_data", ParameterDescriptor(description="sensor_data (best effort) or reliable"))
         d("image_topic", "/camera/depth/image_raw")
         d("camera_info_topic", "/camera/depth/camera_info")
-        d("camera_pose_topic", "/camera/depth/pose")
+        d("camera_pose_topic", "/camera/depth/pose", ParameterDescriptor(
+            description="latched PoseStamped of the optical frame in world, if /tf_static lacks it; empty: none"))
+        d("world_frame", "world")
         d("mask_topic", "", ParameterDescriptor(description="segmentation_node's mask (mono8, the depth's stamp); "
                                                              "empty: segment in this node"))
         # typed without a default: unset means "from the topic" (its value is None until set)
@@ -112,8 +115,7 @@ class InferNode(LifecycleNode):
             self.models = GraspModels.load(weights)
             self.T_WS = pose7_to_matrix(self.p("workspace_pose_W"))
             self._camera_qos = camera_qos(self.p("camera_qos"))
-            cam = self._camera_pose_W
-            self.T_WC = pose7_to_matrix(cam) if cam else None
+            self.camera_pose = CameraPose(self._camera_pose_W, self.p("world_frame"), self.p("camera_pose_topic"))
             self.camera.require_mask = bool(self.p("mask_topic"))
             for name in ("timeout_s",):
                 if not self.p(name) > 0:
@@ -126,7 +128,7 @@ class InferNode(LifecycleNode):
         self.samples_pub = self.create_lifecycle_publisher(PoseArray, self.p("samples_topic"), LATCHED)
         self.markers_pub = self.create_lifecycle_publisher(MarkerArray, self.p("markers_topic"), LATCHED)
         self.get_logger().info(f"configured: weights {weights}, camera pose "
-                               f"{'parameter' if self.T_WC is not None else 'topic ' + self.p('camera_pose_topic')}, "
+                               f"{self.camera_pose.describe()}, "
                                f"mask {self.p('mask_topic') or 'segmented here'}")
         return TransitionCallbackReturn.SUCCESS
 
@@ -141,9 +143,7 @@ class InferNode(LifecycleNode):
         if self.p("mask_topic"):
             self._handles.append(self.create_subscription(Image, self.p("mask_topic"), self.camera.on_mask,
                                                           self._camera_qos, callback_group=self._camera_group))
-        if self.T_WC is None:
-            self._handles.append(self.create_subscription(PoseStamped, self.p("camera_pose_topic"), self._on_camera_pose,
-                                                          LATCHED, callback_group=self._camera_group))
+        self._handles += self.camera_pose.subscribe(self, self._camera_group)
         if self.p("continuous"):
             self._handles.append(self.create_timer(0.05, self._continuous, callback_group=self._timer_group))
         self.get_logger().info(f"active: serving {self.p('service')}")
@@ -171,10 +171,6 @@ class InferNode(LifecycleNode):
         self._handles = []
 
     # ------------------------------------------------------------------------------------------ camera input
-    def _on_camera_pose(self, msg: PoseStamped) -> None:
-        o, t = msg.pose.orientation, msg.pose.position
-        self.T_WC = pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
-
     # ----------------------------------------------------------------------------------------------- service
     def _on_request(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
         t_request = time.monotonic()
@@ -209,15 +205,16 @@ class InferNode(LifecycleNode):
         there is no grasp."""
         if self.models is None:
             return "the node is not configured"
-        if self.T_WC is None:
-            return f"no camera pose (set camera_pose_W or publish {self.p('camera_pose_topic')})"
+        T_WC = self.camera_pose.T_WC(frame.header.frame_id)
+        if T_WC is None:
+            return self.camera_pose.missing(frame.header.frame_id)
         cfg = PlanConfig(seed=int(self.p("seed")))
         kept = cfg.posterior_hmc.num_transitions - cfg.posterior_hmc.burn_in
         cfg.posterior_chains = math.ceil(num_samples / max(1, kept))
         t0 = time.perf_counter()
         with self._plan_lock:
             try:
-                result = plan(frame.depth_m, frame.K, self.T_WC, self.T_WS, self.models, cfg, mask=frame.mask)
+                result = plan(frame.depth_m, frame.K, T_WC, self.T_WS, self.models, cfg, mask=frame.mask)
             except (EmptyMaskError, InsufficientPointsError) as err:
                 return f"no grasp: no object in the workspace ({err})"
             except PerceptionError as err:

@@ -144,7 +144,7 @@ def _ros_sections(ros: dict) -> list[str]:
 def render_markdown(report: dict) -> str:
     """The report as markdown (every number from report's measured sections)."""
     meta = report["meta"]
-    lines = [f"# bayesgrasp benchmark report", "",
+    lines = ["# bayesgrasp benchmark report", "",
              f"{meta['date']} on {meta['machine']}; weights `{meta['weights']}`; objects `{meta['objects']}`, "
              f"{meta['num_objects']} per scene, camera radius {meta['camera_radius_m']} m, polar "
              f"{meta['camera_polar_rad']:.3f} rad, azimuth {meta['camera_azimuth_rad']:.3f} rad, noise "

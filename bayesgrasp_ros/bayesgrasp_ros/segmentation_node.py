@@ -4,8 +4,9 @@ Subscribes the depth Image (32FC1 metres or 16UC1 millimetres, any size whose Ca
 and its CameraInfo; for every frame publishes ``/bayesgrasp/mask`` (mono8, 255 on objects, the image's header) and
 ``/bayesgrasp/object_points`` (PointCloud2 in the workspace frame, exactly 2048 points: ``bayesgrasp_core.perception``).
 Both outputs use the input's ``camera_qos`` (sensor_data or reliable). ``infer_node`` with ``mask_topic`` set
-consumes the mask. The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W`` or the latched
-PoseStamped on ``camera_pose_topic``; the workspace pose ``workspace_pose_W``. A frame without objects publishes the
+consumes the mask. The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W``, or /tf_static
+(``world_frame`` -> the image's frame), or the latched PoseStamped on ``camera_pose_topic``
+(:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. A frame without objects publishes the
 (empty) mask and no cloud, with a log line; bad input is logged and skipped.
 """
 
@@ -14,7 +15,6 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,8 +25,9 @@ from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
 from bayesgrasp_ros.camera_input import DepthCamera, Frame
+from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
-from bayesgrasp_ros.qos import LATCHED, camera_qos
+from bayesgrasp_ros.qos import camera_qos
 from bayesgrasp_ros.node_main import run_node
 
 
@@ -44,7 +45,7 @@ class SegmentationNode(Node):
                 ParameterDescriptor(description="[x, y, z, qx, qy, qz, qw] of the optical frame in world")).value
         self.T_WS = pose7_to_matrix(d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]).value)
         self.workspace_frame = d("workspace_frame", "workspace").value
-        self.T_WC = pose7_to_matrix(cam) if cam else None
+        self.camera_pose = CameraPose(cam, d("world_frame", "world").value, pose_topic)
         self.segmenter = GraspModels.load(weights).segmenter  # raises WeightsError with the reason
         self.cloud_config = CloudConfig()
         qos = camera_qos(d("camera_qos", "sensor_data").value)
@@ -53,21 +54,18 @@ class SegmentationNode(Node):
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment)
         self.create_subscription(Image, image_topic, self.camera.on_image, qos)
         self.create_subscription(CameraInfo, info_topic, self.camera.on_info, qos)
-        if self.T_WC is None:
-            self.create_subscription(PoseStamped, pose_topic, self._on_pose, LATCHED)
-
-    def _on_pose(self, msg: PoseStamped) -> None:
-        t, o = msg.pose.position, msg.pose.orientation
-        self.T_WC = pose7_to_matrix([t.x, t.y, t.z, o.x, o.y, o.z, o.w])
+        self.camera_pose.subscribe(self)
 
     def _segment(self, frame: Frame) -> None:
         mask = self.segmenter.mask(frame.depth_m)
         self.mask_pub.publish(mask_to_image(mask, frame.header))
-        if self.T_WC is None:
-            self.get_logger().warn("no camera pose yet: mask published, no cloud", throttle_duration_sec=5.0)
+        T_WC = self.camera_pose.T_WC(frame.header.frame_id)
+        if T_WC is None:
+            self.get_logger().warn(f"mask published, no cloud: {self.camera_pose.missing(frame.header.frame_id)}",
+                                   throttle_duration_sec=5.0)
             return
         try:
-            points, _ = depth_to_cloud_S(frame.depth_m, mask, frame.K, self.T_WC, self.T_WS, self.cloud_config)
+            points, _ = depth_to_cloud_S(frame.depth_m, mask, frame.K, T_WC, self.T_WS, self.cloud_config)
         except PerceptionError as err:
             self.get_logger().info(f"no object cloud: {err}", throttle_duration_sec=5.0)
             return

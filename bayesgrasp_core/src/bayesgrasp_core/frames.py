@@ -2,7 +2,8 @@
 
 Poses are 4x4 homogeneous matrices ``T_AB`` mapping coordinates in frame B to frame A (``p_A = T_AB @ p_B``), in
 metres; quaternions are (x, y, z, w) as ROS writes them. The camera frame is the REP 103 optical frame (z forward,
-x right, y down), with the pinhole model ``u = fx x / z + cx``, ``v = fy y / z + cy``.
+x right, y down), with the pinhole model ``u = fx x / z + cx``, ``v = fy y / z + cy``. :class:`FrameTree` composes
+static transforms as tf2 does: ``T_target_source = (T_root_target)^-1 T_root_source`` through the common ancestor.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 import numpy as np
 
 __all__ = ["make_transform", "invert_transform", "rot_x", "rot_z", "quat_xyzw_to_matrix", "matrix_to_quat_xyzw",
-           "transform_points", "back_project", "pose7_to_matrix"]
+           "transform_points", "back_project", "pose7_to_matrix", "FrameTree"]
 
 
 def make_transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -99,3 +100,47 @@ def pose7_to_matrix(pose: list[float] | np.ndarray) -> np.ndarray:
     if values.shape != (7,) or not np.isfinite(values).all() or np.linalg.norm(values[3:]) < 1e-9:
         raise ValueError(f"a pose needs 7 finite numbers [x, y, z, qx, qy, qz, qw], got {list(values)}")
     return make_transform(quat_xyzw_to_matrix(values[3:]), values[:3])
+
+
+class FrameTree:
+    """A tree of named frames joined by static transforms (what /tf_static describes), with lookups between any two.
+
+    ``set(parent, child, T_parent_child)`` adds or replaces an edge (a frame has one parent, as in tf2);
+    ``lookup(target, source)`` gives ``T_target_source`` through their common ancestor, or None when they are not
+    connected (yet).
+    """
+
+    MAX_DEPTH = 100
+    """A longer chain means a cycle (tf2 refuses those too)."""
+
+    def __init__(self) -> None:
+        self._parent: dict[str, tuple[str, np.ndarray]] = {}
+
+    def set(self, parent: str, child: str, T_parent_child: np.ndarray) -> None:
+        if parent == child:
+            raise ValueError(f"a frame cannot be its own parent ({child!r})")
+        self._parent[child] = (parent, np.asarray(T_parent_child, dtype=np.float64))
+
+    def _to_root(self, frame: str) -> dict[str, np.ndarray]:
+        """Every ancestor a of frame (frame included) with T_a_frame."""
+        chain, T, current = {frame: np.eye(4)}, np.eye(4), frame
+        for _ in range(self.MAX_DEPTH):
+            if current not in self._parent:
+                return chain
+            parent, T_pc = self._parent[current]
+            T = T_pc @ T
+            current = parent
+            chain[current] = T
+        raise ValueError(f"the frames above {frame!r} form a cycle")
+
+    def lookup(self, target: str, source: str) -> np.ndarray | None:
+        """T_target_source (4, 4), or None when target and source share no ancestor."""
+        up_source, up_target = self._to_root(source), self._to_root(target)
+        common = next((f for f in up_source if f in up_target), None)
+        if common is None:
+            return None
+        return invert_transform(up_target[common]) @ up_source[common]
+
+    def frames(self) -> list[str]:
+        """Every frame named so far."""
+        return sorted(set(self._parent) | {p for p, _ in self._parent.values()})

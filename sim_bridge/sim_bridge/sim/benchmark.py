@@ -40,7 +40,6 @@ from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts, plan
-from bayesgrasp_core.samplers import GHMCConfig
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
 from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, run_benchmark
