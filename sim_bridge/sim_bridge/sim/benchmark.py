@@ -12,6 +12,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
 * ``one_ratio``: the first ensemble member instead of the six;
 * ``best_sample``: the gHMC sample of highest posterior density instead of the MAP;
+* ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
+  top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
+  the ROS cell's planner does with the arm, not part of the paper's method;
 * ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`.
 
 Sample efficiency (Sec. 2 of the issue), on packed test scenes: the number of simulated trials until the first
@@ -36,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from bayesgrasp_core.approach import HandGeometry, approach_blocked
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
@@ -43,13 +47,13 @@ from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPos
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
 from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, run_benchmark
-from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy
+from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["METHODS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
            "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES"]
 
-METHODS = ("full", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic")
+METHODS = ("full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic")
 
 PUBLISHED = {
     # success rate %, percent cleared %: packed scenes, single side view, as reported
@@ -75,11 +79,16 @@ FAILURE_CAUSES = {
 
 
 class PosteriorPolicy:
-    """plan() on the observation; the MAP or the best gHMC sample as the grasp; None when no object is seen."""
+    """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
+    grasp; None when no object is seen."""
 
-    def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map") -> None:
-        if pick not in ("map", "best_sample"):
-            raise ValueError(f"pick must be 'map' or 'best_sample', got {pick!r}")
+    PICKS = ("map", "best_sample", "checked")
+
+    def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
+                 hand: HandGeometry | None = None) -> None:
+        if pick not in self.PICKS:
+            raise ValueError(f"pick must be one of {self.PICKS}, got {pick!r}")
+        self.hand = hand if hand is not None else HandGeometry()
         self.models, self.config, self.pick = models, config, pick
         self.plan_ms: list[float] = []
 
@@ -92,8 +101,21 @@ class PosteriorPolicy:
             return None
         finally:
             self.plan_ms.append(1000.0 * (time.perf_counter() - t0))
-        h = result.h_map if self.pick == "map" else result.samples[0]
+        if self.pick == "best_sample":
+            h = result.samples[0]
+        elif self.pick == "checked":
+            h = self._first_free(observation, np.vstack([result.h_map[None], result.samples]))
+        else:
+            h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
+
+    def _first_free(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
+        """The first candidate (C, 5) whose approach is free in the observed points; the first when none is."""
+        blocked = approach_blocked(observation_cloud_S(observation), candidates[:, :3],
+                                   np.arctan2(candidates[:, 4], candidates[:, 3]),
+                                   observation.workspace.table_height_S_m, self.hand)
+        free = np.flatnonzero(~blocked)
+        return candidates[free[0] if len(free) else 0]
 
 
 def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
@@ -110,6 +132,8 @@ def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
         return PosteriorPolicy(one, map_only)
     if method == "best_sample":
         return PosteriorPolicy(models, PlanConfig(seed=seed), pick="best_sample")
+    if method == "full_checked":
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="checked")
     if method == "random":
         return RandomPolicy(seed)
     if method == "heuristic":
@@ -325,7 +349,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rounds", type=int, default=200, help="clutter-removal rounds on packed scenes")
     parser.add_argument("--pile-rounds", type=int, default=100, help="rounds on pile scenes (0: none)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="packed scenes")
-    parser.add_argument("--pile-methods", nargs="+", choices=METHODS, default=["full", "random", "heuristic"])
+    parser.add_argument("--pile-methods", nargs="+", choices=METHODS,
+                        default=["full", "full_checked", "random", "heuristic"])
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
