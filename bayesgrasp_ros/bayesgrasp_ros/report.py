@@ -30,7 +30,7 @@ import numpy as np
 from bayesgrasp_ros.bench_ros import RosBenchConfig, run_ros_benchmark
 from sim_bridge.sim.benchmark import PUBLISHED, PUBLISHED_DIFFERENCES, add_arguments, run_simulation
 
-__all__ = ["main", "render_markdown", "TARGETS"]
+__all__ = ["main", "render_markdown", "render_headline", "TARGETS"]
 
 TARGETS = {"success_rate_percent": 92.0, "percent_cleared": 85.0, "service_p50_ms": 200.0, "memory_growth_percent": 5.0}
 """The issue's targets, checked (not assumed) in the report."""
@@ -141,6 +141,39 @@ def _ros_sections(ros: dict) -> list[str]:
     return lines
 
 
+def _ci(rate: float, ci: list[float], scale: float) -> str:
+    return f"{scale * rate:.1f} [{scale * ci[0]:.1f}, {scale * ci[1]:.1f}]"
+
+
+def render_headline(report: dict) -> list[str]:
+    """The headline table (the README quotes it): every method on packed and pile scenes, latency, soak."""
+    clutter = report.get("simulation", {}).get("clutter", {})
+    packed, pile = clutter.get("packed", {}), clutter.get("pile", {})
+    lines = ["| method | packed: success % | packed: cleared % | pile: success % | pile: cleared % |",
+             "|---|---|---|---|---|"]
+    for name in list(packed) + [n for n in pile if n not in packed]:
+        cells = []
+        for table in (packed, pile):
+            s = table.get(name)
+            cells += ([_ci(s["success_rate"], s["success_rate_ci95"], 100.0),
+                       _ci(s["percent_cleared"] / 100.0, [c / 100.0 for c in s["percent_cleared_ci95"]], 100.0)]
+                      if s else ["-", "-"])
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    ros = report.get("ros")
+    if ros:
+        m, d = ros["service_map_only"]["round_trip_ms"], ros["service_default"]["round_trip_ms"]
+        t, soak, conc = ros["topic_frame_to_grasp_ms"], ros["soak"], ros["concurrent"]
+        growth = soak.get("memory_growth_percent")
+        lines += ["", f"Grasp service round trip p50 / p95: {_ms(m, 'p50')} / {_ms(m, 'p95')} ms (map_only), "
+                      f"{_ms(d, 'p50')} / {_ms(d, 'p95')} ms (default samples); frame to grasp on the topic path "
+                      f"{_ms(t, 'p50')} / {_ms(t, 'p95')} ms. {soak['requests']} consecutive requests: {soak['lost']} "
+                      f"lost, {soak['duplicated']} duplicated, infer_node memory "
+                      f"{'n/a' if growth is None else f'{growth:+.1f} %'} after warm-up; {conc['clients']} concurrent "
+                      f"clients x {conc['requests'] // max(1, conc['clients'])}: {conc['lost']} lost, "
+                      f"{conc['duplicated']} duplicated."]
+    return lines
+
+
 def render_markdown(report: dict) -> str:
     """The report as markdown (every number from report's measured sections)."""
     meta = report["meta"]
@@ -148,7 +181,8 @@ def render_markdown(report: dict) -> str:
              f"{meta['date']} on {meta['machine']}; weights `{meta['weights']}`; objects `{meta['objects']}`, "
              f"{meta['num_objects']} per scene, camera radius {meta['camera_radius_m']} m, polar "
              f"{meta['camera_polar_rad']:.3f} rad, azimuth {meta['camera_azimuth_rad']:.3f} rad, noise "
-             f"{'off' if meta['no_noise'] else 'on'}, seed {meta['seed']}.", ""]
+             f"{'off' if meta['no_noise'] else 'on'}, seed {meta['seed']}.", "", "## Headline", ""]
+    lines += render_headline(report) + [""]
     sim = report.get("simulation", {})
     clutter = sim.get("clutter", {})
     if "packed" in clutter:

@@ -46,7 +46,7 @@ from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts, plan
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
-from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, run_benchmark
+from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, read_jsonl, run_benchmark
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
@@ -274,7 +274,8 @@ def run_sample_efficiency(models: GraspModels, cfg: SampleEfficiencyConfig, out:
 
     _check_run_config(out / "sample_efficiency", asdict(cfg))
     path = out / "sample_efficiency" / "scenes.jsonl"
-    records = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+    records = read_jsonl(path) if path.exists() else []
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))  # without an incomplete last line
     done = {r["seed"] for r in records}
     world = SimWorld(seed=cfg.seed)
     try:
@@ -332,9 +333,11 @@ def plot_sample_efficiency(summary: dict, path: Path) -> None:
         xs = [int(k) for k in rows]
         ys = np.array([100 * rows[k]["success_rate"] for k in rows])
         ci = np.array([[100 * c for c in rows[k]["ci95"]] for k in rows]).reshape(-1, 2)
+        ax.set_xscale("log")
         if xs:
             ax.errorbar(xs, ys, yerr=np.abs(ci.T - ys), marker="o", capsize=3)
-        ax.set_xscale("log")
+            ax.set_xticks(xs, [str(v) for v in xs])
+            ax.minorticks_off()
         ax.set_xlabel(label)
         ax.set_ylabel("success of posterior samples (%)")
     fig.tight_layout()

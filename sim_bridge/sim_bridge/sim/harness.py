@@ -33,7 +33,8 @@ from sim_bridge.sim.gripper import FrankaHand, GripperConfig
 from sim_bridge.sim.policies import HeuristicPolicy, Observation, Policy, RandomPolicy
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
-__all__ = ["HarnessConfig", "RoundLog", "wilson_interval", "run_round", "run_benchmark", "summarize", "main"]
+__all__ = ["HarnessConfig", "RoundLog", "wilson_interval", "run_round", "run_benchmark", "summarize", "main",
+           "read_jsonl"]
 
 
 @dataclass
@@ -113,6 +114,17 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
     return log
 
 
+def read_jsonl(path: Path) -> list[dict]:
+    """The records of a JSON-lines file up to the first incomplete one (a run killed while writing leaves one)."""
+    records = []
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+    return records
+
+
 def summarize(logs: list[RoundLog]) -> dict:
     """Totals, rates with 95 % intervals, and the outcome breakdown of a list of rounds."""
     attempts = [a for r in logs for a in r.attempts]
@@ -150,7 +162,7 @@ def run_benchmark(policy_factory: Callable[[], Policy], cfg: HarnessConfig, roun
         out.mkdir(parents=True, exist_ok=True)
         path = out / "rounds.jsonl"
         if resume and path.exists():
-            logs = [RoundLog(**json.loads(line)) for line in path.read_text().splitlines()][:rounds]
+            logs = [RoundLog(**record) for record in read_jsonl(path)][:rounds]
             path.write_text("".join(json.dumps(asdict(log)) + "\n" for log in logs))
         else:
             path.write_text("")
@@ -194,14 +206,14 @@ def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     names = list(summaries)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     x = np.arange(len(names))
     for offset, key, ci_key, label, scale in ((-0.2, "success_rate", "success_rate_ci95", "success rate", 100.0),
                                               (0.2, "percent_cleared", "percent_cleared_ci95", "% cleared", 1.0)):
         values = np.array([scale * summaries[n][key] for n in names])
         ci = np.array([[scale * v for v in summaries[n][ci_key]] for n in names])  # (P, 2), in %
         ax1.bar(x + offset, values, 0.4, yerr=np.abs(ci.T - values), capsize=4, label=label)
-    ax1.set_xticks(x, names)
+    ax1.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax1.set_ylabel("%")
     ax1.set_ylim(0, 100)
     ax1.legend()
@@ -212,7 +224,7 @@ def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
         counts = np.array([summaries[n]["outcomes"].get(outcome, 0) for n in names], dtype=float)
         ax2.bar(x, counts, 0.5, bottom=bottom, label=outcome)
         bottom += counts
-    ax2.set_xticks(x, names)
+    ax2.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax2.set_ylabel("grasps")
     ax2.set_title("outcome of every grasp")
     ax2.legend(fontsize=7)
