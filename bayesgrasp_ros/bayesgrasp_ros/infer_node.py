@@ -31,6 +31,7 @@ frame) or the latched PoseStamped on ``camera_pose_topic`` (:mod:`bayesgrasp_ros
 from __future__ import annotations
 
 import math
+import queue
 import sys
 import threading
 import time
@@ -55,7 +56,7 @@ from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_to_pose, scored_grasp_to_msg
 from bayesgrasp_ros.qos import LATCHED, camera_qos
-from bayesgrasp_ros.node_main import run_node
+from bayesgrasp_ros.node_main import limit_torch_threads, run_node
 
 GRIPPER_OPENING_M = 0.08
 """Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
@@ -75,6 +76,8 @@ class InferNode(LifecycleNode):
         self._service_group = ReentrantCallbackGroup()
         self._timer_group = MutuallyExclusiveCallbackGroup()
         self._last_continuous_stamp = -1.0
+        self._viz_queue: queue.Queue = queue.Queue(maxsize=1)
+        threading.Thread(target=self._visualization_worker, daemon=True).start()
 
     # ------------------------------------------------------------------------------------------ parameters
     def _declare(self) -> None:
@@ -85,7 +88,9 @@ class InferNode(LifecycleNode):
         d("timeout_s", 5.0)
         d("num_samples", 320)
         d("max_candidates", 10)
+        d("max_markers", 64, ParameterDescriptor(description="sample arrows in the MarkerArray (the best ones)"))
         d("seed", 0)
+        d("torch_threads", 1, ParameterDescriptor(description="torch intra-op threads (node_main.limit_torch_threads)"))
         d("camera_qos", "sensor_data", ParameterDescriptor(description="sensor_data (best effort) or reliable"))
         d("image_topic", "/camera/depth/image_raw")
         d("camera_info_topic", "/camera/depth/camera_info")
@@ -112,6 +117,7 @@ class InferNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         weights = self.p("weights_dir") or str(DEFAULT_WEIGHTS_DIR)
         try:
+            limit_torch_threads(int(self.p("torch_threads")))
             self.models = GraspModels.load(weights)
             self.T_WS = pose7_to_matrix(self.p("workspace_pose_W"))
             self._camera_qos = camera_qos(self.p("camera_qos"))
@@ -184,12 +190,11 @@ class InferNode(LifecycleNode):
         wait_ms = 1000.0 * (time.monotonic() - t_request)
         num_samples = 0 if request.map_only else (request.num_samples or int(self.p("num_samples")))
         max_candidates = request.max_candidates or int(self.p("max_candidates"))
-        outcome = self._plan(frame, num_samples)
+        outcome = self._plan(frame, num_samples, max_candidates)
         if isinstance(outcome, str):
             response.success, response.message = False, outcome
             return response
-        result, elapsed_ms = outcome
-        candidates = self._candidates(result, frame.header, max_candidates)
+        result, candidates, elapsed_ms = outcome
         response.success = True
         response.best = candidates[0]
         response.candidates = candidates
@@ -200,9 +205,9 @@ class InferNode(LifecycleNode):
         response.stage_names, response.stage_ms = list(stages), [float(v) for v in stages.values()]
         return response
 
-    def _plan(self, frame: Frame, num_samples: int) -> tuple[PlanResult, float] | str:
-        """plan() on the frame (num_samples = 0: no posterior sampling) and publish; the reason as a string when
-        there is no grasp."""
+    def _plan(self, frame: Frame, num_samples: int, max_candidates: int) -> tuple[PlanResult, list, float] | str:
+        """plan() on the frame (num_samples = 0: no posterior sampling), publish the grasp and the candidates, and
+        hand the samples and markers to the visualization thread; the reason as a string when there is no grasp."""
         if self.models is None:
             return "the node is not configured"
         T_WC = self.camera_pose.T_WC(frame.header.frame_id)
@@ -222,22 +227,26 @@ class InferNode(LifecycleNode):
             except (RuntimeError, ValueError) as err:
                 self.get_logger().error(f"inference failed: {err}\n{traceback.format_exc()}")
                 return f"inference failed: {err}"
+        h_header = Header(stamp=frame.header.stamp, frame_id=self.p("workspace_frame"))
+        candidates = self._candidates(result, h_header, max_candidates)
+        self.grasp_pub.publish(candidates[0].pose)
+        self.candidates_pub.publish(GraspCandidateArray(header=h_header, candidates=candidates))
+        self._visualize(result, h_header)
         elapsed_ms = 1000.0 * (time.perf_counter() - t0)
-        self._publish(result, frame.header)
-        return result, elapsed_ms
+        return result, candidates, elapsed_ms
 
     def _continuous(self) -> None:
         frame = self.camera.frame
         if frame is None or frame.received_s == self._last_continuous_stamp or self._plan_lock.locked():
             return
         self._last_continuous_stamp = frame.received_s
-        outcome = self._plan(frame, int(self.p("num_samples")))
+        outcome = self._plan(frame, int(self.p("num_samples")), int(self.p("max_candidates")))
         if isinstance(outcome, str):
             self.get_logger().info(outcome, throttle_duration_sec=5.0)
 
     # -------------------------------------------------------------------------------------------- publishing
-    def _candidates(self, result: PlanResult, header: Header, max_candidates: int) -> list:
-        h_header = Header(stamp=header.stamp, frame_id=self.p("workspace_frame"))
+    def _candidates(self, result: PlanResult, h_header: Header, max_candidates: int) -> list:
+        """The ranked GraspCandidate messages (the MAP and the best samples), best first, in the workspace frame."""
         rows = [(result.h_map, result.log_posterior_map, result.log_ratio_map, result.log_prior_map)]
         if len(result.samples):  # the posterior samples, best first
             ranked = zip(result.samples, result.sample_log_posterior, result.sample_log_ratio)
@@ -251,15 +260,26 @@ class InferNode(LifecycleNode):
                                                 GRIPPER_OPENING_M, lp, lr, lpr), h_header)
                 for h, lp, lr, lpr in rows]
 
-    def _publish(self, result: PlanResult, header: Header) -> None:
-        h_header = Header(stamp=header.stamp, frame_id=self.p("workspace_frame"))
-        best = self._candidates(result, header, int(self.p("max_candidates")))
-        self.grasp_pub.publish(best[0].pose)
-        self.candidates_pub.publish(GraspCandidateArray(header=h_header, candidates=best))
-        samples, _ = _shown_samples(result)
-        self.samples_pub.publish(PoseArray(header=h_header, poses=[
-            grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])) for h in samples]))
-        self.markers_pub.publish(self._markers(result, h_header))
+    def _visualize(self, result: PlanResult, h_header: Header) -> None:
+        """Queue the samples (PoseArray) and markers for the visualization thread; a newer result replaces one not
+        yet published. Building a few hundred messages in Python takes longer than the inference (measured: ~0.8 s
+        for 320 samples on the service path), so it stays off the answer's path."""
+        try:
+            self._viz_queue.get_nowait()
+        except queue.Empty:
+            pass
+        self._viz_queue.put_nowait((result, h_header))
+
+    def _visualization_worker(self) -> None:
+        while True:
+            result, h_header = self._viz_queue.get()
+            try:
+                samples, _ = _shown_samples(result)
+                self.samples_pub.publish(PoseArray(header=h_header, poses=[
+                    grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3])) for h in samples]))
+                self.markers_pub.publish(self._markers(result, h_header))
+            except Exception as err:  # noqa: BLE001 - a visualization error must not stop the thread
+                self.get_logger().warn(f"visualization not published: {err}", throttle_duration_sec=5.0)
 
     def _markers(self, result: PlanResult, header: Header) -> MarkerArray:
         """The gripper at the MAP (finger lines) and the samples as arrows coloured from red (low) to green (high)."""
@@ -273,6 +293,7 @@ class InferNode(LifecycleNode):
             # in the TCP frame: fingers along the closing axis (y of the TCP), pointing back along -z (up in S)
             gripper.points += [Point(x=0.0, y=float(a[0]), z=float(a[2])), Point(x=0.0, y=float(b[0]), z=float(b[2]))]
         samples, scores = _shown_samples(result)
+        samples, scores = samples[: int(self.p("max_markers"))], scores[: int(self.p("max_markers"))]
         lo, hi = float(np.min(scores)), float(np.max(scores))
         arrows = []
         for k, (h, s) in enumerate(zip(samples, scores)):
@@ -284,10 +305,12 @@ class InferNode(LifecycleNode):
 
 
 def _shown_samples(result: PlanResult) -> tuple[np.ndarray, np.ndarray]:
-    """The samples published (N, 5) with their log posteriors (N,): the posterior's, or the prior's without them."""
+    """The samples published (N, 5) with their log posteriors (N,), best first: the posterior's, or the prior's
+    without them."""
     if len(result.samples):
         return result.samples, result.sample_log_posterior
-    return result.prior_samples, result.prior_log_posterior
+    order = np.argsort(-result.prior_log_posterior)
+    return result.prior_samples[order], result.prior_log_posterior[order]
 
 
 def _autostart(node: InferNode) -> int:

@@ -28,7 +28,7 @@ from bayesgrasp_ros.camera_input import DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
 from bayesgrasp_ros.qos import camera_qos
-from bayesgrasp_ros.node_main import run_node
+from bayesgrasp_ros.node_main import limit_torch_threads, run_node
 
 
 class SegmentationNode(Node):
@@ -38,6 +38,7 @@ class SegmentationNode(Node):
         super().__init__("segmentation_node")
         d = self.declare_parameter
         weights = d("weights_dir", "").value or str(DEFAULT_WEIGHTS_DIR)
+        limit_torch_threads(d("torch_threads", 1).value)
         image_topic = d("image_topic", "/camera/depth/image_raw").value
         info_topic = d("camera_info_topic", "/camera/depth/camera_info").value
         pose_topic = d("camera_pose_topic", "/camera/depth/pose").value

@@ -7,7 +7,9 @@ infer_node:
     timeout_s: 5.0                   # default wait for a fresh frame + inference when a request gives 0
     num_samples: 320                 # default posterior samples per request (0: the MAP only, no gHMC)
     max_candidates: 10
+    max_markers: 64                  # sample arrows in /bayesgrasp/markers (the best ones)
     seed: 0
+    torch_threads: 1                 # torch intra-op threads: 1 per node (2 cores shared with segmentation_node)
     image_topic: /camera/depth/image_raw
     camera_info_topic: /camera/depth/camera_info
     camera_pose_topic: /camera/depth/pose     # latched PoseStamped of the optical frame in world (if camera_pose_W unset)
