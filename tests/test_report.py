@@ -35,8 +35,11 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     for key in ("service_map_only", "service_default"):
         assert ros[key]["requests"] == 5 and ros[key]["succeeded"] >= 1
         assert "plan_total" in ros[key]["stages_ms"] and "wait_for_frame" in ros[key]["stages_ms"]
-    assert ros["soak"]["requests"] == 20 and ros["soak"]["lost"] == 0 and ros["soak"]["duplicated"] == 0
-    assert ros["concurrent"]["requests"] == 9 and ros["concurrent"]["lost"] == 0
+    for run in ("soak", "concurrent"):
+        d = ros[run]
+        assert d["lost"] == 0 and d["late_or_repeated"] == 0 and d["duplicated"] == 0, (run, d)
+        assert d["succeeded"] == d["requests"], (run, d)  # 3 concurrent clients stay under max_pending_requests
+    assert ros["soak"]["requests"] == 20 and ros["concurrent"]["requests"] == 9
     assert ros["topic_frame_to_grasp_ms"]["n"] >= 1
     assert ros["exited_early"] == []
     text = (out / "report.md").read_text()

@@ -13,7 +13,9 @@ its masks. This process is the client. Measured:
   minus its header stamp (the frame's stamp, set when the camera sent it; one host, one clock).
 * **Cost**: CPU time (user + system) and peak resident memory (VmHWM) of each node's process tree, from /proc.
 * **Soak**: ``soak_requests`` consecutive calls; **concurrency**: ``clients`` clients calling at once,
-  ``requests_per_client`` each. Checked: every call answered exactly once (no lost, no duplicate), no node exited,
+  ``requests_per_client`` each. Checked: every call answered exactly once within its timeout + 20 s (lost: none
+  in that time; late or repeated: answers after that or a second one; busy: answered at once because
+  ``max_pending_requests`` were waiting), no node exited,
   and infer_node's resident memory after the soak against after the warm-up (``warmup_requests``). Also counted:
   answers on a frame stamped before the request (the node takes a frame as new when its depth image *arrives*
   after the request, so one in flight at that moment counts; ``max_stamp_lead_ms`` says by how much).
@@ -138,6 +140,9 @@ class _Client:
         self.executor.add_node(self.node)
         self.clients = [self.node.create_client(RequestGrasp, "/bayesgrasp/request_grasp") for _ in range(clients)]
         self.answers = 0
+        self.late_or_repeated = 0
+        """Answers after the client gave up (timeout + grace_s) or a second answer to one call."""
+        self.grace_s = 20.0
         self._lock = threading.Lock()
         self.grasps: list[tuple[float, float]] = []  # (receive wall time, header stamp)
         self.node.create_subscription(PoseStamped, "/bayesgrasp/grasp", self._on_grasp, LATCHED)
@@ -155,20 +160,26 @@ class _Client:
         done = threading.Event()
         sent_wall, sent = time.time(), time.perf_counter()
         future = self.clients[index].call_async(request)
+        record: dict = {"answered": False, "sent_wall": sent_wall, "answers": 0}
 
         def on_done(_: object) -> None:
             with self._lock:
                 self.answers += 1
+                record["answers"] += 1
+                if done.is_set() or record.get("gave_up"):
+                    self.late_or_repeated += 1
             done.set()
 
         future.add_done_callback(on_done)
-        if not done.wait(timeout_s + 5.0):
-            return {"answered": False, "sent_wall": sent_wall}
+        if not done.wait(timeout_s + self.grace_s):
+            with self._lock:
+                record["gave_up"] = True
+            return record
         rtt_ms = 1000.0 * (time.perf_counter() - sent)
         r = future.result()
-        return {"answered": True, "success": bool(r.success), "message": r.message, "rtt_ms": rtt_ms,
-                "sent_wall": sent_wall, "stamp": time_to_seconds(r.observation_stamp),
-                "stages": dict(zip(r.stage_names, r.stage_ms))}
+        record.update({"answered": True, "success": bool(r.success), "message": r.message, "rtt_ms": rtt_ms,
+                       "stamp": time_to_seconds(r.observation_stamp), "stages": dict(zip(r.stage_names, r.stage_ms))})
+        return record
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -203,13 +214,15 @@ def _latency(records: list[dict]) -> dict:
     return out
 
 
-def _integrity(records: list[dict], answers_before: int, answers_after: int) -> dict:
-    """Lost / duplicated answers and fresh-frame checks of a batch of calls."""
+def _integrity(records: list[dict], late_before: int, late_after: int) -> dict:
+    """Lost / late / repeated answers and fresh-frame checks of a batch of calls."""
     answered = sum(r["answered"] for r in records)
     leads = [r["sent_wall"] - r["stamp"] for r in records if r.get("success")]
     return {"requests": len(records), "answered": answered, "lost": len(records) - answered,
-            "duplicated": (answers_after - answers_before) - answered, "succeeded": sum(bool(r.get("success"))
-                                                                                          for r in records),
+            "late_or_repeated": late_after - late_before,
+            "duplicated": sum(1 for r in records if r.get("answers", 0) > 1),
+            "busy_answers": sum(1 for r in records if r.get("message", "").startswith("busy")),
+            "succeeded": sum(bool(r.get("success")) for r in records),
             "frames_stamped_before_the_request": sum(lead > 0 for lead in leads),
             "max_stamp_lead_ms": 1000.0 * max(leads, default=0.0)}
 
@@ -249,21 +262,21 @@ def run_ros_benchmark(cfg: RosBenchConfig, out: Path, progress: bool = True) -> 
                    "cpu_percent_of_one_core": 100.0 * (ProcessTree(p.pid).cpu_s() - cpu0[name]) / wall}
             for name, p in procs.items()}
         # soak
-        before = client.answers
+        before = client.late_or_repeated
         records, rss_warm = [], None
         for k in tqdm(range(cfg.soak_requests), desc="soak", disable=not progress):
             records.append(client.call(0, True, cfg.timeout_s))
             if k + 1 == min(cfg.warmup_requests, cfg.soak_requests):
                 rss_warm = ProcessTree(infer.pid).rss_mb()
         rss_end = ProcessTree(infer.pid).rss_mb()
-        soak = _integrity(records, before, client.answers)
+        soak = _integrity(records, before, client.late_or_repeated)
         soak["infer_node_rss_mb_after_warmup"] = rss_warm
         soak["infer_node_rss_mb_end"] = rss_end
         soak["memory_growth_percent"] = 100.0 * (rss_end - rss_warm) / rss_warm if rss_warm else None
         soak["round_trip_ms"] = _percentiles([r["rtt_ms"] for r in records if r.get("success")])
         result["soak"] = soak
         # concurrent clients
-        before = client.answers
+        before = client.late_or_repeated
         batches: list[list[dict]] = [[] for _ in range(cfg.clients)]
 
         def worker(i: int) -> None:
@@ -276,7 +289,7 @@ def run_ros_benchmark(cfg: RosBenchConfig, out: Path, progress: bool = True) -> 
             t.start()
         for t in threads:
             t.join()
-        concurrent = _integrity([r for b in batches for r in b], before, client.answers)
+        concurrent = _integrity([r for b in batches for r in b], before, client.late_or_repeated)
         concurrent["clients"] = cfg.clients
         concurrent["wall_s"] = time.perf_counter() - t0
         concurrent["round_trip_ms"] = _percentiles([r["rtt_ms"] for b in batches for r in b if r.get("success")])

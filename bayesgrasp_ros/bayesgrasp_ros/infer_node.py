@@ -58,6 +58,10 @@ from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_t
 from bayesgrasp_ros.qos import LATCHED, camera_qos
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
 
+EXECUTOR_THREADS = 16
+"""Threads of the node's executor: the waiting requests, the camera callbacks, the continuous timer."""
+THREADS_KEPT_FOR_CALLBACKS = 4
+"""Executor threads a full queue of waiting requests leaves to the camera and timer callbacks."""
 GRIPPER_OPENING_M = 0.08
 """Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
 class InferNode(LifecycleNode):
@@ -76,6 +80,8 @@ class InferNode(LifecycleNode):
         self._service_group = ReentrantCallbackGroup()
         self._timer_group = MutuallyExclusiveCallbackGroup()
         self._last_continuous_stamp = -1.0
+        self._max_pending = min(int(self.p("max_pending_requests")), EXECUTOR_THREADS - THREADS_KEPT_FOR_CALLBACKS)
+        self._pending = threading.BoundedSemaphore(max(1, self._max_pending))
         self._viz_queue: queue.Queue = queue.Queue(maxsize=1)
         threading.Thread(target=self._visualization_worker, daemon=True).start()
 
@@ -90,6 +96,8 @@ class InferNode(LifecycleNode):
         d("max_candidates", 10)
         d("max_markers", 64, ParameterDescriptor(description="sample arrows in the MarkerArray (the best ones)"))
         d("seed", 0)
+        d("max_pending_requests", EXECUTOR_THREADS - THREADS_KEPT_FOR_CALLBACKS, ParameterDescriptor(
+            description="requests that may wait at once; more are answered busy (success = false) at once"))
         d("torch_threads", 1, ParameterDescriptor(description="torch intra-op threads (node_main.limit_torch_threads)"))
         d("camera_qos", "sensor_data", ParameterDescriptor(description="sensor_data (best effort) or reliable"))
         d("image_topic", "/camera/depth/image_raw")
@@ -179,6 +187,19 @@ class InferNode(LifecycleNode):
     # ------------------------------------------------------------------------------------------ camera input
     # ----------------------------------------------------------------------------------------------- service
     def _on_request(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
+        """Answer one request; at most max_pending_requests wait at a time, so that the executor always has threads
+        left for the camera callbacks (a request blocks its thread while it waits for a frame and for the plan)."""
+        if not self._pending.acquire(blocking=False):
+            response.success = False
+            response.message = (f"busy: {self._max_pending} requests are already waiting (max_pending_requests); "
+                                "try again")
+            return response
+        try:
+            return self._answer(request, response)
+        finally:
+            self._pending.release()
+
+    def _answer(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
         t_request = time.monotonic()
         timeout = duration_to_seconds(request.timeout) or float(self.p("timeout_s"))
         frame = self.camera.wait_for_frame(t_request, timeout)
@@ -326,7 +347,7 @@ def _autostart(node: InferNode) -> int:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run bayesgrasp_ros infer_node``."""
-    return run_node(InferNode, "infer_node", threads=4, on_start=_autostart, args=args)
+    return run_node(InferNode, "infer_node", threads=EXECUTOR_THREADS, on_start=_autostart, args=args)
 
 
 if __name__ == "__main__":

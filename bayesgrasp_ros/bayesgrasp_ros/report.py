@@ -125,12 +125,13 @@ def _ros_sections(ros: dict) -> list[str]:
     soak, conc = ros["soak"], ros["concurrent"]
     growth = soak.get("memory_growth_percent")
     lines += ["", "## 4. Load and soak", "",
-              "| run | requests | answered | lost | duplicated | succeeded | frame stamped before the request "
-              "(max lead ms) | p50 ms | p95 ms |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "| run | requests | answered | lost | late or repeated | busy | succeeded | frame stamped before the "
+              "request (max lead ms) | p50 ms | p95 ms |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for label, d in ((f"{soak['requests']} consecutive", soak),
                      (f"{conc['clients']} concurrent clients", conc)):
-        lines.append(f"| {label} | {d['requests']} | {d['answered']} | {d['lost']} | {d['duplicated']} | "
+        lines.append(f"| {label} | {d['requests']} | {d['answered']} | {d['lost']} | {d['late_or_repeated']} | "
+                     f"{d['busy_answers']} | "
                      f"{d['succeeded']} | {d['frames_stamped_before_the_request']} ({d['max_stamp_lead_ms']:.0f}) | "
                      f"{_ms(d['round_trip_ms'], 'p50')} | {_ms(d['round_trip_ms'], 'p95')} |")
     if growth is not None:
@@ -167,10 +168,10 @@ def render_headline(report: dict) -> list[str]:
         lines += ["", f"Grasp service round trip p50 / p95: {_ms(m, 'p50')} / {_ms(m, 'p95')} ms (map_only), "
                       f"{_ms(d, 'p50')} / {_ms(d, 'p95')} ms (default samples); frame to grasp on the topic path "
                       f"{_ms(t, 'p50')} / {_ms(t, 'p95')} ms. {soak['requests']} consecutive requests: {soak['lost']} "
-                      f"lost, {soak['duplicated']} duplicated, infer_node memory "
+                      f"lost, {soak['late_or_repeated']} late or repeated, infer_node memory "
                       f"{'n/a' if growth is None else f'{growth:+.1f} %'} after warm-up; {conc['clients']} concurrent "
                       f"clients x {conc['requests'] // max(1, conc['clients'])}: {conc['lost']} lost, "
-                      f"{conc['duplicated']} duplicated."]
+                      f"{conc['late_or_repeated']} late or repeated, {conc['succeeded']} succeeded."]
     return lines
 
 
