@@ -286,7 +286,11 @@ def test_camera_pose_from_tf_static_and_map_only(camera: Camera) -> None:
         T_mount_C = invert_transform(T_W_mount) @ FIXTURE["T_WC"]
         tf_pub.publish(TFMessage(transforms=[transform(T_W_mount, "world", "camera_mount"),
                                              transform(T_mount_C, "camera_mount", "camera_depth_optical_frame")]))
+        deadline = time.monotonic() + WAIT_S  # /tf_static reaches the node asynchronously
         with_tf = call()
+        while not with_tf.success and "no camera pose" in with_tf.message and time.monotonic() < deadline:
+            time.sleep(0.2)
+            with_tf = call()
         with_parameter = camera.request()
         assert with_tf.success and with_parameter.success, (with_tf.message, with_parameter.message)
         a, b = msg_to_scored_grasp(with_tf.best), msg_to_scored_grasp(with_parameter.best)
