@@ -41,6 +41,11 @@ def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
     except config_errors as err:
         print(f"{name}: {err}", file=sys.stderr)
         code = 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a signal shut the context down under the spinning executor (rclpy then raises RCLError from its wait
+        # set instead of ExternalShutdownException): a clean stop, not a crash
     finally:
         if executor is not None:
             executor.shutdown()

@@ -8,6 +8,7 @@ infer_node:
     num_samples: 320                 # default posterior samples per request (0: the MAP only, no gHMC)
     max_candidates: 10
     max_markers: 64                  # sample arrows in /bayesgrasp/markers (the best ones)
+    max_pending_requests: 12         # requests waiting at once (<= 12: 16 executor threads); more are answered busy
     seed: 0
     torch_threads: 1                 # torch intra-op threads: 1 per node (2 cores shared with segmentation_node)
     image_topic: /camera/depth/image_raw
