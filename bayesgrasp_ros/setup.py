@@ -9,7 +9,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/infer_node.yaml"]),
+        ("share/" + package_name + "/config", ["config/infer_node.yaml", "config/planner_node.yaml",
+                                               "config/segmentation_node.yaml"]),
         ("share/" + package_name + "/launch", ["launch/cell.launch.py"]),
     ],
     install_requires=["setuptools"],

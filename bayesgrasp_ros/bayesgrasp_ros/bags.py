@@ -58,26 +58,31 @@ def record(out: Path, topics: dict[str, str], frames: int, duration_s: float) ->
         with writer:
             conns = {t: writer.add_connection(t, m, typestore=typestore) for t, m in topics.items()}
 
-            def callback(topic: str):
+            def callback(topic: str, capped: bool):
                 def store(data: bytes) -> None:
+                    if capped and counts[topic] >= frames:  # exactly `frames` images and CameraInfos
+                        return
                     writer.write(conns[topic], node.get_clock().now().nanoseconds, data)
                     counts[topic] += 1
                 return store
 
             for t, m in topics.items():
-                node.create_subscription(_ros_type(m), t, callback(t), LATCHED if m in _LATCHED_TYPES else SENSOR,
-                                         raw=True)
+                node.create_subscription(_ros_type(m), t, callback(t, m not in _LATCHED_TYPES),
+                                         LATCHED if m in _LATCHED_TYPES else SENSOR, raw=True)
             image_topics = [t for t, m in topics.items() if m == _IMAGE_TYPE]
             end = time.monotonic() + duration_s
-            while time.monotonic() < end and (not image_topics or min(counts[t] for t in image_topics) < frames):
-                rclpy.spin_once(node, timeout_sec=0.05)
-            # let the partners (CameraInfo) of the last image arrive
-            settle = time.monotonic() + 0.5
-            while time.monotonic() < settle:
-                rclpy.spin_once(node, timeout_sec=0.05)
+            try:
+                while time.monotonic() < end and (not image_topics or min(counts[t] for t in image_topics) < frames):
+                    rclpy.spin_once(node, timeout_sec=0.05)
+                # let the partners (CameraInfo) of the last image arrive
+                settle = time.monotonic() + 0.5
+                while time.monotonic() < settle:
+                    rclpy.spin_once(node, timeout_sec=0.05)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass  # a signal: the bag is closed with what it has
     finally:
         node.destroy_node()
-        rclpy.shutdown()
+        rclpy.try_shutdown()
     return counts
 
 
@@ -107,9 +112,11 @@ def play(bag: Path, period_s: float, loops: int, qos: str = "sensor_data", wait_
             executor.spin_once(timeout_sec=0.05)
         loop = 0
         stamp = node.get_clock().now().to_msg()  # a CameraInfo takes the stamp of the image before it
-        while loops == 0 or loop < loops:
+        while (loops == 0 or loop < loops) and rclpy.ok():
             loop += 1
             for topic, msgtype, msg in messages:
+                if not rclpy.ok():
+                    break
                 if restamp and msgtype in (_IMAGE_TYPE, _INFO_TYPE):
                     if msgtype == _IMAGE_TYPE:
                         stamp = node.get_clock().now().to_msg()
@@ -120,10 +127,12 @@ def play(bag: Path, period_s: float, loops: int, qos: str = "sensor_data", wait_
                     end = time.monotonic() + period_s
                     while time.monotonic() < end:
                         executor.spin_once(timeout_sec=0.02)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # a signal stops the replay (how `--loop 0` ends)
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.shutdown()
+        rclpy.try_shutdown()
     return published
 
 

@@ -25,6 +25,10 @@ from bayesgrasp_ros.conversions import camera_info_to_intrinsics, image_to_depth
 
 __all__ = ["Frame", "DepthCamera"]
 
+DEFAULT_MAX_IMAGE_PIXELS = 1280 * 1024
+"""Largest depth image accepted (a node's ``max_image_pixels``): 1.3 Mpx covers the common depth cameras (RealSense
+D4xx 1280x720, Azure Kinect 1024x1024); a 4000x3000 frame was planned in 2.7 s at ~1 GB peak before this bound."""
+
 PAIRING_BUFFER = 30
 """Images, CameraInfos and unmasked frames kept while waiting for their partner of the same stamp (1 s at 30 Hz: a
 segmentation node that lags a few frames behind still finds its depth frame)."""
@@ -50,8 +54,9 @@ class DepthCamera:
     """The latest checked frame of a depth camera (see the module docstring); on_frame is called with each new one."""
 
     def __init__(self, warn: Callable[[str], None], on_frame: Callable[[Frame], None] | None = None,
-                 require_mask: bool = False) -> None:
+                 require_mask: bool = False, max_image_pixels: int = DEFAULT_MAX_IMAGE_PIXELS) -> None:
         self.warn = warn
+        self.max_image_pixels = max_image_pixels
         self.on_frame = on_frame
         self.require_mask = require_mask
         self.frame: Frame | None = None
@@ -60,9 +65,19 @@ class DepthCamera:
         self._pending: dict[tuple[int, int], Image] = {}
         self._unmasked: dict[tuple[int, int], Frame] = {}
         self._masks: dict[tuple[int, int], Image] = {}
+        self.interrupted = ""
         self._cv = threading.Condition()
 
+    def _too_large(self, width: int, height: int, what: str) -> bool:
+        if width * height <= self.max_image_pixels:
+            return False
+        self._error(f"{what} of {width}x{height} = {width * height} pixels is beyond max_image_pixels = "
+                    f"{self.max_image_pixels}")
+        return True
+
     def on_info(self, msg: CameraInfo) -> None:
+        if self._too_large(msg.width, msg.height, "CameraInfo"):
+            return
         key = _stamp_key(msg.header)
         image = self._pending.pop(key, None)
         self._infos[key] = msg
@@ -72,6 +87,8 @@ class DepthCamera:
             self._accept(image, msg)
 
     def on_image(self, msg: Image) -> None:
+        if self._too_large(msg.width, msg.height, "an image"):
+            return
         info = self._infos.get(_stamp_key(msg.header))
         if info is None:
             self._pending[_stamp_key(msg.header)] = msg
@@ -109,6 +126,8 @@ class DepthCamera:
 
     def on_mask(self, msg: Image) -> None:
         """The object mask of a frame (mono8, same stamp as its depth image)."""
+        if self._too_large(msg.width, msg.height, "a mask"):
+            return
         key = _stamp_key(msg.header)
         frame = self._unmasked.pop(key, None)
         if frame is None:
@@ -137,13 +156,29 @@ class DepthCamera:
             self.last_input_error = ""
             self._cv.notify_all()
         if self.on_frame is not None:
-            self.on_frame(frame)
+            try:
+                self.on_frame(frame)
+            except Exception as err:  # noqa: BLE001 - no frame may stop the node; the reason is logged
+                self._error(f"processing failed: {type(err).__name__}: {err}")
+
+    def interrupt(self, reason: str) -> None:
+        """Wake every waiting request: they return None at once (see :attr:`interrupted`) until :meth:`resume`."""
+        with self._cv:
+            self.interrupted = reason
+            self._cv.notify_all()
+
+    def resume(self) -> None:
+        with self._cv:
+            self.interrupted = ""
 
     def wait_for_frame(self, newer_than_s: float, timeout_s: float) -> Frame | None:
-        """The first frame received after the monotonic time newer_than_s, waiting at most timeout_s; else None."""
+        """The first frame received after the monotonic time newer_than_s, waiting at most timeout_s; else None
+        (at once while interrupted)."""
         deadline = newer_than_s + timeout_s
         with self._cv:
             while self.frame is None or self.frame.received_s <= newer_than_s:
+                if self.interrupted:
+                    return None
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return None

@@ -9,11 +9,17 @@ In order of precedence:
    (``ros2_ws/pypi_only``), so this works everywhere.
 3. The latched PoseStamped on ``camera_pose_topic`` (``sim_node`` publishes it; empty name: not subscribed), used
    when /tf_static does not connect the two frames.
+
+A pose that arrives invalid (a non-finite number, a zero or non-unit quaternion beyond ``QUATERNION_NORM_TOLERANCE``,
+a frame that is its own parent) is rejected with the reason in the log ("camera pose rejected: ..."); the last valid
+one stays in use, and the next valid one replaces it. A latched bad pose therefore never stops a node.
 """
 
 from __future__ import annotations
 
+import math
 import threading
+from collections.abc import Callable
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -25,6 +31,9 @@ from bayesgrasp_ros.conversions import pose_msg_to_matrix, transform_msg_to_matr
 from bayesgrasp_ros.qos import LATCHED
 
 __all__ = ["CameraPose", "TF_STATIC_QOS"]
+
+QUATERNION_NORM_TOLERANCE = 0.01
+"""A pose's quaternion must have a norm within 1 +- this (a calibration's is unit to round-off)."""
 
 TF_STATIC_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -41,12 +50,15 @@ class CameraPose:
         self.tree = FrameTree()
         self.from_topic: np.ndarray | None = None
         self.tf_available = True
+        self.rejected = 0
+        self._warn: Callable[[str], None] = lambda text: None
         self._lock = threading.Lock()
 
     def subscribe(self, node: Node, callback_group: object = None) -> list:
         """Create the subscriptions this source needs on node; returns their handles (none with the parameter)."""
         if self.fixed is not None:
             return []
+        self._warn = lambda text: node.get_logger().warn(text, throttle_duration_sec=2.0)
         handles = []
         try:
             from tf2_msgs.msg import TFMessage
@@ -60,13 +72,30 @@ class CameraPose:
                                                     callback_group=callback_group))
         return handles
 
+    def _reject(self, what: str, err: Exception) -> None:
+        self.rejected += 1
+        self._warn(f"camera pose rejected ({what}): {err}; keeping the last valid one")
+
     def _on_tf(self, msg: object) -> None:
-        with self._lock:
-            for t in msg.transforms:
-                self.tree.set(t.header.frame_id, t.child_frame_id, transform_msg_to_matrix(t.transform))
+        for t in msg.transforms:
+            try:
+                r = t.transform.rotation
+                _check_unit(r.x, r.y, r.z, r.w)
+                T = transform_msg_to_matrix(t.transform)
+                if not t.child_frame_id:
+                    raise ValueError("empty child_frame_id")
+                with self._lock:
+                    self.tree.set(t.header.frame_id, t.child_frame_id, T)
+            except ValueError as err:
+                self._reject(f"/tf_static {t.header.frame_id!r} -> {t.child_frame_id!r}", err)
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        self.from_topic = pose_msg_to_matrix(msg.pose)
+        try:
+            o = msg.pose.orientation
+            _check_unit(o.x, o.y, o.z, o.w)
+            self.from_topic = pose_msg_to_matrix(msg.pose)
+        except ValueError as err:
+            self._reject(self.pose_topic, err)
 
     def T_WC(self, camera_frame: str) -> np.ndarray | None:
         """The pose (4, 4) of camera_frame in world, or None when no source has it yet."""
@@ -88,3 +117,9 @@ class CameraPose:
         return (f"no camera pose for frame {camera_frame!r} in {self.world_frame!r} (from {self.describe()}; "
                 f"frames on /tf_static: {known}); set camera_pose_W or publish the calibration")
 
+
+
+def _check_unit(x: float, y: float, z: float, w: float) -> None:
+    norm = math.sqrt(x * x + y * y + z * z + w * w) if all(math.isfinite(v) for v in (x, y, z, w)) else math.nan
+    if not abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
+        raise ValueError(f"quaternion ({x}, {y}, {z}, {w}) is not unit (norm {norm})")

@@ -12,11 +12,13 @@ success rate and percent cleared, and the totals with 95 % Wilson intervals.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import rclpy
@@ -28,6 +30,16 @@ from bayesgrasp_interfaces.srv import ExecuteGrasp, NewScene, RequestGrasp, Scen
 from bayesgrasp_ros.conversions import msg_to_scored_grasp, seconds_to_duration
 
 MAX_CONSECUTIVE_FAILURES = 2
+SERVER_GONE_S = 3.0
+"""A service whose server has not been discoverable for this long while a call waits is gone (killed): the call is
+abandoned and, where that is safe, sent again once the server is back."""
+RECONNECT_S = 120.0
+"""How long the cell waits for a restarted server."""
+TRANSIENT_RETRIES = 6
+"""RequestGrasp answers that say "try again" (no fresh frame or mask yet, busy, not active) are retried this often,
+TRANSIENT_WAIT_S apart, before the round ends on them."""
+TRANSIENT_WAIT_S = 5.0
+TRANSIENT_PREFIXES = ("no depth frame", "busy", "the node is not configured")
 MASK_TOPIC = "/bayesgrasp/mask"
 """segmentation_node's output; infer_node plans on these masks in the cell (as launch/cell.launch.py sets it)."""
 WAIT_S = 120.0
@@ -62,7 +74,9 @@ def bringup(sim_args: list[str]) -> list[subprocess.Popen]:
 class CellDriver:
     """Service clients of the cell and the round loop."""
 
-    def __init__(self) -> None:
+    def __init__(self, log_path: str | None = None) -> None:
+        self.log_path = log_path
+        self.reconnects = 0
         self.node = Node("cell_driver")
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
@@ -72,15 +86,46 @@ class CellDriver:
         self.request = self.node.create_client(RequestGrasp, "/bayesgrasp/request_grasp")
         self.execute = self.node.create_client(ExecuteGrasp, "/bayesgrasp/execute_grasp")
 
-    def call(self, client, request, timeout_s: float = WAIT_S):  # noqa: ANN001, ANN201
-        if not client.wait_for_service(timeout_sec=WAIT_S):
-            raise RuntimeError(f"service {client.srv_name} is not available")
-        event = threading.Event()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _: event.set())
-        if not event.wait(timeout_s):
-            raise RuntimeError(f"no answer from {client.srv_name} within {timeout_s:.0f} s")
-        return future.result()
+    def call(self, client, request, timeout_s: float = WAIT_S, resend: bool = True):  # noqa: ANN001, ANN201
+        """The answer; a server that disappears while the call waits (killed) is waited for and, with resend (safe
+        for idempotent requests), asked again. Without resend a lost call returns None (the caller finds out what
+        happened). Raises RuntimeError when no server comes back within RECONNECT_S."""
+        while True:
+            if not client.wait_for_service(timeout_sec=RECONNECT_S):
+                raise RuntimeError(f"service {client.srv_name} is not available")
+            event = threading.Event()
+            future = client.call_async(request)
+            future.add_done_callback(lambda _: event.set())
+            if self._wait(client, event, timeout_s):
+                return future.result()
+            client.remove_pending_request(future)
+            self.reconnects += 1
+            print(f"  {client.srv_name}: no answer, the server went away; reconnecting", flush=True)
+            if not resend:
+                return None
+
+    def _wait(self, client, event: threading.Event, timeout_s: float) -> bool:  # noqa: ANN001
+        end, gone_since = time.monotonic() + timeout_s, None
+        while time.monotonic() < end:
+            if event.wait(0.25):
+                return True
+            if client.service_is_ready():
+                gone_since = None
+            elif gone_since is None:
+                gone_since = time.monotonic()
+            elif time.monotonic() - gone_since > SERVER_GONE_S:
+                return False
+        return event.is_set()
+
+    def request_grasp(self) -> RequestGrasp.Response:
+        """A grasp request, retried while the answer is transient (a restarted node has no frame or mask yet)."""
+        for attempt in range(TRANSIENT_RETRIES + 1):
+            answer = self.call(self.request, RequestGrasp.Request(num_samples=0, timeout=seconds_to_duration(10.0),
+                                                                  max_candidates=5))
+            if answer.success or not answer.message.startswith(TRANSIENT_PREFIXES) or attempt == TRANSIENT_RETRIES:
+                return answer
+            time.sleep(TRANSIENT_WAIT_S)
+        return answer
 
     def round(self, seed: int, num_objects: int, object_set: str, scene_type: str) -> dict:
         scene = self.call(self.new_scene, NewScene.Request(seed=seed, object_set=object_set, num_objects=num_objects,
@@ -97,12 +142,21 @@ class CellDriver:
             if failures >= MAX_CONSECUTIVE_FAILURES:
                 end = f"{failures} consecutive failures"
                 break
-            answer = self.call(self.request, RequestGrasp.Request(num_samples=0, timeout=seconds_to_duration(10.0),
-                                                                  max_candidates=5))
+            answer = self.request_grasp()
             if not answer.success:
                 end = f"no grasp ({answer.message})"
                 break
-            motion = self.call(self.execute, ExecuteGrasp.Request(candidates=answer.candidates, execute=True))
+            # never sent twice: a planner killed during the motion may have closed the gripper already; the
+            # simulator's grasp counter says whether it did (then the grasp counts once), else plan anew
+            motion = self.call(self.execute, ExecuteGrasp.Request(candidates=answer.candidates, execute=True),
+                               resend=False)
+            if motion is None:
+                after = self.call(self.status, SceneStatus.Request())
+                if after.grasps_attempted == status.grasps_attempted:
+                    print("  grasp lost with the planner before the gripper closed; planning again", flush=True)
+                    continue
+                motion = ExecuteGrasp.Response(success=after.last_grasp_held, chosen=0,
+                                               message="executed by a planner that went away")
             if motion.chosen < 0:
                 end = f"no reachable grasp ({motion.message})"
                 break
@@ -119,7 +173,13 @@ class CellDriver:
         sr = successes / grasps if grasps else 0.0
         print(f"  round end: {end}; success {successes}/{grasps} ({100 * sr:.0f} %), cleared {cleared}/{placed}",
               flush=True)
-        return {"placed": placed, "grasps": grasps, "successes": successes, "cleared": cleared, "end": end}
+        final = self.call(self.status, SceneStatus.Request())
+        result = {"seed": seed, "placed": placed, "grasps": grasps, "successes": successes, "cleared": cleared,
+                  "end": end, "sim_grasps_attempted": final.grasps_attempted, "reconnects": self.reconnects}
+        if self.log_path is not None:
+            with open(self.log_path, "a") as f:
+                f.write(json.dumps(result) + "\n")
+        return result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -131,10 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--objects", default="test")
     parser.add_argument("--scene-type", default="packed")
     parser.add_argument("--no-bringup", action="store_true", help="the nodes are already running (launch file)")
+    parser.add_argument("--log", help="append one JSON line per round to this file")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
     procs = [] if args.no_bringup else bringup([])
     rclpy.init()
-    driver = CellDriver()
+    driver = CellDriver(args.log)
     totals = {"placed": 0, "grasps": 0, "successes": 0, "cleared": 0}
     code = 0
     try:
@@ -148,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         driver.executor.shutdown()
         driver.node.destroy_node()
-        rclpy.shutdown()
+        rclpy.try_shutdown()
         for p in procs:
             p.terminate()
         for p in procs:

@@ -201,6 +201,11 @@ def cloud_msg_to_points(msg: PointCloud2) -> np.ndarray:
     offsets = {f.name: f.offset for f in msg.fields if f.datatype == PointField.FLOAT32}
     if not {"x", "y", "z"} <= set(offsets) or msg.is_bigendian:
         raise ValueError("the cloud needs little-endian float32 fields x, y, z")
+    if msg.point_step < 4 or any(offsets[n] + 4 > msg.point_step for n in "xyz"):
+        raise ValueError(f"point_step {msg.point_step} does not hold the x, y, z fields at {offsets}")
+    n_points = msg.width * msg.height
+    if len(msg.data) != n_points * msg.point_step:
+        raise ValueError(f"cloud data has {len(msg.data)} bytes, expected {n_points} points x {msg.point_step}")
     raw = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(-1, msg.point_step)
     cols = [raw[:, offsets[n]:offsets[n] + 4].copy().view("<f4").ravel() for n in "xyz"]
     return np.stack(cols, axis=1)

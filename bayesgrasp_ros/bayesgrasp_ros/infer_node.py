@@ -11,8 +11,10 @@
   configures and activates itself; otherwise drive it with the lifecycle services.
 * A request waits for a depth frame **received after the request** (at most the request's timeout, or
   ``timeout_s``), runs :func:`bayesgrasp_core.posterior.plan` on it and answers the ranked candidates (the MAP and
-  the best posterior samples, best first by log posterior; ``best`` is the first) with their log posterior, log
-  ratio and log prior.
+  the best posterior samples, ranked by log posterior, each grasp once; ``best`` is the MAP, which a sample may
+  outrank: :mod:`bayesgrasp_ros.candidates`) with their log posterior, log ratio and log prior. Requests beyond
+  ``max_num_samples``, ``max_candidates_limit`` or ``max_timeout_s`` (or with a negative timeout) are answered at
+  once with the limit; images beyond ``max_image_pixels`` are dropped (docs/reliability.md).
   Every outcome that is not a grasp is ``success = false`` with the reason: no frame (or only stale ones) in time,
   bad input (encoding, size not matching CameraInfo, no valid depth), an empty workspace, no camera pose.
 * It publishes ``/bayesgrasp/grasp`` (PoseStamped of the best candidate, latched), ``/bayesgrasp/grasp_candidates``
@@ -42,7 +44,6 @@ from geometry_msgs.msg import Point, PoseArray, PoseStamped, Vector3
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
@@ -52,16 +53,21 @@ from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, 
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError, plan
 from bayesgrasp_interfaces.msg import GraspCandidateArray
 from bayesgrasp_interfaces.srv import RequestGrasp
-from bayesgrasp_ros.camera_input import DepthCamera, Frame
+from bayesgrasp_ros.camera_input import DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
+from bayesgrasp_ros.candidates import CandidateConfig, ranked_rows
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import ScoredGrasp, duration_to_seconds, grasp_to_pose, scored_grasp_to_msg
 from bayesgrasp_ros.qos import LATCHED, camera_qos
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
+from bayesgrasp_ros.params import ParameterError, declare, get
+from bayesgrasp_ros.request_limits import RequestLimits, check_request
 
 EXECUTOR_THREADS = 16
 """Threads of the node's executor: the waiting requests, the camera callbacks, the continuous timer."""
 THREADS_KEPT_FOR_CALLBACKS = 4
 """Executor threads a full queue of waiting requests leaves to the camera and timer callbacks."""
+DRAIN_S = 2.0
+"""On deactivate, how long the waiting requests get to be answered before the service is destroyed."""
 GRIPPER_OPENING_M = 0.08
 """Pre-grasp opening reported with each candidate (the Franka hand's full opening)."""
 class InferNode(LifecycleNode):
@@ -82,12 +88,19 @@ class InferNode(LifecycleNode):
         self._last_continuous_stamp = -1.0
         self._max_pending = min(int(self.p("max_pending_requests")), EXECUTOR_THREADS - THREADS_KEPT_FOR_CALLBACKS)
         self._pending = threading.BoundedSemaphore(max(1, self._max_pending))
+        self._pending_count = 0
+        self._count_lock = threading.Lock()
         self._viz_queue: queue.Queue = queue.Queue(maxsize=1)
         threading.Thread(target=self._visualization_worker, daemon=True).start()
 
     # ------------------------------------------------------------------------------------------ parameters
     def _declare(self) -> None:
-        d = self.declare_parameter
+        self._defaults: dict[str, object] = {}
+
+        def d(name: str, default: object, descriptor: ParameterDescriptor | None = None) -> None:
+            # dynamic typing: an integer for a float parameter is accepted (bayesgrasp_ros.params)
+            self._defaults[name] = default
+            declare(self, name, default, descriptor.description if descriptor else "")
         d("weights_dir", "", ParameterDescriptor(description="weights directory; empty: the shipped default"))
         d("autostart", True)
         d("continuous", False)
@@ -108,8 +121,16 @@ class InferNode(LifecycleNode):
         d("mask_topic", "", ParameterDescriptor(description="segmentation_node's mask (mono8, the depth's stamp); "
                                                              "empty: segment in this node"))
         # typed without a default: unset means "from the topic" (its value is None until set)
-        self._camera_pose_W = d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
-            description="[x, y, z, qx, qy, qz, qw] of the optical frame in world; unset: topic")).value
+        self._camera_pose_W = declare(self, "camera_pose_W", None, "[x, y, z, qx, qy, qz, qw] of the optical frame "
+                                      "in world; unset: topic", float_array=True)
+        limits, candidates = RequestLimits(), CandidateConfig()
+        d("max_num_samples", limits.max_num_samples, ParameterDescriptor(description="num_samples beyond: refused"))
+        d("max_candidates_limit", limits.max_candidates_limit, ParameterDescriptor(
+            description="max_candidates beyond: refused"))
+        d("max_timeout_s", limits.max_timeout_s, ParameterDescriptor(description="a longer timeout: refused"))
+        d("max_image_pixels", DEFAULT_MAX_IMAGE_PIXELS, ParameterDescriptor(description="larger images: dropped"))
+        d("dedup_position_m", candidates.dedup_position_m)
+        d("dedup_yaw_rad", candidates.dedup_yaw_rad)
         d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0])
         d("workspace_frame", "workspace")
         d("grasp_topic", "/bayesgrasp/grasp")
@@ -119,7 +140,9 @@ class InferNode(LifecycleNode):
         d("service", "/bayesgrasp/request_grasp")
 
     def p(self, name: str):  # noqa: ANN201 - a parameter's value
-        return self.get_parameter(name).value
+        if name not in self._defaults:
+            return self.get_parameter(name).value
+        return get(self, name, self._defaults[name])
 
     # ------------------------------------------------------------------------------------------- lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -131,10 +154,14 @@ class InferNode(LifecycleNode):
             self._camera_qos = camera_qos(self.p("camera_qos"))
             self.camera_pose = CameraPose(self._camera_pose_W, self.p("world_frame"), self.p("camera_pose_topic"))
             self.camera.require_mask = bool(self.p("mask_topic"))
+            self.camera.max_image_pixels = int(self.p("max_image_pixels"))
+            self.limits = RequestLimits(int(self.p("max_num_samples")), int(self.p("max_candidates_limit")),
+                                        float(self.p("max_timeout_s")))
+            self.candidate_config = CandidateConfig(float(self.p("dedup_position_m")), float(self.p("dedup_yaw_rad")))
             for name in ("timeout_s",):
                 if not self.p(name) > 0:
                     raise ValueError(f"{name} must be > 0")
-        except (WeightsError, ValueError, OSError) as err:
+        except (WeightsError, ValueError, OSError, ParameterError) as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
         self.grasp_pub = self.create_lifecycle_publisher(PoseStamped, self.p("grasp_topic"), LATCHED)
@@ -147,6 +174,7 @@ class InferNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.camera.resume()
         self._handles = [
             self.create_subscription(Image, self.p("image_topic"), self.camera.on_image, self._camera_qos,
                                      callback_group=self._camera_group),
@@ -164,6 +192,11 @@ class InferNode(LifecycleNode):
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Answer the waiting requests ("deactivated", at once) before the service goes away."""
+        self.camera.interrupt("the node was deactivated (lifecycle); send the request again once it is active")
+        end = time.monotonic() + DRAIN_S
+        while self._pending_count > 0 and time.monotonic() < end:
+            time.sleep(0.01)
         self._destroy_handles()
         return super().on_deactivate(state)
 
@@ -189,20 +222,36 @@ class InferNode(LifecycleNode):
     def _on_request(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
         """Answer one request; at most max_pending_requests wait at a time, so that the executor always has threads
         left for the camera callbacks (a request blocks its thread while it waits for a frame and for the plan)."""
+        invalid = check_request(request.num_samples, request.max_candidates, request.timeout.sec,
+                                request.timeout.nanosec, self.limits) if self.models is not None else None
+        if invalid:
+            response.success, response.message = False, invalid
+            return response
         if not self._pending.acquire(blocking=False):
             response.success = False
             response.message = (f"busy: {self._max_pending} requests are already waiting (max_pending_requests); "
                                 "try again")
             return response
+        with self._count_lock:
+            self._pending_count += 1
         try:
             return self._answer(request, response)
+        except Exception as err:  # noqa: BLE001 - no request may stop the node; the reason goes back
+            self.get_logger().error(f"request failed: {err}\n{traceback.format_exc()}")
+            response.success, response.message = False, f"inference failed: {type(err).__name__}: {err}"
+            return response
         finally:
+            with self._count_lock:
+                self._pending_count -= 1
             self._pending.release()
 
     def _answer(self, request: RequestGrasp.Request, response: RequestGrasp.Response) -> RequestGrasp.Response:
         t_request = time.monotonic()
         timeout = duration_to_seconds(request.timeout) or float(self.p("timeout_s"))
         frame = self.camera.wait_for_frame(t_request, timeout)
+        if frame is None and self.camera.interrupted:
+            response.success, response.message = False, f"not answered: {self.camera.interrupted}"
+            return response
         if frame is None:
             response.success = False
             response.message = f"no depth frame newer than the request within {timeout:.2f} s ({self.camera.staleness()})"
@@ -215,9 +264,9 @@ class InferNode(LifecycleNode):
         if isinstance(outcome, str):
             response.success, response.message = False, outcome
             return response
-        result, candidates, elapsed_ms = outcome
+        result, (best, candidates), elapsed_ms = outcome
         response.success = True
-        response.best = candidates[0]
+        response.best = best
         response.candidates = candidates
         response.message = (f"ok: MAP log posterior {result.log_posterior_map:.2f}, {len(result.samples)} samples, "
                             f"{elapsed_ms:.0f} ms")
@@ -249,12 +298,12 @@ class InferNode(LifecycleNode):
                 self.get_logger().error(f"inference failed: {err}\n{traceback.format_exc()}")
                 return f"inference failed: {err}"
         h_header = Header(stamp=frame.header.stamp, frame_id=self.p("workspace_frame"))
-        candidates = self._candidates(result, h_header, max_candidates)
-        self.grasp_pub.publish(candidates[0].pose)
+        best, candidates = self._candidates(result, h_header, max_candidates)
+        self.grasp_pub.publish(best.pose)
         self.candidates_pub.publish(GraspCandidateArray(header=h_header, candidates=candidates))
         self._visualize(result, h_header)
         elapsed_ms = 1000.0 * (time.perf_counter() - t0)
-        return result, candidates, elapsed_ms
+        return result, (best, candidates), elapsed_ms
 
     def _continuous(self) -> None:
         frame = self.camera.frame
@@ -266,20 +315,13 @@ class InferNode(LifecycleNode):
             self.get_logger().info(outcome, throttle_duration_sec=5.0)
 
     # -------------------------------------------------------------------------------------------- publishing
-    def _candidates(self, result: PlanResult, h_header: Header, max_candidates: int) -> list:
-        """The ranked GraspCandidate messages (the MAP and the best samples), best first, in the workspace frame."""
-        rows = [(result.h_map, result.log_posterior_map, result.log_ratio_map, result.log_prior_map)]
-        if len(result.samples):  # the posterior samples, best first
-            ranked = zip(result.samples, result.sample_log_posterior, result.sample_log_ratio)
-        else:  # no posterior sampling: the prior samples, ranked by log posterior
-            ranked = sorted(zip(result.prior_samples, result.prior_log_posterior, result.prior_log_ratio),
-                            key=lambda row: float(row[1]), reverse=True)
-        for h, lp, lr in list(ranked)[:max_candidates]:
-            rows.append((h, float(lp), float(lr), float(lp - lr)))
-        rows = sorted(rows, key=lambda row: row[1], reverse=True)[:max_candidates]  # best first
-        return [scored_grasp_to_msg(ScoredGrasp(tuple(float(v) for v in h[:3]), math.atan2(h[4], h[3]),
-                                                GRIPPER_OPENING_M, lp, lr, lpr), h_header)
-                for h, lp, lr, lpr in rows]
+    def _candidates(self, result: PlanResult, h_header: Header, max_candidates: int) -> tuple:
+        """(the MAP, the ranked unique candidates) as GraspCandidate messages in the workspace frame
+        (:mod:`bayesgrasp_ros.candidates`)."""
+        best, rows = ranked_rows(result, max_candidates, self.candidate_config)
+        to_msg = lambda r: scored_grasp_to_msg(ScoredGrasp(tuple(r.h[:3]), r.yaw, GRIPPER_OPENING_M,  # noqa: E731
+                                                           r.log_posterior, r.log_ratio, r.log_prior), h_header)
+        return to_msg(best), [to_msg(r) for r in rows]
 
     def _visualize(self, result: PlanResult, h_header: Header) -> None:
         """Queue the samples (PoseArray) and markers for the visualization thread; a newer result replaces one not

@@ -3,19 +3,26 @@ torch's thread count per node."""
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["run_node", "limit_torch_threads"]
+__all__ = ["run_node", "limit_torch_threads", "SHUTDOWN_GRACE_S"]
+
+SHUTDOWN_GRACE_S = 1.0
+"""Seconds the clean-up after a signal may take (executor, node, context) before the process exits anyway: every
+executable stops within 2 s of the first SIGINT or SIGTERM."""
 
 
 def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
              config_errors: tuple[type[BaseException], ...] = (ValueError,),
-             on_start: Callable[[Node], int] | None = None, args: list[str] | None = None) -> int:
+             on_start: Callable[[Node], int] | None = None, args: list[str] | None = None,
+             exit_process: bool = True) -> int:
     """Run a node until shutdown; returns the process exit code.
 
     Args:
@@ -24,6 +31,7 @@ def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
         threads: executor threads (1: a single-threaded executor).
         on_start: called once before spinning; its return value becomes the exit code (e.g. 1 when autostart fails).
         args: ROS arguments (default: sys.argv).
+        exit_process: end the process right after the clean-up (an executable's main); False returns the code.
     """
     rclpy.init(args=args)
     node: Node | None = None
@@ -47,13 +55,26 @@ def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
         # a signal shut the context down under the spinning executor (rclpy then raises RCLError from its wait
         # set instead of ExternalShutdownException): a clean stop, not a crash
     finally:
+        # callbacks still in flight (a request waiting for a frame, a plan, a trajectory slice) must not hold the
+        # process past a signal: the clean-up gets SHUTDOWN_GRACE_S, then the process exits with the code it has
+        watchdog = threading.Timer(SHUTDOWN_GRACE_S, _exit_now, args=(code,))
+        watchdog.daemon = True
+        watchdog.start()
         if executor is not None:
-            executor.shutdown()
+            executor.shutdown(timeout_sec=SHUTDOWN_GRACE_S)
         if node is not None:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
+        watchdog.cancel()
+    if exit_process:
+        _exit_now(code)  # skip the interpreter's teardown of torch & co. (~1 s): the node has cleaned up above
     return code
+
+
+def _exit_now(code: int) -> None:
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def limit_torch_threads(threads: int) -> None:

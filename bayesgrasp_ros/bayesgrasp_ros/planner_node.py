@@ -39,8 +39,10 @@ from bayesgrasp_core.planning import (
 )
 from bayesgrasp_interfaces.srv import ExecuteGrasp
 from bayesgrasp_ros.conversions import cloud_msg_to_points, msg_to_scored_grasp
+from bayesgrasp_ros.planner_inputs import PlannerLimits, check_candidate, check_cloud, check_orientation
 from bayesgrasp_ros.qos import COMMANDS, SENSOR
 from bayesgrasp_ros.node_main import run_node
+from bayesgrasp_ros.params import declare
 
 ARM_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
 FINGER_JOINTS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -68,18 +70,29 @@ def concatenate(a: Trajectory, b: Trajectory) -> Trajectory:
                       dq=np.concatenate([a.dq, b.dq[1:]]))
 
 
+class _Value:
+    """The ``.value`` of a declared parameter (what rclpy's declare_parameter returns)."""
+
+    def __init__(self, value: object) -> None:
+        self.value = value
+
+
 class PlannerNode(Node):
     """See the module docstring."""
 
     def __init__(self) -> None:
         super().__init__("planner_node")
-        d = self.declare_parameter
+        d = self._declare
         self.T_WS = pose7_to_matrix(d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]).value)
         self.motion_timeout_s = float(d("motion_timeout_s", 30.0).value)
         self.reach_tolerance_rad = float(d("reach_tolerance_rad", 0.01).value)
         self.gripper_open_m = float(d("gripper_open_m", 0.08).value)
         self.gripper_time_s = float(d("gripper_time_s", 0.5).value)
         self.config = PlanningConfig(dynamics_scale=float(d("dynamics_scale", 0.3).value))
+        self.limits = PlannerLimits(
+            max_execute_candidates=int(d("max_execute_candidates", PlannerLimits.max_execute_candidates).value),
+            max_cloud_points=int(d("max_cloud_points", PlannerLimits.max_cloud_points).value))
+        self._busy = threading.Lock()
         self.q: np.ndarray | None = None
         self.fingers: np.ndarray | None = None
         self.cloud_W: np.ndarray | None = None
@@ -96,9 +109,13 @@ class PlannerNode(Node):
         self.create_service(ExecuteGrasp, d("service", "/bayesgrasp/execute_grasp").value, self._on_execute,
                             callback_group=ReentrantCallbackGroup())
 
+    def _declare(self, name: str, default: object) -> _Value:
+        """Declare with dynamic typing (an integer for a float parameter is accepted: bayesgrasp_ros.params)."""
+        return _Value(declare(self, name, default))
+
     def _on_joints(self, msg: JointState) -> None:
         pos = dict(zip(msg.name, msg.position))
-        if all(j in pos for j in ARM_JOINTS):
+        if all(j in pos for j in ARM_JOINTS) and all(math.isfinite(pos[j]) for j in ARM_JOINTS):
             with self._state_cv:
                 self.q = np.array([pos[j] for j in ARM_JOINTS])
                 if all(j in pos for j in FINGER_JOINTS):
@@ -106,7 +123,12 @@ class PlannerNode(Node):
                 self._state_cv.notify_all()
 
     def _on_cloud(self, msg: PointCloud2) -> None:
-        self.cloud_W = transform_points(self.T_WS, cloud_msg_to_points(msg).astype(float))
+        try:
+            points = check_cloud(cloud_msg_to_points(msg), msg.header.frame_id, self.limits)
+        except ValueError as err:
+            self.get_logger().warn(f"cloud dropped: {err}", throttle_duration_sec=5.0)
+            return
+        self.cloud_W = transform_points(self.T_WS, points.astype(float))
 
     def _wait_until(self, predicate, timeout_s: float) -> bool:  # noqa: ANN001
         with self._state_cv:
@@ -114,6 +136,24 @@ class PlannerNode(Node):
 
     def _on_execute(self, request: ExecuteGrasp.Request, response: ExecuteGrasp.Response) -> ExecuteGrasp.Response:
         response.chosen = -1
+        if len(request.candidates) > self.limits.max_execute_candidates:
+            response.success = False
+            response.message = (f"invalid request: {len(request.candidates)} candidates, beyond "
+                                f"max_execute_candidates = {self.limits.max_execute_candidates}")
+            return response
+        if not self._busy.acquire(blocking=False):
+            response.success, response.message = False, "busy: another grasp is being planned or executed; try again"
+            return response
+        try:
+            return self._execute_request(request, response)
+        except Exception as err:  # noqa: BLE001 - no request may stop the node; the reason goes back
+            self.get_logger().error(f"execute_grasp failed: {err}")
+            response.success, response.message = False, f"planning failed: {err}"
+            return response
+        finally:
+            self._busy.release()
+
+    def _execute_request(self, request: ExecuteGrasp.Request, response: ExecuteGrasp.Response) -> ExecuteGrasp.Response:
         if not self._wait_until(lambda: self.q is not None, 5.0):
             response.success, response.message = False, "no /joint_states received"
             return response
@@ -128,7 +168,13 @@ class PlannerNode(Node):
             if cand.pose.header.frame_id not in ("", "workspace"):
                 reasons.append(f"candidate {k}: frame {cand.pose.header.frame_id!r} is not the workspace frame")
                 continue
-            grasp = msg_to_scored_grasp(cand)
+            try:
+                o = cand.pose.pose.orientation
+                check_orientation(o.x, o.y, o.z, o.w, self.limits)
+                grasp = check_candidate(msg_to_scored_grasp(cand), self.limits)
+            except ValueError as err:
+                reasons.append(f"candidate {k}: {err}")
+                continue
             x_W = transform_points(self.T_WS, np.array([grasp.x_S]))[0]
             yaw_W = grasp.yaw_rad + math.atan2(self.T_WS[1, 0], self.T_WS[0, 0])
             motion = plan_grasp_motion(self.q.copy(), top_down_grasp_pose(x_W, yaw_W), self.cloud_W, self.config)

@@ -7,7 +7,8 @@ Both outputs use the input's ``camera_qos`` (sensor_data or reliable). ``infer_n
 consumes the mask. The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W``, or /tf_static
 (``world_frame`` -> the image's frame), or the latched PoseStamped on ``camera_pose_topic``
 (:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. A frame without objects publishes the
-(empty) mask and no cloud, with a log line; bad input is logged and skipped.
+(empty) mask and no cloud, with a log line; bad input is logged and skipped (images beyond ``max_image_pixels``
+included).
 """
 
 from __future__ import annotations
@@ -15,20 +16,19 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
-from bayesgrasp_ros.camera_input import DepthCamera, Frame
+from bayesgrasp_ros.camera_input import DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
 from bayesgrasp_ros.qos import camera_qos
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
+from bayesgrasp_ros.params import declare
 
 
 class SegmentationNode(Node):
@@ -36,28 +36,37 @@ class SegmentationNode(Node):
 
     def __init__(self) -> None:
         super().__init__("segmentation_node")
-        d = self.declare_parameter
-        weights = d("weights_dir", "").value or str(DEFAULT_WEIGHTS_DIR)
-        limit_torch_threads(d("torch_threads", 1).value)
-        image_topic = d("image_topic", "/camera/depth/image_raw").value
-        info_topic = d("camera_info_topic", "/camera/depth/camera_info").value
-        pose_topic = d("camera_pose_topic", "/camera/depth/pose").value
-        cam = d("camera_pose_W", Parameter.Type.DOUBLE_ARRAY,
-                ParameterDescriptor(description="[x, y, z, qx, qy, qz, qw] of the optical frame in world")).value
-        self.T_WS = pose7_to_matrix(d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]).value)
-        self.workspace_frame = d("workspace_frame", "workspace").value
-        self.camera_pose = CameraPose(cam, d("world_frame", "world").value, pose_topic)
+        d = lambda name, default: declare(self, name, default)  # noqa: E731 - ints accepted for floats
+        weights = d("weights_dir", "") or str(DEFAULT_WEIGHTS_DIR)
+        limit_torch_threads(d("torch_threads", 1))
+        image_topic = d("image_topic", "/camera/depth/image_raw")
+        info_topic = d("camera_info_topic", "/camera/depth/camera_info")
+        pose_topic = d("camera_pose_topic", "/camera/depth/pose")
+        cam = declare(self, "camera_pose_W", None, "[x, y, z, qx, qy, qz, qw] of the optical frame in world",
+                      float_array=True)
+        self.T_WS = pose7_to_matrix(d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]))
+        self.workspace_frame = d("workspace_frame", "workspace")
+        self.camera_pose = CameraPose(cam, d("world_frame", "world"), pose_topic)
         self.segmenter = GraspModels.load(weights).segmenter  # raises WeightsError with the reason
         self.cloud_config = CloudConfig()
-        qos = camera_qos(d("camera_qos", "sensor_data").value)
-        self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask").value, qos)
-        self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points").value, qos)
-        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment)
+        qos = camera_qos(d("camera_qos", "sensor_data"))
+        self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask"), qos)
+        self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points"), qos)
+        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0), self._segment,
+                                  max_image_pixels=d("max_image_pixels", DEFAULT_MAX_IMAGE_PIXELS))
         self.create_subscription(Image, image_topic, self.camera.on_image, qos)
         self.create_subscription(CameraInfo, info_topic, self.camera.on_info, qos)
         self.camera_pose.subscribe(self)
 
     def _segment(self, frame: Frame) -> None:
+        try:
+            self._segment_frame(frame)
+        except Exception:
+            if not self.context.ok():  # a frame in flight when a signal shut the context: nothing to report
+                return
+            raise
+
+    def _segment_frame(self, frame: Frame) -> None:
         mask = self.segmenter.mask(frame.depth_m)
         self.mask_pub.publish(mask_to_image(mask, frame.header))
         T_WC = self.camera_pose.T_WC(frame.header.frame_id)

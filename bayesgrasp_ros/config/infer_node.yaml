@@ -9,6 +9,12 @@ infer_node:
     max_candidates: 10
     max_markers: 64                  # sample arrows in /bayesgrasp/markers (the best ones)
     max_pending_requests: 12         # requests waiting at once (<= 12: 16 executor threads); more are answered busy
+    max_num_samples: 4096            # a request asking more is answered at once: success false, the limit named
+    max_candidates_limit: 100        # a request's max_candidates beyond this: refused the same way
+    max_timeout_s: 60.0              # a request's timeout beyond this (or negative): refused the same way
+    max_image_pixels: 1310720        # depth images / CameraInfo / masks with more pixels (1280x1024) are dropped, logged
+    dedup_position_m: 0.0001         # two candidates closer than this (per axis) and ...
+    dedup_yaw_rad: 0.001             # ... this in yaw are one (listed once)
     seed: 0
     torch_threads: 1                 # torch intra-op threads: 1 per node (2 cores shared with segmentation_node)
     image_topic: /camera/depth/image_raw

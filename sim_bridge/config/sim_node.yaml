@@ -33,3 +33,6 @@ sim_node:
     object_set: test                 # train | test | a .urdf | a file listing URDF paths
     num_objects: 5
     scene_type: packed               # packed | pile
+    max_trajectory_duration_s: 300.0 # longer arm / gripper trajectories are refused (logged with this limit)
+    max_trajectory_points: 10000     # trajectories with more points are refused
+    trajectory_chunk_s: 0.2          # simulated seconds per executor tick: other callbacks run between slices

@@ -14,8 +14,11 @@ Publishes (names are parameters; defaults in ``config/sim_node.yaml``):
 
 Executes ``trajectory_msgs/JointTrajectory`` on ``/panda_arm_controller/joint_trajectory`` (arm joints) and
 ``/panda_hand_controller/joint_trajectory`` (finger joints; the last point's two finger positions, each half the
-opening), as a ros2_control JointTrajectoryController would take them. Trajectories run in simulated time as fast
-as the CPU allows (not paced to the wall clock).
+opening), as a ros2_control JointTrajectoryController would take them: a slice of ``trajectory_chunk_s`` simulated
+seconds per timer tick (:mod:`sim_bridge.trajectory_runner`), so frames, joint states and services go on while one
+runs, and a new trajectory preempts the running one (a new scene cancels it). Trajectories run in simulated time as
+fast as the CPU allows (not paced to the wall clock); longer than ``max_trajectory_duration_s`` or with more than
+``max_trajectory_points`` they are refused with the reason. Integer values for float parameters are accepted.
 
 Services: ``/sim/new_scene`` (bayesgrasp_interfaces/srv/NewScene) and ``/sim/scene_status`` (SceneStatus).
 Bad requests (unknown object set, bad trajectory) are answered or logged with the reason; the node keeps running.
@@ -26,10 +29,10 @@ from __future__ import annotations
 import math
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor
+import numpy as np
+import pybullet
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header
@@ -38,6 +41,7 @@ from trajectory_msgs.msg import JointTrajectory
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_interfaces.srv import NewScene, SceneStatus
 from bayesgrasp_ros.node_main import run_node
+from bayesgrasp_ros.params import declare
 from sim_bridge.conversions import (
     DEPTH_ENCODINGS,
     depth_to_image,
@@ -51,6 +55,14 @@ from sim_bridge.sim.arm import ARM_JOINT_NAMES, FINGER_JOINT_NAMES
 from sim_bridge.sim.cell import CellConfig, SimCell
 from sim_bridge.sim.geometry import CameraIntrinsics
 from sim_bridge.sim.world import NoiseConfig, SceneConfig
+from sim_bridge.trajectory_runner import TrajectoryLimits, TrajectoryRunner
+
+pb_error = pybullet.error
+
+TRAJECTORY_TICK_S = 0.002
+"""Period of the timer that simulates the next slice of the active trajectory (trajectory_chunk_s of sim time)."""
+MAX_SCENE_OBJECTS = 20
+"""Objects a NewScene request may ask for (placement tries grow with N; the cell uses 5)."""
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMANDS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -85,6 +97,10 @@ class SimNode(Node):
         self.create_service(SceneStatus, p["scene_status_service"], self._on_scene_status)
         self.create_timer(1.0 / p["camera_rate_hz"], self._publish_frame)
         self.create_timer(1.0 / p["joint_state_rate_hz"], self._publish_joints)
+        self.runner = TrajectoryRunner(self.cell, TrajectoryLimits(
+            p["max_trajectory_duration_s"], p["max_trajectory_points"], p["trajectory_chunk_s"]),
+            lambda text: self.get_logger().info(text))
+        self.create_timer(TRAJECTORY_TICK_S, self._step_trajectory)
 
     def destroy_node(self) -> None:
         """Disconnect the simulator with the node."""
@@ -105,19 +121,22 @@ class SimNode(Node):
             "camera_radius_m": 0.6, "camera_polar_rad": math.pi / 3, "camera_azimuth_rad": 0.0,
             "camera_pose_W": None, "noise": True, "seed": 0, "object_set": "test", "num_objects": 5,
             "scene_type": "packed",
+            "max_trajectory_duration_s": TrajectoryLimits.max_duration_s,
+            "max_trajectory_points": TrajectoryLimits.max_points, "trajectory_chunk_s": TrajectoryLimits.chunk_s,
         }
         values = {}
         for name, default in defaults.items():
-            if name == "camera_pose_W":  # typed, no default: unset means "on the camera sphere"
-                desc = ParameterDescriptor(description="[x, y, z, qx, qy, qz, qw] of the optical frame in world")
-                values[name] = list(self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, desc).value or [])
-            else:
-                values[name] = self.declare_parameter(name, default).value
+            if name == "camera_pose_W":  # a float list, no default: unset means "on the camera sphere"
+                values[name] = declare(self, name, None, "[x, y, z, qx, qy, qz, qw] of the optical frame in world",
+                                       float_array=True) or []
+            else:  # dynamic typing: an integer for a float parameter is accepted (bayesgrasp_ros.params)
+                values[name] = declare(self, name, default)
         if values["depth_encoding"] not in DEPTH_ENCODINGS:
             raise ValueError(f"depth_encoding must be one of {DEPTH_ENCODINGS}, got {values['depth_encoding']!r}")
         if values["camera_pose_W"] and len(values["camera_pose_W"]) != 7:
             raise ValueError("camera_pose_W needs 7 numbers [x, y, z, qx, qy, qz, qw] (or none)")
-        for rate in ("camera_rate_hz", "joint_state_rate_hz"):
+        for rate in ("camera_rate_hz", "joint_state_rate_hz", "max_trajectory_duration_s", "max_trajectory_points",
+                     "trajectory_chunk_s"):
             if not values[rate] > 0:
                 raise ValueError(f"{rate} must be > 0")
         return values
@@ -157,19 +176,31 @@ class SimNode(Node):
 
     # -------------------------------------------------------------------------------------------- commands
     def _on_arm_trajectory(self, msg: JointTrajectory) -> None:
+        """Accept (preempting a running one) or reject with the reason; the timer executes it a slice at a time."""
         try:
+            self.runner.check_size(len(msg.points))
             times, positions, velocities = trajectory_to_arrays(msg, list(ARM_JOINT_NAMES))
-            report = self.cell.execute_arm(times, positions, velocities)
+            self.runner.start(times, positions, velocities)
         except ValueError as err:
             self.get_logger().error(f"arm trajectory rejected: {err}")
+
+    def _step_trajectory(self) -> None:
+        try:
+            report = self.runner.step()
+        except ValueError as err:
+            self.get_logger().error(f"arm trajectory aborted: {err}")
             return
-        self.get_logger().info(f"arm trajectory done: {report.duration_s:.2f} s, max tracking error "
-                               f"{report.max_error_rad:.2e} rad, final {report.final_error_rad:.2e} rad")
-        self._publish_joints()
+        if report is not None:
+            self.get_logger().info(f"arm trajectory done: max tracking error {self.runner.max_error_rad:.2e} rad, "
+                                   f"final {report.final_error_rad:.2e} rad")
+            self._publish_joints()
 
     def _on_gripper_trajectory(self, msg: JointTrajectory) -> None:
         try:
+            self.runner.check_size(len(msg.points))
             _, positions, _ = trajectory_to_arrays(msg, list(FINGER_JOINT_NAMES))
+            if not np.isfinite(positions[-1]).all():
+                raise ValueError("non-finite finger positions")
             self.cell.command_gripper(float(positions[-1].sum()))
         except ValueError as err:
             self.get_logger().error(f"gripper command rejected: {err}")
@@ -177,13 +208,16 @@ class SimNode(Node):
         self._publish_joints()
 
     def _on_new_scene(self, request: NewScene.Request, response: NewScene.Response) -> NewScene.Response:
-        scene = SceneConfig(scene_type=request.scene_type or self.scene.scene_type,
-                            num_objects=request.num_objects or self.scene.num_objects,
-                            object_set=request.object_set or self.scene.object_set)
         seed = int(request.seed) if request.seed >= 0 else self._take_seed()
         try:
+            scene = SceneConfig(scene_type=request.scene_type or self.scene.scene_type,
+                                num_objects=request.num_objects or self.scene.num_objects,
+                                object_set=request.object_set or self.scene.object_set)
+            if not 0 < scene.num_objects <= MAX_SCENE_OBJECTS:
+                raise ValueError(f"num_objects {scene.num_objects} is beyond {MAX_SCENE_OBJECTS}")
+            self.runner.cancel("a new scene")
             names = self.cell.new_scene(scene, seed=seed)
-        except (ValueError, FileNotFoundError) as err:
+        except (ValueError, FileNotFoundError, OSError, pb_error) as err:
             response.success, response.message = False, f"new scene refused: {err}"
             self.get_logger().error(response.message)
             return response

@@ -1,0 +1,132 @@
+"""Arm trajectories executed a slice at a time, so that sim_node keeps rendering, publishing and serving while one
+runs (as a ros2_control JointTrajectoryController does), and a new trajectory preempts the running one.
+
+Each call of :meth:`TrajectoryRunner.step` (sim_node's timer) simulates the next ``chunk_s`` of the active trajectory
+with the simulator's own tracking (:meth:`PandaArm.follow_trajectory` on the slice; the last slice through
+:meth:`SimCell.execute_arm`, which settles the grasp bookkeeping). A slice starts at the reference of the whole
+trajectory at its start time (cubic Hermite with velocities, linear without, the same interpolation the arm uses),
+so the reference is continuous across slices. A trajectory longer than ``max_duration_s`` or with more than
+``max_points`` points is refused with the limit named.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["TrajectoryLimits", "TrajectoryRunner"]
+
+_TIME_EPS_S = 1e-6
+_LAG_FRACTION = 0.5
+"""A slice starts from the measured configuration when the arm lags its reference by more than this fraction of the
+arm's start tolerance (a blocked arm), instead of being refused for starting away from it."""
+
+
+@dataclass(frozen=True)
+class TrajectoryLimits:
+    max_duration_s: float = 300.0
+    """Longest trajectory accepted (sim_node ``max_trajectory_duration_s``)."""
+    max_points: int = 10_000
+    """Most points accepted (``max_trajectory_points``)."""
+    chunk_s: float = 0.2
+    """Simulated seconds per step (``trajectory_chunk_s``): ~5 ms of CPU here, so other callbacks wait no longer."""
+
+
+def _sample(times: np.ndarray, pos: np.ndarray, vel: np.ndarray | None, t: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """The reference (q, qd or None) at time t."""
+    i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2))
+    h = times[i + 1] - times[i]
+    s = min(max((t - times[i]) / h, 0.0), 1.0)
+    p0, p1 = pos[i], pos[i + 1]
+    if vel is None:
+        return p0 + s * (p1 - p0), None
+    v0, v1 = vel[i], vel[i + 1]
+    s2, s3 = s * s, s * s * s
+    q = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * h * v1
+    qd = ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * h * v1) / h
+    return q, qd
+
+
+class TrajectoryRunner:
+    """The active arm trajectory of a SimCell (see the module docstring)."""
+
+    def __init__(self, cell: object, limits: TrajectoryLimits, log: Callable[[str], None]) -> None:
+        self.cell = cell
+        self.limits = limits
+        self.log = log
+        self._traj: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None = None
+        self._t = 0.0
+        self._max_error = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self._traj is not None
+
+    def check_size(self, n_points: int) -> None:
+        """Raises ValueError when a trajectory of n_points is beyond max_points (checked before converting it)."""
+        if n_points > self.limits.max_points:
+            raise ValueError(f"{n_points} points, beyond max_trajectory_points = {self.limits.max_points}")
+
+    def start(self, times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None) -> None:
+        """Validate and make it the active trajectory (preempting the running one). Raises ValueError."""
+        times = np.asarray(times, dtype=float)
+        self.check_size(len(times))
+        if not np.isfinite(times).all() or times[0] < 0.0 or np.any(np.diff(times) <= 0.0) or times[-1] <= 0.0:
+            raise ValueError("times_from_start must be finite, >= 0, strictly increasing and end after 0")
+        if times[-1] > self.limits.max_duration_s:
+            raise ValueError(f"duration {times[-1]:.1f} s is beyond max_trajectory_duration_s = "
+                             f"{self.limits.max_duration_s} s")
+        if not np.isfinite(positions).all() or (velocities is not None and not np.isfinite(velocities).all()):
+            raise ValueError("positions and velocities must be finite")
+        lower, upper = self.cell.arm.joint_limits
+        if np.any(positions < lower) or np.any(positions > upper):
+            raise ValueError("a waypoint is outside the joint limits")
+        if times[0] > 0.0:  # from the measured configuration at rest, as the arm does
+            times = np.concatenate([[0.0], times])
+            positions = np.vstack([self.cell.arm.arm_positions(), positions])
+            if velocities is not None:
+                velocities = np.vstack([np.zeros(positions.shape[1]), velocities])
+        if self._traj is not None:
+            self.log(f"arm trajectory preempted at {self._t:.2f} s of {self._traj[0][-1]:.2f} s")
+        self._traj, self._t, self._max_error = (times, positions, velocities), 0.0, 0.0
+
+    def cancel(self, reason: str) -> None:
+        if self._traj is not None:
+            self.log(f"arm trajectory cancelled at {self._t:.2f} s: {reason}")
+        self._traj = None
+
+    def step(self) -> object | None:
+        """Simulate the next slice; the final TrackingReport when the trajectory ends, else None."""
+        if self._traj is None:
+            return None
+        times, pos, vel = self._traj
+        t0, t1 = self._t, self._t + self.limits.chunk_s
+        if t1 >= times[-1] - _TIME_EPS_S:  # the last slice (no sliver left by round-off)
+            t1 = float(times[-1])
+        inner = (times > t0) & (times < t1)
+        q0, v0 = _sample(times, pos, vel, t0)
+        q1, v1 = _sample(times, pos, vel, t1)
+        sub_t = np.concatenate([[0.0], times[inner] - t0, [t1 - t0]])
+        sub_q = np.vstack([q0, pos[inner], q1])
+        sub_v = None if vel is None else np.vstack([v0, vel[inner], v1])
+        arm = self.cell.arm
+        if t0 > 0.0 and np.abs(q0 - arm.arm_positions()).max() > _LAG_FRACTION * arm.config.start_tolerance_rad:
+            sub_t = sub_t + arm.config.dt_s  # the arm lags the reference (blocked?): start from where it is
+        last = t1 >= times[-1]
+        try:
+            report = (self.cell.execute_arm if last else arm.follow_trajectory)(sub_t, sub_q, sub_v)
+        except ValueError as err:
+            self.cancel(str(err))
+            raise
+        self._t = t1
+        self._max_error = max(self._max_error, report.max_error_rad)
+        if last:
+            self._traj = None
+            return report
+        return None
+
+    @property
+    def max_error_rad(self) -> float:
+        return self._max_error
