@@ -27,3 +27,15 @@ def ros_env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+@pytest.fixture
+def world():  # noqa: ANN201  (a sim_bridge.sim.world.SimWorld; imported here so ROS-only runs need no pybullet)
+    """A fresh pybullet world (seed 0), closed afterwards."""
+    from sim_bridge.sim.world import SimWorld
+
+    w = SimWorld(seed=0)
+    try:
+        yield w
+    finally:
+        w.close()

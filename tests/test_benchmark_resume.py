@@ -32,3 +32,25 @@ def test_a_directory_made_with_other_settings_is_refused(tmp_path: Path) -> None
     _check_run_config(tmp_path, {"rounds": 1, "objects": "test"})  # the same: fine
     with pytest.raises(ValueError, match="other settings"):
         _check_run_config(tmp_path, {"rounds": 1, "objects": "train"})
+
+
+@pytest.mark.slow
+def test_methods_in_parallel_processes_give_the_sequential_results(tmp_path: Path) -> None:
+    """--workers 2 runs each method in its own process exactly as it runs alone (the report's fan-out)."""
+    from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels
+    from sim_bridge.sim.benchmark import run_clutter_removal
+    from sim_bridge.sim.world import SceneConfig
+
+    cfg = HarnessConfig(scene=SceneConfig(object_set="test", num_objects=2), seed=7, max_attempts_per_round=1)
+    methods = ["heuristic", "full", "oracle"]
+    models = GraspModels.load(DEFAULT_WEIGHTS_DIR)
+    alone = run_clutter_removal(models, methods, cfg, 2, tmp_path / "seq", show_progress=False)
+    parallel = run_clutter_removal(models, methods, cfg, 2, tmp_path / "par", show_progress=False, workers=2,
+                                   weights=DEFAULT_WEIGHTS_DIR)
+    assert list(parallel) == methods
+    for m in methods:
+        seq_rounds = (tmp_path / "seq" / m / "rounds.jsonl").read_text().splitlines()
+        par_rounds = (tmp_path / "par" / m / "rounds.jsonl").read_text().splitlines()
+        strip = lambda lines: [{k: v for k, v in json.loads(x).items() if k != "wall_s"} for x in lines]  # noqa: E731
+        assert strip(seq_rounds) == strip(par_rounds), m
+        assert alone[m]["successes"] == parallel[m]["successes"]

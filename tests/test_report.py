@@ -23,13 +23,13 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     report = json.loads((out / "report.json").read_text())
     packed = report["simulation"]["clutter"]["packed"]
     assert set(packed) == {"full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
-                           "heuristic"}
+                           "heuristic", "oracle"}
     for summary in packed.values():
         assert summary["rounds"] == 3 and summary["objects_placed"] > 0
         assert 0.0 <= summary["success_rate"] <= 1.0
         lo, hi = summary["success_rate_ci95"]
         assert 0.0 <= lo <= summary["success_rate"] <= hi <= 1.0
-    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_checked", "random", "heuristic"}
+    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_checked", "random", "heuristic", "oracle"}
     assert set(report["simulation"]["sample_efficiency"]["first_success"]) == {"uniform", "prior", "posterior"}
     ros = report["ros"]
     for key in ("service_map_only", "service_default"):

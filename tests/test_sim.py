@@ -35,15 +35,6 @@ def _single(name: str) -> SceneConfig:
     return SceneConfig(object_set=[str(FIXTURES / f"{name}.urdf")], num_objects=1, scale_range=(1.0, 1.0))
 
 
-@pytest.fixture
-def world():
-    w = SimWorld(seed=0)
-    try:
-        yield w
-    finally:
-        w.close()
-
-
 def test_default_split_is_fixed_and_disjoint() -> None:
     train, test = default_object_set("train"), default_object_set("test")
     assert len(train) == 899 and len(test) == 100  # random_urdfs/168 has non-finite vertices
@@ -258,7 +249,7 @@ def test_harness_and_generator_command_lines(tmp_path: Path) -> None:
     assert gen.returncode == 0, gen.stderr
     assert "trials/s" in gen.stdout
     manifest = json.loads((tmp_path / "d" / "manifest.json").read_text())
-    assert manifest["schema_version"] == 1 and manifest["num_shards"] == 1
+    assert manifest["schema_version"] == 2 and manifest["num_shards"] == 1
     assert load_shard(tmp_path / "d" / "shard_00000.npz")["grasp_h"].shape == (1, 2, 5)
 
 

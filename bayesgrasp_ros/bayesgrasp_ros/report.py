@@ -39,6 +39,10 @@ QUICK = {"rounds": 3, "pile_rounds": 1, "efficiency_scenes": 1, "requests": 5, "
          "warmup_requests": 5, "clients": 3, "requests_per_client": 3}
 
 
+UPPER_BOUND_LABELS = {"oracle": "oracle (upper bound: cheats, simulates candidates first)"}
+"""Rows that are the cell's ceiling, not methods (sim_bridge.sim.oracle)."""
+
+
 def _pct(x: float) -> str:
     return f"{x:.1f}"
 
@@ -53,7 +57,7 @@ def _row(name: str, s: dict) -> str:
 def _clutter_table(summaries: dict[str, dict]) -> list[str]:
     lines = ["| method | success rate % [95 % CI] | cleared % [95 % CI] | grasps | objects | rounds |",
              "|---|---|---|---|---|---|"]
-    return lines + [_row(name, s) for name, s in summaries.items()]
+    return lines + [_row(UPPER_BOUND_LABELS.get(name, name), s) for name, s in summaries.items()]
 
 
 def _verdicts(summaries: dict[str, dict]) -> list[str]:
@@ -68,7 +72,7 @@ def _verdicts(summaries: dict[str, dict]) -> list[str]:
              f"**{'met' if full['percent_cleared'] >= TARGETS['percent_cleared'] else 'not met'}** "
              f"({_pct(full['percent_cleared'])} %)"]
     for name, s in summaries.items():
-        if name == "full":
+        if name == "full" or name in UPPER_BOUND_LABELS:
             continue
         ahead_sr = full["success_rate_ci95"][0] > s["success_rate_ci95"][1]
         ahead_pc = full["percent_cleared_ci95"][0] > s["percent_cleared_ci95"][1]

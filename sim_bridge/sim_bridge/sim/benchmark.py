@@ -15,7 +15,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
   top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
   the ROS cell's planner does with the arm, not part of the paper's method;
-* ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`.
+* ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
+* ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
+  simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
 
 Sample efficiency (Sec. 2 of the issue), on packed test scenes: the number of simulated trials until the first
 success when drawing h i.i.d. from uniform, from the prior and from the posterior (each trial from the same settled
@@ -44,16 +46,21 @@ from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts, plan
+from sim_bridge.sim.engines import fan_out
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
 from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, read_jsonl, run_benchmark
+from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["METHODS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
            "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES"]
 
-METHODS = ("full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic")
+METHODS = ("full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic",
+           "oracle")
+UPPER_BOUNDS = ("oracle",)
+"""Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
 PUBLISHED = {
     # success rate %, percent cleared %: packed scenes, single side view, as reported
@@ -138,30 +145,44 @@ def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
         return RandomPolicy(seed)
     if method == "heuristic":
         return HeuristicPolicy()
+    if method == "oracle":
+        return OraclePolicy(OracleConfig(seed=seed))
     raise ValueError(f"unknown method {method!r}; one of {METHODS}")
 
 
+def _run_method(method: str, models: GraspModels | Path, cfg: HarnessConfig, rounds: int, out: Path,
+                show_progress: bool) -> tuple[str, dict]:
+    """One method's rounds (resumed) -> (method, summary); models may be a weights directory (a worker loads it)."""
+    if isinstance(models, Path):
+        torch.set_num_threads(1)
+        models = GraspModels.load(models)
+    _check_run_config(out / method, {"harness": asdict(cfg), "method": method})
+    policies: list[Policy] = []
+
+    def factory() -> Policy:
+        policies.append(make_policy(method, models, cfg.seed))
+        return policies[-1]
+
+    summary = run_benchmark(factory, cfg, rounds, out / method, show_progress=show_progress, resume=True)
+    summary["failure_causes"] = {FAILURE_CAUSES.get(k, k): v for k, v in summary["outcomes"].items()
+                                 if k != GraspOutcome.SUCCESS.value}
+    times = [t for p in policies for t in getattr(p, "plan_ms", [])]
+    summary["plan_ms_mean_this_session"] = float(np.mean(times)) if times else None
+    (out / method / "summary.json").write_text(json.dumps(summary, indent=2))
+    return method, summary
+
+
 def run_clutter_removal(models: GraspModels, methods: list[str], cfg: HarnessConfig, rounds: int, out: Path,
-                        show_progress: bool = True) -> dict[str, dict]:
+                        show_progress: bool = True, workers: int = 1, weights: Path | None = None) -> dict[str, dict]:
     """Every method on the same rounds; out/<method>/{rounds.jsonl, summary.json} (resumed). Summaries by method,
-    with the failure breakdown by cause and the mean planning time of the learned methods."""
-    summaries = {}
-    for method in methods:
-        _check_run_config(out / method, {"harness": asdict(cfg), "method": method})
-        policies: list[Policy] = []
-
-        def factory(method: str = method) -> Policy:
-            policies.append(make_policy(method, models, cfg.seed))
-            return policies[-1]
-
-        summary = run_benchmark(factory, cfg, rounds, out / method, show_progress=show_progress, resume=True)
-        summary["failure_causes"] = {FAILURE_CAUSES.get(k, k): v for k, v in summary["outcomes"].items()
-                                     if k != GraspOutcome.SUCCESS.value}
-        times = [t for p in policies for t in getattr(p, "plan_ms", [])]
-        summary["plan_ms_mean_this_session"] = float(np.mean(times)) if times else None
-        (out / method / "summary.json").write_text(json.dumps(summary, indent=2))
-        summaries[method] = summary
-    return summaries
+    with the failure breakdown by cause and the mean planning time of the learned methods. With workers > 1 (and
+    the weights directory the models came from) the methods run in parallel processes (sim_bridge.sim.engines),
+    each exactly as it runs alone."""
+    if workers > 1 and weights is not None and len(methods) > 1:
+        tasks = [(m, Path(weights), cfg, rounds, out, False) for m in methods]
+        done = dict(fan_out(_run_method, tasks, "process", workers))
+        return {m: done[m] for m in methods}
+    return dict(_run_method(m, models, cfg, rounds, out, show_progress) for m in methods)
 
 
 def _check_run_config(directory: Path, config: dict) -> None:
@@ -353,7 +374,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pile-rounds", type=int, default=100, help="rounds on pile scenes (0: none)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="packed scenes")
     parser.add_argument("--pile-methods", nargs="+", choices=METHODS,
-                        default=["full", "full_checked", "random", "heuristic"])
+                        default=["full", "full_checked", "random", "heuristic", "oracle"])
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
@@ -362,8 +383,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--camera-azimuth", type=float, default=0.0, help="rad")
     parser.add_argument("--no-noise", action="store_true", help="noise-free depth")
     parser.add_argument("--seed", type=int, default=0, help="round r uses scene seed seed + r")
+    parser.add_argument("--max-attempts", type=int, default=HarnessConfig.max_attempts_per_round,
+                        help="grasps per round at most (1: the first grasp's success on each scene)")
     parser.add_argument("--efficiency-scenes", type=int, default=10, help="sample-efficiency scenes (0: skip)")
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS_DIR)
+    parser.add_argument("--workers", type=int, default=1, help="methods run in parallel processes (same results)")
 
 
 def harness_config(args: argparse.Namespace, scene_type: str) -> HarnessConfig:
@@ -372,7 +396,8 @@ def harness_config(args: argparse.Namespace, scene_type: str) -> HarnessConfig:
         scene=SceneConfig(scene_type=scene_type, num_objects=args.num_objects, object_set=args.objects,
                           scale_range=tuple(args.scale_range)),
         noise=NoiseConfig(enabled=not args.no_noise), camera_radius_m=args.camera_radius,
-        camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed)
+        camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed,
+        max_attempts_per_round=args.max_attempts)
 
 
 def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = True) -> dict:
@@ -384,7 +409,8 @@ def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = Tr
         if rounds > 0 and methods:
             cfg = harness_config(args, scene_type)
             results["clutter"][scene_type] = run_clutter_removal(models, list(methods), cfg, rounds,
-                                                                 out / scene_type, show_progress)
+                                                                 out / scene_type, show_progress,
+                                                                 workers=args.workers, weights=args.weights)
     if args.efficiency_scenes > 0:
         packed = harness_config(args, "packed")
         se_cfg = SampleEfficiencyConfig(scenes=args.efficiency_scenes, scene=packed.scene, harness=packed)

@@ -1,22 +1,24 @@
-"""Data-set generator: simulated scenes with depth, masks, clouds, occupancy samples and grasp trials.
+"""Data-set generator: simulated scenes with depth, masks, clouds, occupancy samples and labelled grasp trials.
 
-``python -m sim_bridge.sim.datagen --out data/train --scenes 1000 [--workers 2] [--seed 0] [--objects train]``
+``python -m sim_bridge.sim.datagen --out data/train --scenes 1000 [--engine process|ray|inline] [--workers 2]
+[--ray-address ADDR] [--seed 0] [--objects train] [--grasps-per-scene 128] [--labels fast|dynamic]
+[--mix near_surface=0.3,informed=0.6,uniform=0.1] [--posterior-weights DIR]``
 
-Each scene (seed = base seed + scene index, so any scene can be regenerated alone): a packed (or pile) scene of N
-objects; one depth frame from a random viewpoint on the camera sphere (radius 0.6 m, polar angle ~ U(0, pi/3),
-azimuth ~ U(0, 2 pi)) with the dex noise; the object cloud P in S from the noisy depth under the ground-truth mask,
-subsampled to 2048 points (uniformly without replacement; with replacement when fewer pixels are valid, flagged);
-occupancy queries (half uniform in the workspace, half near the object surfaces: surface samples plus N(0, 1 cm)),
-labelled exactly (:mod:`sim_bridge.sim.objects`); grasp trials h = (x, yaw) from the proposal
-
-* with probability ``near_surface_fraction`` (0.8): x = a surface point + N(0, 1.5 cm) per axis, yaw ~ U(0, 2 pi);
-* otherwise uniform h: x uniform in the workspace above the table, yaw ~ U(0, 2 pi),
-
-each executed from the same settled state (a pybullet snapshot), with its success and outcome label.
+Each scene (seed = base seed + scene index, so any scene can be regenerated alone, by any engine and worker): a
+packed (or pile) scene of N objects, settled further until every object is slower than ``settle_max_speed_m_s``
+(at most ``settle_extra_s``: objects still creeping would move between the frame and the trials); one depth frame
+from a random viewpoint on the camera sphere (radius 0.6 m, polar angle ~ U(0, pi/3), azimuth ~ U(0, 2 pi)) with
+the dex noise; the object cloud P in S from the noisy depth under the ground-truth mask, subsampled to 2048 points
+(uniformly without replacement; with replacement when fewer pixels are valid, flagged); occupancy queries (half
+uniform in the workspace, half near the object surfaces: surface samples plus N(0, 1 cm)), labelled exactly
+(:mod:`sim_bridge.sim.objects`); grasp trials h = (x, yaw) from the proposal mix of :mod:`sim_bridge.sim.proposals`,
+each labelled from the same settled state (a pybullet snapshot) by the fast labeller of
+:mod:`sim_bridge.sim.fastlabel` (default) or the full dynamic trial (``--labels dynamic``).
 
 Output: ``shard_00000.npz``, ... (``scenes_per_shard`` scenes each; written atomically, so an interrupted run
-resumes by skipping finished shards) and ``manifest.json`` (schema, config, counts, throughput). Schema version 1,
-arrays with a leading scene axis S:
+resumes by skipping finished shards) and ``manifest.json`` (schema, config, counts, throughput, the engine, the
+success rate per proposal and the label paths). Schema version 2 (version 1 lacks the last two grasp keys), arrays
+with a leading scene axis S:
 
 ================== ================= =====================================================================
 key                shape, dtype      meaning
@@ -33,7 +35,9 @@ occ_labels         (S, Q) bool       inside any object
 grasp_h            (S, G, 5) f32     grasps (x, y, z, cos yaw, sin yaw) in S
 grasp_success      (S, G) bool       the trial succeeded
 grasp_outcome      (S, G) uint8      index into manifest["outcomes"]
-grasp_from_surface (S, G) bool       drawn by the near-surface branch of the proposal
+grasp_from_surface (S, G) bool       drawn by the near-surface proposal
+grasp_proposal     (S, G) uint8      index into manifest["proposals"] (sim_bridge.sim.proposals.PROPOSALS)
+grasp_label_path   (S, G) uint8      index into manifest["label_paths"]: how the label was decided
 scene_seed         (S,) int64        seed of the scene
 num_objects        (S,) int32        objects in the workspace after settling
 ================== ================= =====================================================================
@@ -44,23 +48,31 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing as mp
 import os
 import sys
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from sim_bridge.sim.engines import ENGINES, fan_out
+from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial, LabelPath
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
+from sim_bridge.sim.proposals import PROPOSALS, ProposalMix, draw_grasps
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
-__all__ = ["DataConfig", "SCHEMA_VERSION", "generate_scene", "generate", "load_shard", "main"]
+__all__ = ["DataConfig", "SCHEMA_VERSION", "LABEL_PATHS", "generate_scene", "generate", "load_shard",
+           "summarize_labels", "parse_mix", "main"]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_SCHEMAS = (1, 2)
 OUTCOMES = [o.value for o in GraspOutcome]
+DYNAMIC_TRIAL = "dynamic_trial"
+LABEL_PATHS = [DYNAMIC_TRIAL] + [p.value for p in LabelPath]
+"""How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 
 
 @dataclass
@@ -71,76 +83,108 @@ class DataConfig:
     camera: CameraIntrinsics = field(default_factory=CameraIntrinsics)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
+    proposals: ProposalMix = field(default_factory=ProposalMix)
+    labels: str = "fast"
+    """"fast" (sim_bridge.sim.fastlabel) or "dynamic" (the full trial of every grasp)."""
+    fast_label: FastLabelConfig = field(default_factory=FastLabelConfig)
     camera_radius_m: float = 0.6
     max_polar_rad: float = math.pi / 3
     num_points: int = 2048
     num_occupancy_queries: int = 8192
-    grasps_per_scene: int = 64
-    near_surface_fraction: float = 0.8
-    near_surface_sigma_m: float = 0.015
+    grasps_per_scene: int = 128
+    settle_extra_s: float = 2.0
+    """Extra settling after the scene is built, at most this long ..."""
+    settle_max_speed_m_s: float = 0.001
+    """... until every object is slower than this."""
     occupancy_surface_sigma_m: float = 0.01
     scenes_per_shard: int = 4
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        if self.labels not in ("fast", "dynamic"):
+            raise ValueError(f"labels must be 'fast' or 'dynamic', got {self.labels!r}")
+        if self.grasps_per_scene < 1 or self.scenes_per_shard < 1:
+            raise ValueError("grasps_per_scene and scenes_per_shard must be >= 1")
 
-def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[str, np.ndarray]:
-    """Build, observe, label and grasp one scene; arrays without the scene axis."""
-    rng = np.random.default_rng(scene_seed)
-    world.new_scene(cfg.scene, seed=scene_seed)
+
+def _observe(world: SimWorld, cfg: DataConfig, rng: np.random.Generator):  # noqa: ANN202  (DepthFrame, cloud)
     ws = world.workspace
     T_WC = camera_pose_on_sphere(ws, cfg.camera_radius_m, float(rng.uniform(0.0, cfg.max_polar_rad)),
                                  float(rng.uniform(0.0, 2.0 * math.pi)))
     frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
     T_SC = invert_transform(ws.T_WS) @ T_WC
-    cloud = transform_points(T_SC, back_project(frame.depth_m, frame.K, frame.mask))
-    points = np.zeros((cfg.num_points, 3), np.float32)
-    if len(cloud):
-        idx = rng.choice(len(cloud), cfg.num_points, replace=len(cloud) < cfg.num_points)
-        points = cloud[idx].astype(np.float32)
+    return frame, transform_points(T_SC, back_project(frame.depth_m, frame.K, frame.mask))
 
+
+def _occupancy(world: SimWorld, cfg: DataConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    ws = world.workspace
     n_uniform = cfg.num_occupancy_queries // 2
     uniform = rng.uniform(ws.lower_S, ws.upper_S, size=(n_uniform, 3))
     surface = world.sample_surface_S(cfg.num_occupancy_queries - n_uniform)
     near = surface + rng.normal(0.0, cfg.occupancy_surface_sigma_m, size=surface.shape)
     queries = np.concatenate([uniform, near]) if len(surface) else rng.uniform(ws.lower_S, ws.upper_S,
                                                                               size=(cfg.num_occupancy_queries, 3))
-    labels = world.occupancy_S(queries)
+    return queries, world.occupancy_S(queries)
 
+
+def _label(world: SimWorld, cfg: DataConfig, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Success (G,), outcome index (G,) and label path index (G,) of the grasps h (G, 4) from the current state."""
     hand = FrankaHand(world, cfg.gripper)
+    fast = FastTrial(world, hand, cfg.fast_label) if cfg.labels == "fast" else None
+    hand.park()
     state = world.save_state()
-    g = cfg.grasps_per_scene
-    from_surface = rng.random(g) < cfg.near_surface_fraction
-    lo = np.array([0.0, 0.0, ws.table_height_S_m])
-    x = rng.uniform(lo, ws.upper_S, size=(g, 3))
-    if world.objects:
-        anchors = world.sample_surface_S(g) + rng.normal(0.0, cfg.near_surface_sigma_m, size=(g, 3))
-        x[from_surface] = anchors[from_surface]
-    else:
-        from_surface[:] = False
-    x = np.clip(x, lo + np.array([0.0, 0.0, 0.005]), ws.upper_S)
-    yaw = rng.uniform(0.0, 2.0 * math.pi, size=g)
-    success = np.zeros(g, bool)
-    outcome = np.zeros(g, np.uint8)
-    for i in range(g):
+    g = len(h)
+    success, outcome, path = np.zeros(g, bool), np.zeros(g, np.uint8), np.zeros(g, np.uint8)
+    try:
+        for i in range(g):
+            world.restore_state(state)
+            if fast is None:
+                result, how = hand.execute(h[i, :3], float(h[i, 3])), DYNAMIC_TRIAL
+            else:
+                labelled = fast.run(h[i, :3], float(h[i, 3]))
+                result, how = labelled.result, labelled.path.value
+            success[i] = result.success
+            outcome[i] = OUTCOMES.index(result.outcome.value)
+            path[i] = LABEL_PATHS.index(how)
+    finally:
         world.restore_state(state)
-        result = hand.execute(x[i], float(yaw[i]))
-        success[i] = result.success
-        outcome[i] = OUTCOMES.index(result.outcome.value)
-    hand.close()
+        if fast is not None:
+            fast.close()
+        hand.close()
+    return success, outcome, path
+
+
+def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[str, np.ndarray]:
+    """Build, observe, label and grasp one scene; arrays without the scene axis."""
+    rng = np.random.default_rng(scene_seed)
+    world.new_scene(cfg.scene, seed=scene_seed)
+    world.settle(cfg.settle_extra_s, cfg.settle_max_speed_m_s)
+    world.remove_outside_workspace()
+    frame, cloud = _observe(world, cfg, rng)
+    points = np.zeros((cfg.num_points, 3), np.float32)
+    if len(cloud):
+        idx = rng.choice(len(cloud), cfg.num_points, replace=len(cloud) < cfg.num_points)
+        points = cloud[idx].astype(np.float32)
+    queries, labels = _occupancy(world, cfg, rng)
+    h, proposal = draw_grasps(world, frame, cfg.grasps_per_scene, cfg.proposals, rng)
+    success, outcome, path = _label(world, cfg, h)
+    yaw = h[:, 3]
     return {
         "depth_mm": np.clip(np.round(frame.depth_m * 1000.0), 0, 65535).astype(np.uint16),
         "mask": frame.mask,
         "K": frame.K.astype(np.float32),
-        "T_WC": T_WC,
-        "T_WS": ws.T_WS.copy(),
+        "T_WC": frame.T_WC,
+        "T_WS": world.workspace.T_WS.copy(),
         "points_S": points,
         "points_valid": np.int32(len(cloud)),
         "occ_points_S": queries.astype(np.float32),
         "occ_labels": labels,
-        "grasp_h": np.concatenate([x, np.cos(yaw)[:, None], np.sin(yaw)[:, None]], axis=1).astype(np.float32),
+        "grasp_h": np.concatenate([h[:, :3], np.cos(yaw)[:, None], np.sin(yaw)[:, None]], axis=1).astype(np.float32),
         "grasp_success": success,
         "grasp_outcome": outcome,
-        "grasp_from_surface": from_surface,
+        "grasp_from_surface": proposal == PROPOSALS.index("near_surface"),
+        "grasp_proposal": proposal,
+        "grasp_label_path": path,
         "scene_seed": np.int64(scene_seed),
         "num_objects": np.int32(len(world.objects)),
     }
@@ -150,10 +194,10 @@ def _shard_path(out: Path, index: int) -> Path:
     return out / f"shard_{index:05d}.npz"
 
 
-def _write_shard(args: tuple[Path, int, int, DataConfig]) -> tuple[int, int, int, float]:
-    """Generate one shard in this process; returns (index, scenes, trials, seconds)."""
-    out, index, num_scenes, cfg = args
-    t0 = time.perf_counter()
+def write_shard(out: Path, index: int, num_scenes: int, cfg: DataConfig) -> dict:
+    """Generate one shard in this process; returns its counts: index, scenes, trials, seconds, and per proposal
+    the (trials, successes), per label path the trials (for the manifest)."""
+    t0, cpu0 = time.perf_counter(), time.process_time()
     world = SimWorld(seed=cfg.seed)
     try:
         first = index * cfg.scenes_per_shard
@@ -164,25 +208,62 @@ def _write_shard(args: tuple[Path, int, int, DataConfig]) -> tuple[int, int, int
     tmp = out / f".shard_{index:05d}.tmp.npz"
     np.savez_compressed(tmp, schema_version=np.int32(SCHEMA_VERSION), **stacked)
     os.replace(tmp, _shard_path(out, index))
-    return index, num_scenes, num_scenes * cfg.grasps_per_scene, time.perf_counter() - t0
+    return {"index": index, "scenes": num_scenes, "trials": num_scenes * cfg.grasps_per_scene,
+            "seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - cpu0, **summarize_labels(stacked)}
+
+
+def summarize_labels(arrays: dict[str, np.ndarray]) -> dict:
+    """Trials and successes per proposal, trials per label path, of shard arrays (schema 2)."""
+    success, proposal, path = arrays["grasp_success"].ravel(), arrays["grasp_proposal"].ravel(), arrays["grasp_label_path"].ravel()
+    per_proposal = {name: [int((proposal == k).sum()), int(success[proposal == k].sum())]
+                    for k, name in enumerate(PROPOSALS) if (proposal == k).any()}
+    return {"per_proposal": per_proposal, "label_paths": {LABEL_PATHS[k]: int(n) for k, n in Counter(path.tolist()).items()}}
 
 
 def load_shard(path: str | Path) -> dict[str, np.ndarray]:
     """Read a shard (checks the schema version)."""
     with np.load(path) as data:
         version = int(data["schema_version"])
-        if version != SCHEMA_VERSION:
-            raise ValueError(f"{path}: schema version {version}, this code reads {SCHEMA_VERSION}")
+        if version not in READABLE_SCHEMAS:
+            raise ValueError(f"{path}: schema version {version}, this code reads {READABLE_SCHEMAS}")
         return {k: data[k] for k in data.files if k != "schema_version"}
 
 
-def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show_progress: bool = True) -> dict:
-    """Generate (or resume) a data set of num_scenes scenes into out; returns the manifest."""
+def _config_json(cfg: DataConfig) -> dict:
+    return json.loads(json.dumps(asdict(cfg), default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
+
+
+def _totals(out: Path) -> dict:
+    """Label statistics over every shard in out (finished ones, whichever run made them)."""
+    per_proposal: dict[str, list[int]] = {}
+    paths: Counter = Counter()
+    trials = successes = 0
+    for shard in sorted(out.glob("shard_*.npz")):
+        with np.load(shard) as data:
+            if "grasp_proposal" not in data.files:
+                continue
+            stats = summarize_labels({k: data[k] for k in ("grasp_success", "grasp_proposal", "grasp_label_path")})
+            trials += int(data["grasp_success"].size)
+            successes += int(data["grasp_success"].sum())
+        for name, (n, k) in stats["per_proposal"].items():
+            acc = per_proposal.setdefault(name, [0, 0])
+            acc[0] += n
+            acc[1] += k
+        paths.update(stats["label_paths"])
+    return {"grasp_trials": trials, "positive_fraction": successes / trials if trials else None,
+            "per_proposal_success": {n: {"trials": t, "successes": k, "success_rate": k / t if t else None}
+                                     for n, (t, k) in per_proposal.items()},
+            "label_paths": dict(paths)}
+
+
+def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show_progress: bool = True,
+             engine: str = "process", ray_address: str | None = None) -> dict:
+    """Generate (or resume) a data set of num_scenes scenes into out with the given engine; returns the manifest."""
     from tqdm.auto import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
     manifest_path = out / "manifest.json"
-    config_json = json.loads(json.dumps(asdict(cfg), default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
+    config_json = _config_json(cfg)
     if manifest_path.exists():
         previous = json.loads(manifest_path.read_text())
         if previous["config"] != config_json:
@@ -191,59 +272,89 @@ def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show
     todo = [(out, i, min(cfg.scenes_per_shard, num_scenes - i * cfg.scenes_per_shard), cfg)
             for i in range(num_shards) if not _shard_path(out, i).exists()]
     manifest = {"schema_version": SCHEMA_VERSION, "config": config_json, "outcomes": OUTCOMES,
+                "proposals": list(PROPOSALS), "label_paths": LABEL_PATHS,
                 "num_scenes": num_scenes, "num_shards": num_shards}
     manifest_path.write_text(json.dumps(manifest, indent=2))
     t0 = time.perf_counter()
     scenes = trials = 0
+    cpu_s = 0.0
     bar = tqdm(total=num_shards, initial=num_shards - len(todo), desc="shards", unit="shard", disable=not show_progress)
-    if todo:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(processes=max(1, min(workers, len(todo)))) as pool:
-            for _, n, t, _ in pool.imap_unordered(_write_shard, todo):
-                scenes += n
-                trials += t
-                bar.update(1)
-                bar.set_postfix(trials_per_s=f"{trials / (time.perf_counter() - t0):.1f}")
+    for done in fan_out(write_shard, todo, engine, workers, ray_address):
+        scenes += done["scenes"]
+        trials += done["trials"]
+        cpu_s += done["cpu_seconds"]
+        bar.update(1)
+        bar.set_postfix(trials_per_s=f"{trials / (time.perf_counter() - t0):.1f}")
     bar.close()
     wall = time.perf_counter() - t0
     sizes = [p.stat().st_size for p in out.glob("shard_*.npz")]
     manifest.update({
-        "this_run": {"scenes": scenes, "grasp_trials": trials, "wall_s": wall, "workers": workers,
+        "this_run": {"scenes": scenes, "grasp_trials": trials, "wall_s": wall, "engine": engine,
+                     "workers": workers, "ray_address": ray_address,
                      "scenes_per_s": scenes / wall if scenes else None,
-                     "grasp_trials_per_s": trials / wall if trials else None},
+                     "grasp_trials_per_s": trials / wall if trials else None,
+                     "worker_cpu_s": cpu_s, "grasp_trials_per_worker_cpu_s": trials / cpu_s if cpu_s else None},
+        "totals": _totals(out),
         "bytes_per_scene": sum(sizes) / max(1, num_scenes),
     })
     manifest_path.write_text(json.dumps(manifest, indent=2))
     return manifest
 
 
+def parse_mix(text: str, posterior_weights: str | None = None) -> ProposalMix:
+    """"near_surface=0.3,informed=0.6,uniform=0.1" -> ProposalMix (unnamed proposals get 0)."""
+    fractions = dict.fromkeys(PROPOSALS, 0.0)
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        name, _, value = item.partition("=")
+        if name not in fractions:
+            raise ValueError(f"unknown proposal {name!r} in --mix; known: {', '.join(PROPOSALS)}")
+        fractions[name] = float(value)
+    return ProposalMix(**fractions, posterior_weights=posterior_weights)
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
+    default_mix = ProposalMix()
     parser = argparse.ArgumentParser(description="Generate a bayesgrasp data set in simulation (resumable).")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--scenes", type=int, required=True)
+    parser.add_argument("--engine", choices=ENGINES, default="process",
+                        help="process: a local process pool; ray: Ray tasks (local, or a cluster with --ray-address); "
+                             "inline: this process")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--ray-address", default=None, help='a Ray cluster ("auto", "ray://host:10001"); default: local')
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--objects", default="train", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scene-type", choices=["packed", "pile"], default="packed")
-    parser.add_argument("--grasps-per-scene", type=int, default=64)
+    parser.add_argument("--grasps-per-scene", type=int, default=DataConfig.grasps_per_scene)
+    parser.add_argument("--labels", choices=["fast", "dynamic"], default="fast")
+    parser.add_argument("--mix", default=",".join(f"{n}={f:g}" for n, f in zip(PROPOSALS, default_mix.fractions()) if f),
+                        help="proposal fractions, e.g. near_surface=0.3,informed=0.6,uniform=0.1 (see proposals.py)")
+    parser.add_argument("--posterior-weights", default=None, help="weights directory for the posterior proposal")
     parser.add_argument("--queries", type=int, default=8192, help="occupancy queries per scene")
     parser.add_argument("--scenes-per-shard", type=int, default=4)
+    parser.add_argument("--settle-extra", type=float, default=DataConfig.settle_extra_s,
+                        help="s of extra settling at most (0: the protocol's settling only, as schema-1 data)")
     parser.add_argument("--no-noise", action="store_true")
     args = parser.parse_args(argv)
     cfg = DataConfig(
         scene=SceneConfig(scene_type=args.scene_type, num_objects=args.num_objects, object_set=args.objects),
         noise=NoiseConfig(enabled=not args.no_noise), grasps_per_scene=args.grasps_per_scene,
-        num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed)
-    manifest = generate(args.out, args.scenes, cfg, args.workers)
-    run = manifest["this_run"]
+        proposals=parse_mix(args.mix, args.posterior_weights), labels=args.labels,
+        num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
+        settle_extra_s=args.settle_extra)
+    manifest = generate(args.out, args.scenes, cfg, args.workers, engine=args.engine, ray_address=args.ray_address)
+    run, totals = manifest["this_run"], manifest["totals"]
     if run["scenes"]:
         print(f"{run['scenes']} scenes, {run['grasp_trials']} grasp trials in {run['wall_s']:.1f} s with "
-              f"{args.workers} workers: {run['scenes_per_s']:.2f} scenes/s, {run['grasp_trials_per_s']:.1f} trials/s; "
-              f"{manifest['bytes_per_scene'] / 1e3:.0f} kB per scene")
+              f"{args.workers} workers ({args.engine}): {run['scenes_per_s']:.2f} scenes/s, "
+              f"{run['grasp_trials_per_s']:.1f} trials/s; {manifest['bytes_per_scene'] / 1e3:.0f} kB per scene")
     else:
         print(f"nothing to do: all {manifest['num_shards']} shards of {args.out} exist")
+    if totals["grasp_trials"]:
+        rates = ", ".join(f"{n} {100 * v['success_rate']:.1f} %" for n, v in totals["per_proposal_success"].items())
+        print(f"positives {100 * totals['positive_fraction']:.1f} % of {totals['grasp_trials']} trials ({rates})")
     return 0
 
 

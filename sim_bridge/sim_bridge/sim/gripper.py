@@ -15,6 +15,7 @@ from __future__ import annotations
 import enum
 import math
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import pybullet as pb
 from sim_bridge.sim.geometry import grasp_pose_S, make_transform, matrix_to_quat_xyzw
 from sim_bridge.sim.world import SIM_TIME_STEP_S, SimWorld
 
-__all__ = ["GripperConfig", "GraspOutcome", "GraspResult", "FrankaHand"]
+__all__ = ["GripperConfig", "GraspOutcome", "GraspResult", "EarlyStop", "FrankaHand"]
 
 _HAND_URDF = """<?xml version="1.0"?>
 <robot name="franka_hand">
@@ -100,6 +101,26 @@ class GraspOutcome(str, enum.Enum):
 
 
 @dataclass
+class EarlyStop:
+    """When a fast trial may read its outcome before the protocol's full close and lift (the defaults: measured
+    against the full trial on the dynamic path's trials, no loss of agreement; ``python -m
+    sim_bridge.sim.label_agreement`` measures the whole fast label, docs/data_engine.md).
+
+    Counted in lift steps (``GripperConfig.step_m`` each) unless named otherwise."""
+
+    finger_still_m_s: float = 0.005
+    """The close ends once both fingers move slower than this ..."""
+    still_steps: int = 6
+    """... for this many physics steps (1/240 s each)."""
+    clear_height_m: float = 0.01
+    """A grasp counts as held once lifted this far ..."""
+    clear_steps: int = 3
+    """... with the object touching nothing but the hand for this many lift steps."""
+    lost_steps: int = 3
+    """A grasp counts as lost after this many lift steps with no object between both fingers."""
+
+
+@dataclass
 class GraspResult:
     """A trial's outcome: success flag, outcome label, the held object's body id (or -1), final opening (m)."""
 
@@ -115,9 +136,11 @@ class FrankaHand:
     PARK_S = np.array([0.15, 0.15, 1.0])
     """Where the hand waits, far above the workspace (S, metres)."""
 
-    def __init__(self, world: SimWorld, config: GripperConfig | None = None) -> None:
+    def __init__(self, world: SimWorld, config: GripperConfig | None = None, park_S: np.ndarray | None = None) -> None:
         import pybullet_data
 
+        self.park_S = np.asarray(park_S if park_S is not None else self.PARK_S, dtype=float)
+        """Where this hand waits (a second hand in the same world needs another place)."""
         self.world = world
         self.config = config if config is not None else GripperConfig()
         mesh_dir = Path(pybullet_data.getDataPath()) / "franka_panda" / "meshes"
@@ -126,14 +149,14 @@ class FrankaHand:
         urdf = Path(self._tmp.name) / "franka_hand.urdf"
         urdf.write_text(urdf_text)
         c = world.client
-        T_W_hand = self._hand_pose_W(make_transform(np.eye(3), self.PARK_S))
+        T_W_hand = self._hand_pose_W(make_transform(np.eye(3), self.park_S))
         pos, orn = T_W_hand[:3, 3], matrix_to_quat_xyzw(T_W_hand[:3, :3])
         self.body = pb.loadURDF(str(urdf), pos.tolist(), orn.tolist(), physicsClientId=c)
         self.constraint = pb.createConstraint(self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
                                               pos.tolist(), childFrameOrientation=orn.tolist(), physicsClientId=c)
         pb.changeConstraint(self.constraint, maxForce=self.config.constraint_force_n, physicsClientId=c)
         self.fingers = (0, 1)
-        self._T_S_tcp = make_transform(np.eye(3), self.PARK_S)
+        self._T_S_tcp = make_transform(np.eye(3), self.park_S)
 
     def close(self) -> None:
         """Remove the hand from the world."""
@@ -166,7 +189,7 @@ class FrankaHand:
 
     def park(self) -> None:
         """Move the hand out of the way (far above the workspace)."""
-        self.teleport(make_transform(np.eye(3), self.PARK_S), self.config.max_opening_m)
+        self.teleport(make_transform(np.eye(3), self.park_S), self.config.max_opening_m)
 
     def _command_opening(self, opening_m: float) -> None:
         for j in self.fingers:
@@ -182,8 +205,10 @@ class FrankaHand:
         pts = pb.getContactPoints(bodyA=self.body, physicsClientId=self.world.client)
         return [(p[3], p[2]) for p in pts if p[2] != self.body]
 
-    def move_linear(self, T_S_target: np.ndarray, abort_on_contact: bool) -> bool:
-        """Move the TCP in a straight line to the target; False if aborted on contact."""
+    def move_linear(self, T_S_target: np.ndarray, abort_on_contact: bool,
+                    after_step: Callable[[np.ndarray], bool] | None = None) -> bool:
+        """Move the TCP in a straight line to the target in ``step_m`` steps; False if aborted on contact, or when
+        ``after_step(T_S_tcp)`` (called after each step's physics) returns True."""
         cfg = self.config
         start = self._T_S_tcp[:3, 3].copy()
         delta = T_S_target[:3, 3] - start
@@ -198,12 +223,15 @@ class FrankaHand:
                 if abort_on_contact and self.contacts():
                     self._T_S_tcp = T.copy()
                     return False
-        self._T_S_tcp = T.copy()
+            self._T_S_tcp = T.copy()
+            if after_step is not None and after_step(T):
+                return False
         return True
 
     # ----------------------------------------------------------------------------------------------- trial
-    def execute(self, x_S: np.ndarray, yaw_rad: float) -> GraspResult:
-        """Run one grasp trial at h = (x_S, yaw) from the current world state (see the module docstring)."""
+    def execute(self, x_S: np.ndarray, yaw_rad: float, early: EarlyStop | None = None) -> GraspResult:
+        """Run one grasp trial at h = (x_S, yaw) from the current world state (see the module docstring); with
+        ``early``, the close and lift stop once the outcome is decided (:meth:`close_and_lift`)."""
         cfg = self.config
         T_grasp = grasp_pose_S(np.asarray(x_S, dtype=float), yaw_rad)
         approach_S = T_grasp[:3, 2]  # the TCP's z axis, pointing into the grasp
@@ -215,18 +243,86 @@ class FrankaHand:
             return GraspResult(False, GraspOutcome.COLLISION_PREGRASP, -1, cfg.max_opening_m)
         if not self.move_linear(T_grasp, cfg.abort_on_contact):
             return GraspResult(False, GraspOutcome.COLLISION_APPROACH, -1, self.opening_m())
+        return self.close_and_lift(early)
+
+    def close_and_lift(self, early: EarlyStop | None = None) -> GraspResult:
+        """Close at the current pose, lift straight up, and judge the grasp (the trial after a free approach).
+
+        With ``early`` the outcome is read as soon as it is decided (see :class:`EarlyStop`); without, the close
+        runs its full ``close_time_s`` and the lift its full ``lift_m``, as the VGN protocol does.
+        """
+        cfg = self.config
         self._command_opening(0.0)
-        self.world.step(int(cfg.close_time_s / SIM_TIME_STEP_S))
+        close_steps = int(cfg.close_time_s / SIM_TIME_STEP_S)
+        if early is None:
+            self.world.step(close_steps)
+        else:
+            self._close_until_still(close_steps, early)
         held_before = self._held_object()
+        if early is not None and self.opening_m() <= cfg.success_opening_fraction * cfg.max_opening_m:
+            # the fingers only close further during the lift: the opening test fails whatever happens next
+            return self._failure(held_before)
         T_lift = self._T_S_tcp.copy()
         T_lift[2, 3] += cfg.lift_m
-        self.move_linear(T_lift, abort_on_contact=False)
+        if early is None:
+            self.move_linear(T_lift, abort_on_contact=False)
+        else:
+            decided = self._lift_until_decided(T_lift, early)
+            if decided is not None:
+                return decided if decided.success else self._failure(held_before)
         held = self._held_object()
         opening = self.opening_m()
         if held >= 0 and opening > cfg.success_opening_fraction * cfg.max_opening_m:
             return GraspResult(True, GraspOutcome.SUCCESS, held, opening)
+        return self._failure(held_before)
+
+    def _failure(self, held_before: int) -> GraspResult:
         outcome = GraspOutcome.SLIPPED if held_before >= 0 else GraspOutcome.MISSED
-        return GraspResult(False, outcome, -1, opening)
+        return GraspResult(False, outcome, -1, self.opening_m())
+
+    def _close_until_still(self, max_steps: int, early: EarlyStop) -> None:
+        """Step the closing fingers until both have been still for ``early.still_steps`` steps (or max_steps)."""
+        still = 0
+        c = self.world.client
+        for _ in range(max_steps):
+            self.world.step()
+            speeds = [abs(pb.getJointState(self.body, j, physicsClientId=c)[1]) for j in self.fingers]
+            still = still + 1 if max(speeds) < early.finger_still_m_s else 0
+            if still >= early.still_steps:
+                return
+
+    def _lift_until_decided(self, T_lift: np.ndarray, early: EarlyStop) -> GraspResult | None:
+        """Lift in the trial's steps, stopping once the outcome is decided: the object held clear of everything
+        else for ``early.clear_steps`` steps above ``early.clear_height_m`` (success), or no object held by both
+        fingers for ``early.lost_steps`` steps (failure). None when the lift ran to its end undecided."""
+        cfg = self.config
+        start = self._T_S_tcp[:3, 3].copy()
+        counts = {"clear": 0, "lost": 0}
+        decided: list[GraspResult] = []
+
+        def judge(T: np.ndarray) -> bool:
+            held = self._held_object()
+            counts["lost"] = counts["lost"] + 1 if held < 0 else 0
+            if counts["lost"] >= early.lost_steps:
+                decided.append(GraspResult(False, GraspOutcome.SLIPPED, -1, self.opening_m()))
+                return True
+            lifted = np.linalg.norm(T[:3, 3] - start) >= early.clear_height_m
+            counts["clear"] = counts["clear"] + 1 if held >= 0 and lifted and self._touches_only_hand(held) else 0
+            if counts["clear"] >= early.clear_steps:
+                opening = self.opening_m()
+                held_ok = opening > cfg.success_opening_fraction * cfg.max_opening_m
+                decided.append(GraspResult(held_ok, GraspOutcome.SUCCESS if held_ok else GraspOutcome.SLIPPED,
+                                           held if held_ok else -1, opening))
+                return True
+            return False
+
+        self.move_linear(T_lift, abort_on_contact=False, after_step=judge)
+        return decided[0] if decided else None
+
+    def _touches_only_hand(self, body: int) -> bool:
+        """Whether every contact of the body is with the hand."""
+        pts = pb.getContactPoints(bodyA=body, physicsClientId=self.world.client)
+        return all(p[2] == self.body for p in pts)
 
     def _held_object(self) -> int:
         """The object body both fingers touch, or -1."""

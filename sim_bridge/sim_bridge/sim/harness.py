@@ -30,6 +30,7 @@ import numpy as np
 from bayesgrasp_core.metrics import wilson_interval
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GripperConfig
+from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import HeuristicPolicy, Observation, Policy, RandomPolicy
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
@@ -169,6 +170,8 @@ def run_benchmark(policy_factory: Callable[[], Policy], cfg: HarnessConfig, roun
     if len(logs) < rounds:
         policy = policy_factory()
         world = SimWorld(seed=cfg.seed)
+        if hasattr(policy, "bind_world"):  # only the oracle, which cheats by design (sim_bridge.sim.oracle)
+            policy.bind_world(world)
         try:
             for r in tqdm(range(len(logs), rounds), desc="rounds", disable=not show_progress):
                 log = run_round(world, policy, cfg, r)
@@ -187,6 +190,7 @@ def run_benchmark(policy_factory: Callable[[], Policy], cfg: HarnessConfig, roun
 POLICIES: dict[str, Callable[[int], Policy]] = {
     "random": lambda seed: RandomPolicy(seed),
     "heuristic": lambda seed: HeuristicPolicy(),
+    "oracle": lambda seed: OraclePolicy(OracleConfig(seed=seed)),
 }
 
 
@@ -236,7 +240,8 @@ def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
     parser = argparse.ArgumentParser(description="Clutter-removal benchmark in simulation (VGN protocol).")
-    parser.add_argument("--policy", choices=sorted(POLICIES), action="append", help="repeatable; default: both")
+    parser.add_argument("--policy", choices=sorted(POLICIES), action="append",
+                        help="repeatable; default: random and heuristic (oracle: the cell's ceiling, it cheats)")
     parser.add_argument("--rounds", type=int, default=100)
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)

@@ -24,6 +24,8 @@ __all__ = ["ConvexPart", "Primitive", "default_object_set", "resolve_object_set"
 RANDOM_URDFS_TRAIN = range(0, 900)
 RANDOM_URDFS_TEST = range(900, 1000)
 OBJECT_SETS = ("train", "test")
+GENERATED_SETS = ("procedural", "train+procedural")
+"""Sets with generated shapes (sim_bridge.sim.shapes): training only."""
 _HULL_TOL_M = 1e-9
 
 
@@ -109,13 +111,13 @@ def _hull(vertices: np.ndarray) -> ConvexPart | None:
 @lru_cache(maxsize=2048)
 def _obj_groups(path: str) -> tuple[np.ndarray, ...]:
     """Vertices of each 'o'/'g' group of a Wavefront .obj (unscaled); one group if the file has none."""
-    groups: list[list[list[float]]] = [[]]
+    groups: list[list[list[str]]] = [[]]
     for line in Path(path).read_text().splitlines():
         if line.startswith(("o ", "g ")) and groups[-1]:
             groups.append([])
         elif line.startswith("v "):
-            groups[-1].append([float(x) for x in line.split()[1:4]])
-    return tuple(np.asarray(g, dtype=float) for g in groups if len(g) >= 4)
+            groups[-1].append(line.split()[1:4])
+    return tuple(np.array(g, dtype=float) for g in groups if len(g) >= 4)  # one C-level parse per group
 
 
 def load_obj_parts(path: str | Path, scale: np.ndarray) -> list[ConvexPart]:
@@ -155,12 +157,17 @@ def resolve_object_set(spec: str | list[str]) -> list[str]:
         paths = spec
     elif spec in OBJECT_SETS:
         return default_object_set(spec)
+    elif spec in GENERATED_SETS:
+        from sim_bridge.sim.shapes import procedural_object_set
+
+        return (default_object_set("train") if spec == "train+procedural" else []) + procedural_object_set()
     elif Path(spec).suffix == ".urdf":
         paths = [spec]
     elif Path(spec).is_file():
         paths = [line.strip() for line in Path(spec).read_text().splitlines() if line.strip() and not line.startswith("#")]
     else:
-        raise ValueError(f"object set {spec!r} is neither {OBJECT_SETS}, a .urdf, nor a file listing URDFs")
+        raise ValueError(f"object set {spec!r} is neither {OBJECT_SETS + GENERATED_SETS}, a .urdf, nor a file listing "
+                         f"URDFs")
     missing = [p for p in paths if not Path(p).is_file()]
     if missing:
         raise FileNotFoundError(f"object URDFs not found: {missing[:5]}")

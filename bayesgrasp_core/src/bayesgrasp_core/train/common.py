@@ -1,7 +1,7 @@
 """Shared pieces of the training commands: reading data shards, resumable checkpoints, metrics.
 
-Shards are the ``.npz`` files written by ``sim_bridge.sim.datagen`` (schema version 1; the keys are documented
-there). The core reads them as plain arrays and imports nothing from the simulator.
+Shards are the ``.npz`` files written by ``sim_bridge.sim.datagen`` (schema versions 1 and 2; the keys are
+documented there). The core reads them as plain arrays and imports nothing from the simulator.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import torch
 
 __all__ = ["load_scenes", "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSIONS = (1, 2)
+"""Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
 
 
 def load_scenes(directory: Path | str, keys: list[str], max_scenes: int | None = None) -> dict[str, np.ndarray]:
@@ -31,8 +32,8 @@ def load_scenes(directory: Path | str, keys: list[str], max_scenes: int | None =
     count = 0
     for path in paths:
         with np.load(path) as data:
-            if int(data["schema_version"]) != SCHEMA_VERSION:
-                raise ValueError(f"{path}: schema {int(data['schema_version'])}, expected {SCHEMA_VERSION}")
+            if int(data["schema_version"]) not in SCHEMA_VERSIONS:
+                raise ValueError(f"{path}: schema {int(data['schema_version'])}, this code reads {SCHEMA_VERSIONS}")
             for k in keys:
                 out[k].append(data[k])
             count += len(data[keys[0]])

@@ -27,11 +27,15 @@ def _config(path: Path) -> dict:
     return json.loads(path.with_suffix(".config.json").read_text())
 
 
-def export(runs: Path, to: Path, members: int) -> GraspModels:
-    """Build GraspModels from the checkpoints in runs and save them into to."""
-    seg_cfg = _config(runs / "segmenter.pt")["model"]
-    segmenter = Segmenter(SegmenterConfig(**seg_cfg))
-    segmenter.load_state_dict(torch.load(runs / "segmenter.pt", weights_only=True)["model"])
+def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = None) -> GraspModels:
+    """Build GraspModels from the checkpoints in runs and save them into to; with segmenter_from, the segmenter of
+    that weights directory instead of runs/segmenter.pt (ratio and occupancy runs that keep the shipped U-Net)."""
+    if segmenter_from is not None:
+        segmenter = GraspModels.load(segmenter_from).segmenter
+    else:
+        seg_cfg = _config(runs / "segmenter.pt")["model"]
+        segmenter = Segmenter(SegmenterConfig(**seg_cfg))
+        segmenter.load_state_dict(torch.load(runs / "segmenter.pt", weights_only=True)["model"])
     occupancy = load_occupancy_checkpoint(runs / "occupancy.pt")
     ratio_members = []
     for k in range(members):
@@ -45,7 +49,12 @@ def export(runs: Path, to: Path, members: int) -> GraspModels:
         if (runs / name).exists():
             shutil.copy(runs / name, to / name)
     for name in ("segmenter", "occupancy", "ratio_seed0"):
-        shutil.copy(runs / f"{name}.config.json", to / f"train_{name}.config.json")
+        if (runs / f"{name}.config.json").exists():
+            shutil.copy(runs / f"{name}.config.json", to / f"train_{name}.config.json")
+    if segmenter_from is not None:
+        for name in ("segmenter_metrics.json", "train_segmenter.config.json"):
+            if (segmenter_from / name).exists() and not (to / name).exists():
+                shutil.copy(segmenter_from / name, to / name)
     return models
 
 
@@ -129,8 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--train-data", type=Path, default=Path("data/train"))
     parser.add_argument("--test-data", type=Path, default=Path("data/test"))
     parser.add_argument("--note", action="append", default=[], help="a provenance line for the model card")
+    parser.add_argument("--segmenter-from", type=Path, default=None, help="take the segmenter from this weights directory")
     args = parser.parse_args(argv)
-    export(args.runs, args.to, args.members)
+    export(args.runs, args.to, args.members, args.segmenter_from)
     write_model_card(args.to, args.train_data, args.test_data, args.note)
     size = sum(p.stat().st_size for p in args.to.glob("*.safetensors"))
     print(f"wrote {args.to} ({size / 1e6:.2f} MB of safetensors)")

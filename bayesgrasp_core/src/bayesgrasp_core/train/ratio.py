@@ -143,19 +143,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--occupancy", type=Path, default=Path("runs/train/occupancy.pt"))
     parser.add_argument("--members", type=int, default=6)
     parser.add_argument("--steps", type=int, default=RatioTrainConfig.steps)
+    parser.add_argument("--max-scenes", type=int, default=None, help="train on the first N scenes only (scaling runs)")
+    parser.add_argument("--hidden-dim", type=int, default=RatioConfig.hidden_dim, help="capacity of each member")
+    parser.add_argument("--scenes-per-batch", type=int, default=RatioTrainConfig.scenes_per_batch)
+    parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
     args = parser.parse_args(argv)
     from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
 
     occupancy = load_occupancy_checkpoint(args.occupancy)
     keys = ["points_S", "grasp_h", "grasp_success"]
-    train = load_scenes(args.train, keys)
+    train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
     test = load_scenes(args.test, keys)
     planes_train = encode_scenes(occupancy, train["points_S"])
     planes_test = encode_scenes(occupancy, test["points_S"])
     members, runs = [], []
-    for k in range(args.members):
+    model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim)
+    for k in range(args.first_member, args.first_member + args.members):
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
-                                     RatioTrainConfig(steps=args.steps, seed=k))
+                                     RatioTrainConfig(model=model, steps=args.steps, seed=k,
+                                                      scenes_per_batch=args.scenes_per_batch))
         members.append(m)
         runs.append(info)
     # p(S=1 | P) for the calibration, Laplace-smoothed so that a tiny data set without successes stays finite

@@ -1,0 +1,182 @@
+"""Scaling evidence before spending: the ratio ensemble trained at several data sizes and capacities, each measured by
+test AUC, ECE and the first-grasp success of its MAP on packed test scenes.
+
+``python -m sim_bridge.sim.scaling --train data/train_v2 --test data/test_v2 --out runs/scaling``
+``[--scenes 160 800 1600] [--hidden 64 128] [--members 2] [--steps 4000] [--eval-rounds 100] [--eval-seed 3000]``
+
+Steps (each skipped when its output exists, so the study resumes; every step is one of the project's commands):
+
+1. the occupancy network on the training data (``bayesgrasp_core.train.occupancy``), shared by every ratio run;
+2. per (scenes, hidden): ``--members`` ratio members on the first ``scenes`` training scenes
+   (``bayesgrasp_core.train.ratio --max-scenes --hidden-dim``), their test AUC and ECE;
+3. a weights directory of that occupancy network and those members (the shipped segmenter;
+   ``bayesgrasp_core.train.export --segmenter-from``);
+4. the first grasp of the full method (``--max-attempts 1``) on ``--eval-rounds`` packed scenes of the test objects
+   with scene seeds ``eval-seed ..`` (3000-3099 by default: the development range, kept apart from the seeds of
+   any committed report), ``sim_bridge.sim.benchmark``; and the shipped weights on the same scenes as the reference.
+
+The table goes to ``<out>/scaling.json`` (and ``--json``), the plot to ``<out>/scaling.png`` (and ``--png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
+
+__all__ = ["run_study", "collect", "plot", "main"]
+
+
+def _run(args: list[str], log: Path) -> None:
+    """Run one project command (python -m ...), its output appended to log; raise with its tail on failure."""
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with log.open("a") as f:
+        f.write(f"$ python -m {' '.join(args)}\n")
+        f.flush()
+        done = subprocess.run([sys.executable, "-m", *args], stdout=f, stderr=subprocess.STDOUT, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"python -m {' '.join(args)} failed (exit {done.returncode}); see {log}")
+
+
+def _first_grasp(weights: Path, out: Path, rounds: int, seed: int, log: Path) -> None:
+    if not (out / "packed" / "full" / "summary.json").exists():
+        _run(["sim_bridge.sim.benchmark", "--rounds", str(rounds), "--methods", "full", "--pile-rounds", "0",
+              "--efficiency-scenes", "0", "--max-attempts", "1", "--seed", str(seed), "--weights", str(weights),
+              "--out", str(out)], log)
+
+
+def run_study(args: argparse.Namespace) -> None:
+    """Steps 1-4 of the module docstring, resuming."""
+    out: Path = args.out
+    log = out / "study.log"
+    occ = out / "occupancy"
+    if not (occ / "occupancy_metrics.json").exists():
+        _run(["bayesgrasp_core.train.occupancy", "--train", str(args.train), "--test", str(args.test), "--out", str(occ),
+              "--steps", str(args.occupancy_steps)], log)
+    _first_grasp(args.reference, out / "reference" / "first_grasp", args.eval_rounds, args.eval_seed, log)
+    for scenes in args.scenes:
+        for hidden in args.hidden:
+            run = out / f"scenes{scenes}_hidden{hidden}"
+            if not (run / "ratio_metrics.json").exists():
+                _run(["bayesgrasp_core.train.ratio", "--train", str(args.train), "--test", str(args.test), "--out",
+                      str(run), "--occupancy", str(occ / "occupancy.pt"), "--members", str(args.members), "--steps",
+                      str(args.steps), "--max-scenes", str(scenes), "--hidden-dim", str(hidden)], log)
+            weights = run / "weights"
+            if not (weights / "configs.json").exists():
+                for name in ("occupancy.pt", "occupancy.config.json", "occupancy_metrics.json"):
+                    shutil.copy(occ / name, run / name)
+                _run(["bayesgrasp_core.train.export", "--runs", str(run), "--to", str(weights), "--members",
+                      str(args.members), "--segmenter-from", str(args.reference), "--train-data", str(args.train),
+                      "--test-data", str(args.test)], log)
+            _first_grasp(weights, run / "first_grasp", args.eval_rounds, args.eval_seed, log)
+
+
+def _summary(path: Path) -> dict:
+    s = json.loads((path / "packed" / "full" / "summary.json").read_text())
+    return {"first_grasp_success": s["success_rate"], "first_grasp_ci95": s["success_rate_ci95"], "scenes": s["rounds"],
+            "grasps": s["grasps"]}
+
+
+def collect(args: argparse.Namespace) -> dict:
+    """The study's table from the files the steps wrote."""
+    out: Path = args.out
+    rows = []
+    for scenes in args.scenes:
+        for hidden in args.hidden:
+            run = out / f"scenes{scenes}_hidden{hidden}"
+            if not (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
+                continue
+            metrics = json.loads((run / "ratio_metrics.json").read_text())
+            size = sum(p.stat().st_size for p in (run / "weights").glob("*.safetensors"))
+            rows.append({"train_scenes": scenes, "train_trials": metrics["train_trials"], "hidden_dim": hidden,
+                         "members": len(metrics["members"]), "steps": args.steps, "test_auc": metrics["ensemble"]["auc"],
+                         "test_ece": metrics["ensemble"]["ece"], "weights_mb": size / 1e6, **_summary(run / "first_grasp")})
+    occupancy = json.loads((out / "occupancy" / "occupancy_metrics.json").read_text())
+    reference = out / "reference" / "first_grasp"
+    return {"date": datetime.date.today().isoformat(),
+            "machine": f"{platform.node()}: {platform.machine()}, {os.cpu_count()} cores",
+            "train": str(args.train), "test": str(args.test), "eval_seeds": [args.eval_seed, args.eval_seed + args.eval_rounds - 1],
+            "occupancy": {k: occupancy.get(k) for k in ("iou_uniform_queries", "iou_all_queries", "accuracy", "steps",
+                                                         "train_scenes", "params")},
+            "reference_shipped_weights": _summary(reference) if reference.exists() else None, "rows": rows}
+
+
+def plot(table: dict, path: Path) -> None:
+    """First-grasp success and AUC against training trials, one line per capacity."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    for hidden in sorted({r["hidden_dim"] for r in table["rows"]}):
+        rows = sorted((r for r in table["rows"] if r["hidden_dim"] == hidden), key=lambda r: r["train_trials"])
+        x = [r["train_trials"] for r in rows]
+        y = [100 * r["first_grasp_success"] for r in rows]
+        err = [[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0]) for r in rows],
+               [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"]) for r in rows]]
+        ax1.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"hidden {hidden}")
+        ax2.plot(x, [r["test_auc"] for r in rows], marker="o", label=f"hidden {hidden}")
+    ref = table.get("reference_shipped_weights")
+    if ref:
+        ax1.axhline(100 * ref["first_grasp_success"], color="0.5", ls="--", label="shipped weights")
+    for ax in (ax1, ax2):
+        ax.set_xscale("log")
+        ax.set_xlabel("training trials")
+        ax.legend(fontsize=8)
+    ax1.set_ylabel("first-grasp success of the MAP, % (95 % CI)")
+    ax2.set_ylabel("ratio ensemble test AUC")
+    ax1.set_title("packed test scenes (development seeds)")
+    ax2.set_title("test trials")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--train", type=Path, default=Path("data/train_v2"))
+    parser.add_argument("--test", type=Path, default=Path("data/test_v2"))
+    parser.add_argument("--out", type=Path, default=Path("runs/scaling"))
+    parser.add_argument("--scenes", type=int, nargs="+", default=[160, 800, 1600])
+    parser.add_argument("--hidden", type=int, nargs="+", default=[64, 128])
+    parser.add_argument("--members", type=int, default=2)
+    parser.add_argument("--steps", type=int, default=4000)
+    parser.add_argument("--occupancy-steps", type=int, default=6000)
+    parser.add_argument("--eval-rounds", type=int, default=100)
+    parser.add_argument("--eval-seed", type=int, default=3000)
+    parser.add_argument("--reference", type=Path, default=DEFAULT_WEIGHTS_DIR, help="weights to compare with")
+    parser.add_argument("--json", type=Path, default=None, help="also write the table here")
+    parser.add_argument("--png", type=Path, default=None, help="also write the plot here")
+    parser.add_argument("--collect-only", action="store_true", help="tabulate what exists, run nothing")
+    args = parser.parse_args(argv)
+    if not args.collect_only:
+        run_study(args)
+    table = collect(args)
+    for path in filter(None, (args.out / "scaling.json", args.json)):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(table, indent=2))
+    if table["rows"]:
+        for path in filter(None, (args.out / "scaling.png", args.png)):
+            plot(table, path)
+    for r in table["rows"]:
+        print(f"scenes {r['train_scenes']:5d} ({r['train_trials']:7d} trials) hidden {r['hidden_dim']:4d}: AUC "
+              f"{r['test_auc']:.3f} ECE {r['test_ece']:.3f} first grasp {100 * r['first_grasp_success']:.1f} % "
+              f"[{100 * r['first_grasp_ci95'][0]:.1f}, {100 * r['first_grasp_ci95'][1]:.1f}]")
+    ref = table["reference_shipped_weights"]
+    if ref:
+        print(f"shipped weights: first grasp {100 * ref['first_grasp_success']:.1f} % on the same scenes")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
