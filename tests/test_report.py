@@ -17,7 +17,9 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[str, str]) -> None:
     out = tmp_path / "report"
-    proc = subprocess.run(["ros2", "run", "bayesgrasp_ros", "report", "--quick", "--out", str(out)], env=ros_env,
+    reliability = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "reliability.json"
+    proc = subprocess.run(["ros2", "run", "bayesgrasp_ros", "report", "--quick", "--out", str(out), "--reliability",
+                           str(reliability)], env=ros_env,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
@@ -44,7 +46,7 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     assert ros["exited_early"] == []
     text = (out / "report.md").read_text()
     for heading in ("## 1. Clutter removal", "### Pile scenes", "### Published numbers", "## 2. Sample efficiency",
-                    "## 3. Latency and cost through ROS 2", "## 4. Load and soak"):
+                    "## 3. Latency and cost through ROS 2", "## 4. Load and soak", "## 5. Reliability"):
         assert heading in text
     for png in ("clutter_packed.png", "clutter_pile.png", "sample_efficiency.png", "latency.png"):
         assert (out / png).read_bytes()[:8] == PNG_MAGIC, png

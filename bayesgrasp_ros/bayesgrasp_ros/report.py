@@ -179,6 +179,40 @@ def render_headline(report: dict) -> list[str]:
     return lines
 
 
+def _reliability_section(rel: dict) -> list[str]:
+    """The faults-and-inputs figures of ``python -m bayesgrasp_ros.reliability_bench`` (its JSON, as measured)."""
+    return ["## 5. Reliability: bad input, faults, soak", "",
+            f"Measured {rel.get('date', '?')} by `{rel.get('command', 'python -m bayesgrasp_ros.reliability_bench')}` "
+            f"(docs/reliability.md).", "",
+            "| figure | value |", "|---|---|",
+            f"| fuzzed messages and requests (Hypothesis) | {rel['fuzz_examples']} |",
+            f"| node crashes under fuzzing | {rel['fuzz_node_crashes']} |",
+            f"| regression corpus cases / crashes | {rel['corpus_cases']} / {rel['corpus_crashes']} |",
+            f"| faults injected (SIGKILL mid-call, restart) / survived | {rel['faults_injected']} / {rel['faults_survived']} |",
+            f"| requests lost | {rel['requests_lost']} |",
+            f"| grasps executed twice | {rel['double_executions']} |",
+            f"| resident memory growth over the soak after warm-up | {rel['soak_memory_growth_pct']:.2f} % |", ""]
+
+
+RELIABILITY_BEGIN, RELIABILITY_END = "<!-- reliability:begin -->", "<!-- reliability:end -->"
+
+
+def add_reliability(out: Path, reliability: dict) -> None:
+    """Put the reliability figures into an existing report (out/report.json and the marked section of report.md,
+    appended when absent), leaving its measured sections as they were."""
+    report = json.loads((out / "report.json").read_text())
+    report["reliability"] = reliability
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=str))
+    text = (out / "report.md").read_text()
+    section = "\n".join([RELIABILITY_BEGIN, *_reliability_section(reliability), RELIABILITY_END])
+    if RELIABILITY_BEGIN in text:
+        head, _, rest = text.partition(RELIABILITY_BEGIN)
+        text = head + section + rest.partition(RELIABILITY_END)[2]
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    (out / "report.md").write_text(text)
+
+
 def render_markdown(report: dict) -> str:
     """The report as markdown (every number from report's measured sections)."""
     meta = report["meta"]
@@ -219,6 +253,8 @@ def render_markdown(report: dict) -> str:
         lines += ["", "![sample efficiency](sample_efficiency.png)", ""]
     if "ros" in report:
         lines += _ros_sections(report["ros"]) + ["", "![latency](latency.png)", ""]
+    if "reliability" in report:
+        lines += [RELIABILITY_BEGIN, *_reliability_section(report["reliability"]), RELIABILITY_END]
     return "\n".join(lines) + "\n"
 
 
@@ -278,10 +314,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-sim", action="store_true", help="the ROS sections only")
     parser.add_argument("--quick", action="store_true", help="CI size: a few rounds and requests")
     parser.add_argument("--out", type=Path, default=Path("runs/report"))
+    parser.add_argument("--reliability", type=Path, default=None,
+                        help="reliability_bench's JSON to include (docs/benchmarks/reliability.json)")
+    parser.add_argument("--render-only", action="store_true",
+                        help="re-render <out>/report.md from <out>/report.json (+ --reliability), measure nothing")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else ["report", *argv])[1:])
     if args.quick:
         for key, value in QUICK.items():
             setattr(args, key, value)
+    reliability = json.loads(args.reliability.read_text()) if args.reliability is not None else None
+    if args.render_only:
+        if reliability is None:
+            parser.error("--render-only needs --reliability FILE")
+        add_reliability(args.out, reliability)
+        print(f"report: the reliability section of {args.out / 'report.md'} rendered from {args.reliability}")
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     report: dict = {"meta": {
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "machine": _machine(),
@@ -302,6 +349,8 @@ def main(argv: list[str] | None = None) -> int:
                              requests_per_client=args.requests_per_client, camera_rate_hz=args.camera_rate)
         report["ros"] = run_ros_benchmark(cfg, args.out / "ros")
         plot_latency(report["ros"], args.out / "latency.png")
+    if reliability is not None:
+        report["reliability"] = reliability
     (args.out / "report.json").write_text(json.dumps(report, indent=2, default=str))
     (args.out / "report.md").write_text(render_markdown(report))
     print(f"report: {args.out / 'report.md'} (+ report.json, PNGs)")

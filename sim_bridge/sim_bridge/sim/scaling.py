@@ -6,7 +6,8 @@ test AUC, ECE and the first-grasp success of its MAP on packed test scenes.
 
 Steps (each skipped when its output exists, so the study resumes; every step is one of the project's commands):
 
-1. the occupancy network on the training data (``bayesgrasp_core.train.occupancy``), shared by every ratio run;
+1. the occupancy network on the training data (``bayesgrasp_core.train.occupancy``), shared by every ratio run
+   (or, with ``--occupancy-from``, that of a weights directory: the study then varies the ratio alone);
 2. per (scenes, hidden): ``--members`` ratio members on the first ``scenes`` training scenes
    (``bayesgrasp_core.train.ratio --max-scenes --hidden-dim``), their test AUC and ECE;
 3. a weights directory of that occupancy network and those members (the shipped segmenter;
@@ -27,6 +28,7 @@ import os
 import platform
 import shutil
 import subprocess
+from dataclasses import asdict
 import sys
 from pathlib import Path
 
@@ -53,11 +55,26 @@ def _first_grasp(weights: Path, out: Path, rounds: int, seed: int, log: Path) ->
               "--out", str(out)], log)
 
 
+def _occupancy_checkpoint(weights: Path, occ: Path) -> None:
+    """The occupancy network of a weights directory as a training checkpoint (what the ratio command reads)."""
+    import torch
+
+    from bayesgrasp_core.posterior import GraspModels
+
+    occ.mkdir(parents=True, exist_ok=True)
+    network = GraspModels.load(weights).occupancy
+    torch.save({"model": network.state_dict(), "optimizer": {}, "step": 0, "wall_s": 0.0}, occ / "occupancy.pt")
+    (occ / "occupancy.config.json").write_text(json.dumps({"model": asdict(network.config), "from": str(weights)}))
+    shutil.copy(weights / "occupancy_metrics.json", occ / "occupancy_metrics.json")
+
+
 def run_study(args: argparse.Namespace) -> None:
     """Steps 1-4 of the module docstring, resuming."""
     out: Path = args.out
     log = out / "study.log"
     occ = out / "occupancy"
+    if args.occupancy_from is not None and not (occ / "occupancy_metrics.json").exists():
+        _occupancy_checkpoint(args.occupancy_from, occ)
     if not (occ / "occupancy_metrics.json").exists():
         _run(["bayesgrasp_core.train.occupancy", "--train", str(args.train), "--test", str(args.test), "--out", str(occ),
               "--steps", str(args.occupancy_steps)], log)
@@ -152,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--members", type=int, default=2)
     parser.add_argument("--steps", type=int, default=4000)
     parser.add_argument("--occupancy-steps", type=int, default=6000)
+    parser.add_argument("--occupancy-from", type=Path, default=None,
+                        help="use this weights directory's occupancy network instead of training one")
     parser.add_argument("--eval-rounds", type=int, default=100)
     parser.add_argument("--eval-seed", type=int, default=3000)
     parser.add_argument("--reference", type=Path, default=DEFAULT_WEIGHTS_DIR, help="weights to compare with")
