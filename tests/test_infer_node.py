@@ -33,6 +33,7 @@ from bayesgrasp_ros.conversions import (  # noqa: E402
     seconds_to_duration,
 )
 from bayesgrasp_ros.qos import LATCHED, SENSOR  # noqa: E402
+from helpers.nodes import wait_until  # noqa: E402
 
 FIXTURE = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
 DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
@@ -154,20 +155,11 @@ def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
     assert np.linalg.norm(truth[:, :2] - np.array(best.x_S[:2]), axis=1).min() < 0.015  # above an object
     assert best.log_posterior == pytest.approx(best.log_ratio + best.log_prior, abs=1e-4)
     # and what it published
-    assert camera_spin_until(camera, lambda: all(t in camera.latest for t in (
-        "/bayesgrasp/grasp", "/bayesgrasp/posterior_samples", "/bayesgrasp/markers")))
+    assert wait_until(lambda: all(t in camera.latest for t in (
+        "/bayesgrasp/grasp", "/bayesgrasp/posterior_samples", "/bayesgrasp/markers")), WAIT_S)
     assert len(camera.latest["/bayesgrasp/posterior_samples"].poses) >= 64
     assert camera.latest["/bayesgrasp/grasp"].pose == resp.best.pose.pose
     assert len(camera.latest["/bayesgrasp/markers"].markers) >= 2
-
-
-def camera_spin_until(camera: Camera, predicate, timeout_s: float = WAIT_S) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return predicate()
 
 
 def test_bad_input_gets_a_reason_and_the_node_keeps_serving(camera: Camera) -> None:
@@ -230,7 +222,7 @@ def test_segmentation_node_publishes_mask_and_object_cloud(camera: Camera) -> No
     camera.node.create_subscription(Image, "/bayesgrasp/mask", lambda m: got.__setitem__("mask", m), SENSOR)
     camera.node.create_subscription(PointCloud2, "/bayesgrasp/object_points", lambda m: got.__setitem__("cloud", m), SENSOR)
     try:
-        assert camera_spin_until(camera, lambda: "mask" in got and "cloud" in got), _stop(proc)
+        assert wait_until(lambda: "mask" in got and "cloud" in got, WAIT_S), _stop(proc)
         mask = image_to_mask(got["mask"])
         iou = (mask & FIXTURE["mask"]).sum() / (mask | FIXTURE["mask"]).sum()
         assert iou > 0.6, iou

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import random
 import signal
 import subprocess
@@ -31,6 +30,7 @@ import time
 import xml.etree.ElementTree as ET
 from datetime import date
 from pathlib import Path
+from bayesgrasp_core.benchmarks.machine import machine_description
 
 REPO = Path(__file__).resolve().parents[2]
 TARGETS = {"infer_node": "/bayesgrasp/request_grasp", "segmentation_node": "/bayesgrasp/request_grasp",
@@ -175,16 +175,6 @@ def run_faults(rounds: int, seed: int, num_objects: int) -> dict:
             "reconnects": driver.reconnects, "faults": injector.injected}
 
 
-def _machine() -> str:
-    cpu = ""
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPU cores, {cpu}".strip(", ")
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="reliability_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks" / "reliability.json")
@@ -205,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
             figures.update({k: v for k, v in run_tests(args.fuzz_examples, args.soak_s).items()
                             if v is not None or k not in figures})
         figures.update(run_faults(args.rounds, args.seed, args.num_objects))
-    figures.update({"date": date.today().isoformat(), "machine": _machine(),
+    figures.update({"date": date.today().isoformat(), "machine": machine_description(),
                     "command" + ("_soak" if args.soak_only else ""):
                         "python -m bayesgrasp_ros.reliability_bench " + " ".join(argv or sys.argv[1:]),
                     "wall_s" + ("_soak" if args.soak_only else ""): round(time.monotonic() - t0, 1)})

@@ -20,13 +20,12 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
-import platform
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_ros.bench_ros import RosBenchConfig, run_ros_benchmark
 from sim_bridge.sim.benchmark import PUBLISHED, PUBLISHED_DIFFERENCES, add_arguments, run_simulation
 
@@ -287,16 +286,6 @@ def plot_latency(ros: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def _machine() -> str:
-    model = ""
-    try:
-        model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                      if line.startswith("model name")), "")
-    except OSError:
-        pass
-    return f"{os.cpu_count()} CPUs ({model or platform.processor() or 'unknown CPU'}), {platform.system()}"
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point (see the module docstring)."""
     import rclpy
@@ -331,7 +320,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
     report: dict = {"meta": {
-        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "machine": _machine(),
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": machine_description(),
         "weights": str(args.weights), "objects": args.objects, "num_objects": args.num_objects,
         "camera_radius_m": args.camera_radius, "camera_polar_rad": args.camera_polar,
         "camera_azimuth_rad": args.camera_azimuth, "no_noise": args.no_noise, "seed": args.seed,

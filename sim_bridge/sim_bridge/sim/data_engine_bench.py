@@ -20,13 +20,13 @@ import cProfile
 import datetime
 import json
 import os
-import platform
 import pstats
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from bayesgrasp_core.benchmarks.machine import machine_description
 from sim_bridge.sim.datagen import DataConfig, generate, generate_scene
 from sim_bridge.sim.world import SceneConfig, SimWorld
 
@@ -134,10 +134,6 @@ def update_doc(doc: Path, result: dict, agreement: dict | None) -> None:
     doc.write_text(f"{head}{DOC_BEGIN}\n{render_tables(result, agreement)}\n{DOC_END}{tail}")
 
 
-def _machine() -> str:
-    return f"{platform.node()}: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-
-
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
     parser = argparse.ArgumentParser(description="The data engine's measured figures (JSON).")
@@ -171,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{fast['trials_per_s'] / dynamic['trials_per_s']:.2f}x", flush=True)
     profile = profile_worker(cfg, args.profile_scenes, args.seed + 20_000)
     result = {
-        "date": datetime.date.today().isoformat(), "machine": _machine(),
+        "date": datetime.date.today().isoformat(), "machine": machine_description(),
         "trials_per_s": fast["trials_per_s"], "scenes_per_s": fast["scenes_per_s"], "workers": args.workers,
         "engine": fast["engine"], "positive_fraction": fast["positive_fraction"],
         "per_proposal_success": {k: v["success_rate"] for k, v in fast["per_proposal_success"].items()},

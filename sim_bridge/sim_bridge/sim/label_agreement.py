@@ -22,7 +22,6 @@ import datetime
 import itertools
 import json
 import math
-import platform
 import sys
 import time
 from dataclasses import asdict, replace
@@ -30,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bayesgrasp_core.benchmarks.machine import machine_description
 from sim_bridge.sim.datagen import DataConfig
 from sim_bridge.sim.engines import ENGINES, fan_out
 from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial
@@ -200,8 +200,8 @@ def main(argv: list[str] | None = None) -> int:
         records.extend(batch)
     records.sort(key=lambda r: r["scene_seed"])
     summary = summarize(records, cfg.fast_label)
-    summary.update(date=datetime.date.today().isoformat(), machine=f"{platform.node()} ({platform.processor() or platform.machine()}, "
-                   f"{__import__('os').cpu_count()} cores)", wall_s=time.perf_counter() - t0, objects=args.objects,
+    summary.update(date=datetime.date.today().isoformat(), machine=machine_description(), wall_s=time.perf_counter() - t0,
+                   objects=args.objects,
                    first_scene_seed=args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(summary, indent=2))

@@ -24,14 +24,13 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
-import platform
 import shutil
 import subprocess
 from dataclasses import asdict
 import sys
 from pathlib import Path
 
+from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
 
 __all__ = ["run_study", "collect", "plot", "main"]
@@ -119,7 +118,7 @@ def collect(args: argparse.Namespace) -> dict:
     occupancy = json.loads((out / "occupancy" / "occupancy_metrics.json").read_text())
     reference = out / "reference" / "first_grasp"
     return {"date": datetime.date.today().isoformat(),
-            "machine": f"{platform.node()}: {platform.machine()}, {os.cpu_count()} cores",
+            "machine": machine_description(),
             "train": str(args.train), "test": str(args.test), "eval_seeds": [args.eval_seed, args.eval_seed + args.eval_rounds - 1],
             "occupancy": {k: occupancy.get(k) for k in ("iou_uniform_queries", "iou_all_queries", "accuracy", "steps",
                                                          "train_scenes", "params")},
