@@ -109,3 +109,26 @@ def test_sliced_trajectory_matches_the_arm_and_bounds_the_duration():
         cell.close()
     assert np.abs(finals[0] - goal).max() < 0.01
     assert np.abs(finals[1] - finals[0]).max() < 2e-3
+
+
+def test_a_signal_raced_into_spin_is_a_clean_stop():
+    """rclpy raises RCLError (a RuntimeError) from spin_once when a signal shut the context down between the loop's
+    check and the spin's timer (seen in CI from record_bag): that is a stop, not a crash; the same error with the
+    context alive is re-raised."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from bayesgrasp_ros.node_main import signal_stops, stopped_by_signal
+
+    assert stopped_by_signal(KeyboardInterrupt()) and stopped_by_signal(ExternalShutdownException())
+    rclpy.init()
+    try:
+        assert not stopped_by_signal(RuntimeError("context valid: a real error"))
+        with pytest.raises(RuntimeError):
+            with signal_stops():
+                raise RuntimeError("a real error")
+    finally:
+        rclpy.try_shutdown()
+    assert stopped_by_signal(RuntimeError("failed to create timer: the given context is not valid"))
+    with signal_stops():
+        raise RuntimeError("failed to create timer: the given context is not valid")

@@ -19,10 +19,11 @@ import time
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
+from bayesgrasp_ros.node_main import signal_stops, stopped_by_signal
 from bayesgrasp_ros.qos import LATCHED, SENSOR, camera_qos
 
 __all__ = ["DEFAULT_TOPICS", "record", "play", "main_record", "main_play"]
@@ -71,15 +72,14 @@ def record(out: Path, topics: dict[str, str], frames: int, duration_s: float) ->
                                          LATCHED if m in _LATCHED_TYPES else SENSOR, raw=True)
             image_topics = [t for t, m in topics.items() if m == _IMAGE_TYPE]
             end = time.monotonic() + duration_s
-            try:
-                while time.monotonic() < end and (not image_topics or min(counts[t] for t in image_topics) < frames):
+            with signal_stops():  # a signal: the bag is closed with what it has
+                while (rclpy.ok() and time.monotonic() < end
+                       and (not image_topics or min(counts[t] for t in image_topics) < frames)):
                     rclpy.spin_once(node, timeout_sec=0.05)
                 # let the partners (CameraInfo) of the last image arrive
                 settle = time.monotonic() + 0.5
-                while time.monotonic() < settle:
+                while rclpy.ok() and time.monotonic() < settle:
                     rclpy.spin_once(node, timeout_sec=0.05)
-            except (KeyboardInterrupt, ExternalShutdownException):
-                pass  # a signal: the bag is closed with what it has
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -125,10 +125,11 @@ def play(bag: Path, period_s: float, loops: int, qos: str = "sensor_data", wait_
                 published += msgtype == _IMAGE_TYPE
                 if msgtype == _INFO_TYPE:  # a frame is complete once its CameraInfo is out
                     end = time.monotonic() + period_s
-                    while time.monotonic() < end:
+                    while rclpy.ok() and time.monotonic() < end:
                         executor.spin_once(timeout_sec=0.02)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass  # a signal stops the replay (how `--loop 0` ends)
+    except BaseException as err:  # noqa: BLE001 - a signal stops the replay (how `--loop 0` ends); others re-raised
+        if not stopped_by_signal(err):
+            raise
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -149,7 +150,9 @@ def main_record(argv: list[str] | None = None) -> int:
         parser.error(f"{args.out} exists")
     try:
         counts = record(args.out, topics, args.frames, args.duration)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except BaseException as err:  # noqa: BLE001 - a signal before spinning: exit 1; others re-raised
+        if not stopped_by_signal(err):
+            raise
         return 1
     print(f"wrote {args.out}: " + ", ".join(f"{t} x{n}" for t, n in counts.items()))
     return 0
@@ -167,7 +170,9 @@ def main_play(argv: list[str] | None = None) -> int:
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
     try:
         n = play(args.bag, args.period, args.loop, args.qos, restamp=args.restamp)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except BaseException as err:  # noqa: BLE001 - a signal before spinning: exit 1; others re-raised
+        if not stopped_by_signal(err):
+            raise
         return 1
     print(f"played {n} frames from {args.bag}")
     return 0

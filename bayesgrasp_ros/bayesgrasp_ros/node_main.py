@@ -6,13 +6,14 @@ from __future__ import annotations
 import os
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["run_node", "limit_torch_threads", "SHUTDOWN_GRACE_S"]
+__all__ = ["run_node", "limit_torch_threads", "signal_stops", "stopped_by_signal", "SHUTDOWN_GRACE_S"]
 
 SHUTDOWN_GRACE_S = 1.0
 """Seconds the clean-up after a signal may take (executor, node, context) before the process exits anyway: every
@@ -44,16 +45,15 @@ def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
         if on_start is not None:
             code = on_start(node)
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     except config_errors as err:
-        print(f"{name}: {err}", file=sys.stderr)
-        code = 2
-    except Exception:
-        if rclpy.ok():
+        if not rclpy.ok():
+            pass  # a signal during construction: a clean stop
+        else:
+            print(f"{name}: {err}", file=sys.stderr)
+            code = 2
+    except BaseException as err:  # noqa: BLE001 - sorted by stopped_by_signal, re-raised otherwise
+        if not stopped_by_signal(err):
             raise
-        # a signal shut the context down under the spinning executor (rclpy then raises RCLError from its wait
-        # set instead of ExternalShutdownException): a clean stop, not a crash
     finally:
         # callbacks still in flight (a request waiting for a frame, a plan, a trajectory slice) must not hold the
         # process past a signal: the clean-up gets SHUTDOWN_GRACE_S, then the process exits with the code it has
@@ -69,6 +69,25 @@ def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,
     if exit_process:
         _exit_now(code)  # skip the interpreter's teardown of torch & co. (~1 s): the node has cleaned up above
     return code
+
+
+def stopped_by_signal(err: BaseException) -> bool:
+    """True for the ways a signal ends a spin: KeyboardInterrupt, ExternalShutdownException, or any error raised while
+    the context is already shut down (rclpy then raises RCLError from its wait set or from creating the spin's
+    timeout timer, a race between the signal handler and ``spin_once``)."""
+    if isinstance(err, (KeyboardInterrupt, ExternalShutdownException)):
+        return True
+    return isinstance(err, Exception) and not rclpy.ok()
+
+
+@contextmanager
+def signal_stops() -> Iterator[None]:
+    """Treat a signal that ends the enclosed spinning as a clean stop (see stopped_by_signal); other errors pass."""
+    try:
+        yield
+    except BaseException as err:  # noqa: BLE001 - re-raised unless a signal caused it
+        if not stopped_by_signal(err):
+            raise
 
 
 def _exit_now(code: int) -> None:

@@ -12,11 +12,11 @@ import math
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.conversions import msg_to_scored_grasp, seconds_to_duration
+from bayesgrasp_ros.node_main import stopped_by_signal
 
 EXIT_OK = 0
 EXIT_NO_GRASP = 1
@@ -75,7 +75,9 @@ def main(argv: list[str] | None = None) -> int:
         response = future.result()
         print(format_response(response))
         return EXIT_OK if response.success else EXIT_NO_GRASP
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except BaseException as err:  # noqa: BLE001 - a signal (any way rclpy reports it) ends the call; others re-raised
+        if not stopped_by_signal(err):
+            raise
         return EXIT_NO_SERVICE
     finally:
         if node is not None:

@@ -145,9 +145,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=RatioTrainConfig.steps)
     parser.add_argument("--max-scenes", type=int, default=None, help="train on the first N scenes only (scaling runs)")
     parser.add_argument("--hidden-dim", type=int, default=RatioConfig.hidden_dim, help="capacity of each member")
+    parser.add_argument("--crop-size-m", type=float, default=RatioConfig.crop_size_m,
+                        help="side of the rotated crop the ratio sees (metres)")
+    parser.add_argument("--crop-cells", type=int, default=RatioConfig.crop_cells, help="samples per side of the crop")
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--scenes-per-batch", type=int, default=RatioTrainConfig.scenes_per_batch)
     parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
     args = parser.parse_args(argv)
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
 
     occupancy = load_occupancy_checkpoint(args.occupancy)
@@ -157,7 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     planes_train = encode_scenes(occupancy, train["points_S"])
     planes_test = encode_scenes(occupancy, test["points_S"])
     members, runs = [], []
-    model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim)
+    model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim,
+                        crop_size_m=args.crop_size_m, crop_cells=args.crop_cells)
     for k in range(args.first_member, args.first_member + args.members):
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
                                      RatioTrainConfig(model=model, steps=args.steps, seed=k,
