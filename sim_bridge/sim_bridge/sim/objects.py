@@ -26,6 +26,8 @@ RANDOM_URDFS_TEST = range(900, 1000)
 OBJECT_SETS = ("train", "test")
 GENERATED_SETS = ("procedural", "train+procedural")
 """Sets with generated shapes (sim_bridge.sim.shapes): training only."""
+HELDOUT_SETS = ("heldout",)
+"""Generated compounds kept out of training and tuning (sim_bridge.sim.shapes.heldout_object_set): evaluation only."""
 _HULL_TOL_M = 1e-9
 
 
@@ -161,12 +163,16 @@ def resolve_object_set(spec: str | list[str]) -> list[str]:
         from sim_bridge.sim.shapes import procedural_object_set
 
         return (default_object_set("train") if spec == "train+procedural" else []) + procedural_object_set()
+    elif spec in HELDOUT_SETS:
+        from sim_bridge.sim.shapes import heldout_object_set
+
+        return heldout_object_set()
     elif Path(spec).suffix == ".urdf":
         paths = [spec]
     elif Path(spec).is_file():
         paths = [line.strip() for line in Path(spec).read_text().splitlines() if line.strip() and not line.startswith("#")]
     else:
-        raise ValueError(f"object set {spec!r} is neither {OBJECT_SETS + GENERATED_SETS}, a .urdf, nor a file listing "
+        raise ValueError(f"object set {spec!r} is neither {OBJECT_SETS + GENERATED_SETS + HELDOUT_SETS}, a .urdf, nor a file listing "
                          f"URDFs")
     missing = [p for p in paths if not Path(p).is_file()]
     if missing:

@@ -100,7 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=OccTrainConfig.steps)
     parser.add_argument("--resolution", type=int, default=ConvONetConfig.resolution)
     parser.add_argument("--feature-dim", type=int, default=ConvONetConfig.feature_dim)
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     args = parser.parse_args(argv)
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim), steps=args.steps)
     _, m = train_occupancy(args.train, args.test, args.out, cfg)
     print(f"occupancy: test IoU {m['iou_uniform_queries']:.3f} (uniform queries), {m['iou_all_queries']:.3f} (all), "
