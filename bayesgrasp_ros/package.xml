@@ -16,6 +16,7 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>bayesgrasp_interfaces</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

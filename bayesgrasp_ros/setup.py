@@ -23,12 +23,12 @@ setup(
         "console_scripts": [
             "request_grasp = bayesgrasp_ros.request_grasp:main",
             "infer_node = bayesgrasp_ros.infer_node:main",
+            "bench_latency = bayesgrasp_ros.bench_latency:main",
             "segmentation_node = bayesgrasp_ros.segmentation_node:main",
             "record_bag = bayesgrasp_ros.bags:main_record",
             "play_bag = bayesgrasp_ros.bags:main_play",
             "planner_node = bayesgrasp_ros.planner_node:main",
             "cell = bayesgrasp_ros.cell:main",
-            "report = bayesgrasp_ros.report:main",
         ],
     },
 )

@@ -163,9 +163,10 @@ else
     # shellcheck disable=SC1090
     source "$ENV_FILE"
     cd "$WS"
-    # ros2_ws/pypi_only holds what PyPI lacks (tf2_msgs' TFMessage); a system ROS has the real packages
+    # ros2_ws/pypi_only holds what PyPI lacks (tf2_msgs' TFMessage, control_msgs' FollowJointTrajectory and
+    # GripperCommand actions); a system ROS has the real packages
     skip=()
-    if [[ "$MODE" == system-ros ]]; then skip=(--packages-ignore tf2_msgs); fi
+    if [[ "$MODE" == system-ros ]]; then skip=(--packages-ignore tf2_msgs control_msgs); fi
     "$VENV/bin/colcon" build --symlink-install --event-handlers console_direct- "${skip[@]}" \
       --cmake-args -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF
   ) >"$LOG_DIR/colcon.log" 2>&1 || { tail -n 60 "$LOG_DIR/colcon.log" >&2; die "colcon build failed"; }

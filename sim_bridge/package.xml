@@ -14,6 +14,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>bayesgrasp_interfaces</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
   <exec_depend>bayesgrasp_ros</exec_depend>
 
   <export>

@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_report_carries_the_committed_reliability_figures() -> None:
-    from bayesgrasp_ros.report import RELIABILITY_BEGIN, RELIABILITY_END, _reliability_section
+    from sim_bridge.report import RELIABILITY_BEGIN, RELIABILITY_END, _reliability_section
 
     reliability = json.loads((ROOT / "docs" / "benchmarks" / "reliability.json").read_text())
     text = (ROOT / "docs" / "report" / "report.md").read_text()

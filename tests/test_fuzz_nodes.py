@@ -4,6 +4,13 @@ serve from the message definitions (tests/helpers/msg_strategies.py: random fiel
 empty and long arrays, odd encodings and frame ids, timestamps at both ends; and valid messages with 1-3 fields
 replaced). After each batch (one test = one input) every node must be alive and answer a valid request correctly.
 
+The actions are fuzzed the same way (issue 14): FollowJointTrajectory and GripperCommand goals to sim_node,
+ExecuteGrasp goals to planner_node. Every goal must get its response (accepted or rejected) within
+``ACTION_ANSWER_S``; an accepted one must end by itself within ``ACTION_RUN_S`` or, canceled then (some at once),
+within ``ACTION_ANSWER_S`` after the cancel. /tf (the TF buffer of infer_node's and segmentation_node's camera pose)
+gets short sequences of messages with odd and looping frames, non-finite and huge translations, zero / NaN / non-unit
+quaternions and stamps out of order, far in the past, far in the future and at the integer extremes.
+
 Bounded and seeded: ``derandomize=True`` (the same examples every run), ``BAYESGRASP_FUZZ_EXAMPLES`` examples per
 strategy (default 25); a longer run: ``BAYESGRASP_FUZZ_EXAMPLES=500 scripts/run_tests.sh tests/test_fuzz_nodes.py``.
 """
@@ -28,20 +35,34 @@ from std_msgs.msg import Header  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
+from control_msgs.action import FollowJointTrajectory, GripperCommand  # noqa: E402
+from control_msgs.msg import GripperCommand as GripperCommandMsg  # noqa: E402
+
+from bayesgrasp_core.perception import depth_to_cloud_S  # noqa: E402
+from bayesgrasp_interfaces.action import ExecuteGrasp as ExecuteGraspAction  # noqa: E402
 from bayesgrasp_interfaces.srv import ExecuteGrasp, NewScene, RequestGrasp, SceneStatus  # noqa: E402
-from bayesgrasp_ros.camera_pose import TF_STATIC_QOS  # noqa: E402
+from bayesgrasp_ros.camera_pose import TF_QOS, TF_STATIC_QOS  # noqa: E402
+from bayesgrasp_ros.controller_clients import RaceFreeActionClient  # noqa: E402
 from bayesgrasp_ros.conversions import (  # noqa: E402
     ScoredGrasp,
     depth_to_image,
     intrinsics_to_camera_info,
     mask_to_image,
     matrix_to_pose,
+    msg_to_scored_grasp,
     points_to_cloud_msg,
     scored_grasp_to_msg,
     seconds_to_duration,
 )
 from bayesgrasp_ros.qos import COMMANDS, LATCHED, SENSOR  # noqa: E402
-from helpers.msg_strategies import messages, mutations  # noqa: E402
+from helpers.msg_strategies import (  # noqa: E402
+    goals,
+    gripper_goals,
+    messages,
+    mutations,
+    tf_sequences,
+    trajectory_goals,
+)
 from helpers.nodes import (  # noqa: E402
     ARM_JOINTS,
     CAMERA_FRAME,
@@ -62,6 +83,9 @@ SERVICE_ANSWER_S = 30.0
 """A fuzzed request must be answered within this (the nodes bound every wait below it)."""
 STATS = Path(os.environ.get("BAYESGRASP_FUZZ_STATS", "")) if os.environ.get("BAYESGRASP_FUZZ_STATS") else None
 GOOD = ScoredGrasp((0.15, 0.15, 0.08), 0.3, 0.08, 0.0, 0.0, 0.0)
+ON_FIXTURE_XY_M = 0.02
+"""A healthy infer_node's grasp on the fixture frame lies over the fixture's object: its TCP's xy within this of the
+object's observed points (a corrupted camera pose, e.g. a loop in the TF tree, puts it elsewhere or finds nothing)."""
 
 
 class Cluster:
@@ -93,6 +117,9 @@ class Cluster:
             "new_scene": node.create_client(NewScene, "/sim/new_scene"),
             "scene_status": node.create_client(SceneStatus, "/sim/scene_status"),
         }
+        self.actions = {name: RaceFreeActionClient(node, kind, action) for name, (kind, action, _) in ACTIONS.items()}
+        self.object_xy_S = depth_to_cloud_S(FIXTURE_DEPTH, FIXTURE["mask"].astype(bool), FIXTURE["K"].astype(float),
+                                            FIXTURE["T_WC"], FIXTURE["T_WS"])[0][:, :2]
         self.pubs: dict[str, object] = {}
         self.examples = 0
         self.crashes = 0
@@ -127,6 +154,9 @@ class Cluster:
             answer = self.probe.call(self.clients["request_grasp"], RequestGrasp.Request(
                 map_only=True, timeout=seconds_to_duration(5.0)), SERVICE_ANSWER_S)
         assert answer is not None and answer.success, answer and answer.message
+        x_S = np.asarray(msg_to_scored_grasp(answer.best).x_S)
+        d_xy = float(np.linalg.norm(self.object_xy_S - x_S[:2], axis=1).min())
+        assert d_xy < ON_FIXTURE_XY_M, f"the grasp {x_S} is {d_xy:.3f} m (xy) from the fixture's object"
         plan = self.probe.call(self.clients["execute_grasp"], ExecuteGrasp.Request(
             candidates=[scored_grasp_to_msg(GOOD, Header(frame_id="workspace"))], execute=False), SERVICE_ANSWER_S)
         assert plan is not None and plan.success, plan and plan.message
@@ -260,6 +290,127 @@ def test_fuzz_service(cluster, service):
     cluster.check_healthy()
 
 
+ACTION_ANSWER_S = 30.0
+"""A goal's response, and an accepted goal's result after a cancel, must come within this."""
+ACTION_RUN_S = 2.0
+"""An accepted goal still running after this is canceled (its motion may be valid and last long)."""
+ARM_ACTION = "/panda_arm_controller/follow_joint_trajectory"
+
+
+def _arm_goal(q: list[float], t_s: float) -> FollowJointTrajectory.Goal:
+    return FollowJointTrajectory.Goal(trajectory=JointTrajectory(joint_names=ARM_JOINTS, points=[
+        JointTrajectoryPoint(positions=q, time_from_start=seconds_to_duration(t_s))]))
+
+
+def _execute_goal() -> ExecuteGraspAction.Goal:
+    return ExecuteGraspAction.Goal(candidates=[scored_grasp_to_msg(GOOD, Header(frame_id="workspace"))],
+                                   execute=False)
+
+
+ACTIONS = {  # name -> (action type, action name, strategy of goals)
+    "follow_joint_trajectory": (FollowJointTrajectory, ARM_ACTION, trajectory_goals(
+        FollowJointTrajectory.Goal, _arm_goal([q + 0.05 for q in PANDA_READY_Q], 0.5), ARM_JOINTS,
+        list(PANDA_READY_Q))),
+    "gripper_cmd": (GripperCommand, "/panda_hand_controller/gripper_cmd", gripper_goals(
+        GripperCommand.Goal, GripperCommand.Goal(command=GripperCommandMsg(position=0.02, max_effort=10.0)))),
+    "execute_grasp": (ExecuteGraspAction, "/bayesgrasp/execute_grasp", goals(ExecuteGraspAction.Goal,
+                                                                            _execute_goal())),
+}
+
+
+def run_goal(client: RaceFreeActionClient, goal: object, cancel_at_once: bool) -> str | None:
+    """Send goal and see it end; None when it did, else what stalled (no response, no result after a cancel)."""
+    sent = client.send_goal_async(goal)
+    if not wait_until(sent.done, ACTION_ANSWER_S):
+        return "no goal response"
+    handle = sent.result()
+    if handle is None or not handle.accepted:
+        return None
+    result = handle.get_result_async()
+    if cancel_at_once or not wait_until(result.done, ACTION_RUN_S):
+        handle.cancel_goal_async()
+        if not wait_until(result.done, ACTION_ANSWER_S):
+            return "no result after a cancel"
+    return None
+
+
+def fuzz_action(cluster: Cluster, name: str, batch: int | None = None) -> list[str]:
+    """One batch of goals to the action; returns the goals that stalled (with what stalled)."""
+    _, _, strategy = ACTIONS[name]
+    client = cluster.actions[name]
+    assert client.wait_for_server(timeout_sec=60.0), f"{name} is not served"
+    stalled = []
+
+    @_settings(batch)
+    @given(goal=strategy, cancel_at_once=st.booleans())
+    def send(goal, cancel_at_once):  # noqa: ANN001
+        if name == "execute_grasp" and len(goal.candidates) > 2:
+            goal.execute = False  # many random candidates with execute: minutes of motion, nothing more reached
+        what = run_goal(client, copy.deepcopy(goal), cancel_at_once)
+        cluster.examples += 1
+        if what is not None:
+            stalled.append(f"{what}: {str(goal)[:300]}")
+
+    (send if batch is None else seed(batch)(send))()
+    _arm_home(cluster)
+    return stalled
+
+
+def _arm_home(cluster: Cluster) -> None:
+    """The arm back at its ready pose (fuzzed goals move it), through the action."""
+    client = cluster.actions["follow_joint_trajectory"]
+    sent = client.send_goal_async(_arm_goal(list(PANDA_READY_Q), 3.0))
+    assert wait_until(sent.done, ACTION_ANSWER_S) and sent.result().accepted, "the arm refused its ready pose"
+    result = sent.result().get_result_async()
+    assert wait_until(result.done, 120.0), "the arm did not get back to its ready pose"
+
+
+@pytest.mark.parametrize("action", list(ACTIONS))
+def test_fuzz_action(cluster, action):
+    stalled = fuzz_action(cluster, action)
+    cluster.crashes += len(cluster.alive())
+    server = cluster.planner if action == "execute_grasp" else cluster.sim
+    assert not stalled, f"{len(stalled)} goals stalled: {stalled[:3]}\n{server.output()[-4000:]}"
+    cluster.check_healthy()
+
+
+TF_FRAMES = ["world", CAMERA_FRAME, "workspace", "fuzz_hand", "panda_hand", "fuzz_sim_camera"]
+
+
+def _now_s(cluster: Cluster) -> float:
+    return cluster.probe.node.get_clock().now().nanoseconds * 1e-9
+
+
+def fuzz_tf(cluster: Cluster, batch: int | None = None) -> None:
+    """One batch of /tf message sequences (to infer_node's and segmentation_node's TF buffers)."""
+    pub = cluster.publisher(TFMessage, "/tf", TF_QOS)
+    from sim_bridge.conversions import transform_to_msg
+
+    def valid() -> TFMessage:
+        return TFMessage(transforms=[transform_to_msg(FIXTURE["T_WC"], "world", "fuzz_hand",
+                                                      cluster.probe.node.get_clock().now().to_msg())])
+
+    sequences = st.one_of(tf_sequences(TFMessage, TF_FRAMES, lambda: _now_s(cluster)),
+                          mutations(valid()).map(lambda m: [m]))
+
+    @_settings(batch)
+    @given(sequence=sequences)
+    def send(sequence):  # noqa: ANN001
+        for msg in sequence:
+            pub.publish(msg)
+        cluster.examples += 1
+        time.sleep(0.02)
+
+    (send if batch is None else seed(batch)(send))()
+
+
+def test_fuzz_tf(cluster):
+    fuzz_tf(cluster)
+    time.sleep(1.0)
+    cluster.crashes += len(cluster.alive())
+    cluster.check_healthy()
+
+
 SOAK_S = float(os.environ.get("BAYESGRASP_SOAK_S", "0") or 0)
 SOAK_WARMUP_FRACTION = 0.2
 """Resident memory is compared between the end of the warm-up (this fraction of the soak) and the end."""
@@ -285,6 +436,9 @@ def test_soak_memory_bounded_under_fuzz_load(cluster):
             fuzz_topic(cluster, topic, batch)
         for service in SERVICES:
             unanswered += fuzz_service(cluster, service, batch)
+        fuzz_tf(cluster, batch)
+        for action in ACTIONS:
+            unanswered += fuzz_action(cluster, action, batch)
         cluster.restore()
         if base is None and time.monotonic() - t0 >= SOAK_WARMUP_FRACTION * SOAK_S:
             base = sum(_rss_kb(p.proc.pid) for p in cluster.procs)

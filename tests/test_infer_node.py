@@ -23,6 +23,7 @@ from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
+from builtin_interfaces.msg import Duration  # noqa: E402
 from bayesgrasp_core.frames import matrix_to_quat_xyzw  # noqa: E402
 from bayesgrasp_core.perception import depth_to_cloud_S  # noqa: E402
 from bayesgrasp_interfaces.srv import RequestGrasp  # noqa: E402
@@ -292,5 +293,64 @@ def test_camera_pose_from_tf_static_and_map_only(camera: Camera) -> None:
         stages = dict(zip(fast.stage_names, fast.stage_ms))
         assert {"wait_for_frame", "cloud", "encoding", "prior_sampling", "map", "plan_total"} <= set(stages)
         assert stages["posterior_sampling"] < stages["map"]  # none drawn
+    finally:
+        print(_stop(proc))
+
+
+def test_cloud_input_shared_plans_and_frame_age(camera: Camera) -> None:
+    """infer_node on an object cloud topic (no depth, no camera pose): a grasp on the fixture's cloud; requests sent
+    at once share one plan (the answers name the same frame); a request with max_frame_age is answered on the
+    newest frame; an empty cloud is "no object"; a negative max_frame_age is refused with the reason."""
+    from bayesgrasp_interfaces.srv import RequestGrasp as Srv
+    from bayesgrasp_ros.conversions import points_to_cloud_msg
+    from sensor_msgs.msg import PointCloud2
+
+    proc = subprocess.Popen(["ros2", "run", "bayesgrasp_ros", "infer_node", "--ros-args",
+                             "-p", "cloud_topic:=/cloud_test/object_points", "-p", "service:=/cloud_test/request_grasp",
+                             "-p", "grasp_topic:=/cloud_test/grasp"],
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+    state = {"points": truth}
+    pub = camera.node.create_publisher(PointCloud2, "/cloud_test/object_points", SENSOR)
+    camera.node.create_timer(0.2, lambda: pub.publish(points_to_cloud_msg(state["points"], Header(
+        stamp=camera.node.get_clock().now().to_msg(), frame_id="workspace"))))
+    client = camera.node.create_client(Srv, "/cloud_test/request_grasp")
+
+    def send(**fields: object):  # noqa: ANN202 - (event, future)
+        event = threading.Event()
+        future = client.call_async(Srv.Request(timeout=seconds_to_duration(20.0), **fields))
+        future.add_done_callback(lambda _: event.set())
+        return event, future
+
+    def call(**fields: object) -> Srv.Response:
+        event, future = send(**fields)
+        assert event.wait(WAIT_S), "no response"
+        return future.result()
+
+    try:
+        assert client.wait_for_service(timeout_sec=WAIT_S), "the cloud infer_node did not come up"
+        first = call(map_only=True)
+        assert first.success, first.message
+        assert 0.0 <= first.best.pose.pose.position.z <= 0.3 and first.best.pose.header.frame_id == "workspace"
+        pending = [send(map_only=True) for _ in range(4)]
+        answers = []
+        for event, future in pending:
+            assert event.wait(WAIT_S), "no response"
+            answers.append(future.result())
+        assert all(a.success for a in answers), [a.message for a in answers]
+        assert sum(a.shared_plan for a in answers) >= 1, [a.message for a in answers]
+        by_frame: dict[tuple[int, int], set[bool]] = {}
+        for a in answers:
+            by_frame.setdefault((a.observation_stamp.sec, a.observation_stamp.nanosec), set()).add(a.shared_plan)
+        assert any(True in shared for shared in by_frame.values())
+        recent = call(map_only=True, max_frame_age=seconds_to_duration(10.0))
+        assert recent.success, recent.message
+        refused = call(map_only=True, max_frame_age=Duration(sec=-1))
+        assert not refused.success and "max_frame_age" in refused.message
+        state["points"] = np.zeros((0, 3), dtype=np.float32)
+        time.sleep(0.5)
+        empty = call(map_only=True)
+        assert not empty.success and "no object in the workspace" in empty.message, empty.message
     finally:
         print(_stop(proc))

@@ -39,9 +39,9 @@ def test_fields_are_as_documented() -> None:
         "pose", "yaw", "width", "log_posterior", "log_ratio", "log_prior"}
     assert GraspCandidate.get_fields_and_field_types()["pose"] == "geometry_msgs/PoseStamped"
     assert set(RequestGrasp.Request.get_fields_and_field_types()) == {"num_samples", "timeout", "max_candidates",
-                                                                      "map_only"}
+                                                                      "map_only", "max_frame_age"}
     assert set(RequestGrasp.Response.get_fields_and_field_types()) == {
-        "success", "message", "observation_stamp", "best", "candidates", "stage_names", "stage_ms"}
+        "success", "message", "observation_stamp", "best", "candidates", "stage_names", "stage_ms", "shared_plan"}
     assert GraspCandidateArray.get_fields_and_field_types()["candidates"] == "sequence<bayesgrasp_interfaces/GraspCandidate>"
 
 

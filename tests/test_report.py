@@ -1,4 +1,4 @@
-"""The benchmark report end to end at CI size (``ros2 run bayesgrasp_ros report --quick``): it runs its own
+"""The benchmark report end to end at CI size (``ros2 run sim_bridge report --quick``): it runs its own
 simulation rounds and ROS nodes and writes a well-formed report (markdown sections, JSON fields, PNGs). The numbers
 are not checked here (a few rounds say nothing); the report command's full size is what the README quotes."""
 
@@ -18,20 +18,22 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[str, str]) -> None:
     out = tmp_path / "report"
     reliability = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "reliability.json"
-    proc = subprocess.run(["ros2", "run", "bayesgrasp_ros", "report", "--quick", "--out", str(out), "--reliability",
+    proc = subprocess.run(["ros2", "run", "sim_bridge", "report", "--quick", "--out", str(out), "--reliability",
                            str(reliability)], env=ros_env,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
     packed = report["simulation"]["clutter"]["packed"]
-    assert set(packed) == {"full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
-                           "heuristic", "oracle"}
+    from sim_bridge.sim.benchmark import METHODS
+
+    assert set(packed) == set(METHODS) and {"full", "full_checked", "full_robust", "oracle"} <= set(packed)
     for summary in packed.values():
         assert summary["rounds"] == 3 and summary["objects_placed"] > 0
         assert 0.0 <= summary["success_rate"] <= 1.0
         lo, hi = summary["success_rate_ci95"]
         assert 0.0 <= lo <= summary["success_rate"] <= hi <= 1.0
-    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_checked", "random", "heuristic", "oracle"}
+    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_checked", "full_robust", "random", "heuristic",
+                                                            "oracle"}
     assert set(report["simulation"]["sample_efficiency"]["first_success"]) == {"uniform", "prior", "posterior"}
     ros = report["ros"]
     for key in ("service_map_only", "service_default"):

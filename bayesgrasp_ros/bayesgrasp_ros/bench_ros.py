@@ -2,7 +2,9 @@
 
 Processes, as in the cell (each its own ``ros2 run``): a live camera stand-in (``play_bag --loop 0 --restamp`` of
 the committed sim bag at ``camera_rate_hz``: frames stamped when sent), ``segmentation_node`` and ``infer_node`` on
-its masks. This process is the client. Measured:
+its output: the object cloud (``input = "cloud"``, the default since issue 15) or the depth + mask (``"mask"``, what
+the cell's bringup sets). This process is the client. ``python -m bayesgrasp_ros.bench_latency`` runs the latency
+part alone (docs/latency.md). Measured:
 
 * **Service round trip** (``/bayesgrasp/request_grasp``), ``requests`` sequential calls each of ``map_only`` (the
   MAP and ranked prior samples) and of the default request (``num_samples`` posterior samples): p50 / p95 of the
@@ -74,6 +76,15 @@ class RosBenchConfig:
     """Per request, as the request's timeout (the node waits at most this for a fresh frame)."""
     start_timeout_s: float = 120.0
     bag: Path | None = None
+    input: str = "cloud"
+    """What infer_node plans on: "cloud" (segmentation_node's object cloud) or "mask" (depth + mask)."""
+
+    def infer_args(self) -> list[str]:
+        """infer_node's arguments for the input."""
+        topic = {"cloud": "cloud_topic:=/bayesgrasp/object_points", "mask": "mask_topic:=/bayesgrasp/mask"}
+        if self.input not in topic:
+            raise ValueError(f"input must be one of {sorted(topic)}, got {self.input!r}")
+        return ["infer_node", "--ros-args", "-p", topic[self.input]]
 
 
 class ProcessTree:
@@ -155,8 +166,9 @@ class _Client:
     def wait_ready(self, timeout_s: float) -> bool:
         return all(c.wait_for_service(timeout_sec=timeout_s) for c in self.clients)
 
-    def call(self, index: int, map_only: bool, timeout_s: float) -> dict:
-        request = RequestGrasp.Request(map_only=map_only, timeout=seconds_to_duration(timeout_s))
+    def call(self, index: int, map_only: bool, timeout_s: float, max_frame_age_s: float = 0.0) -> dict:
+        request = RequestGrasp.Request(map_only=map_only, timeout=seconds_to_duration(timeout_s),
+                                       max_frame_age=seconds_to_duration(max_frame_age_s))
         done = threading.Event()
         sent_wall, sent = time.time(), time.perf_counter()
         future = self.clients[index].call_async(request)
@@ -178,7 +190,8 @@ class _Client:
         rtt_ms = 1000.0 * (time.perf_counter() - sent)
         r = future.result()
         record.update({"answered": True, "success": bool(r.success), "message": r.message, "rtt_ms": rtt_ms,
-                       "stamp": time_to_seconds(r.observation_stamp), "stages": dict(zip(r.stage_names, r.stage_ms))})
+                       "stamp": time_to_seconds(r.observation_stamp), "stages": dict(zip(r.stage_names, r.stage_ms)),
+                       "shared_plan": bool(r.shared_plan)})
         return record
 
     def close(self) -> None:
@@ -237,7 +250,7 @@ def run_ros_benchmark(cfg: RosBenchConfig, out: Path, progress: bool = True) -> 
     camera = _start(["play_bag", "--bag", str(bag), "--loop", "0", "--restamp", "--period",
                      str(1.0 / cfg.camera_rate_hz)], out / "camera.log", env)
     seg = _start(["segmentation_node"], out / "segmentation_node.log", env)
-    infer_args = ["infer_node", "--ros-args", "-p", "mask_topic:=/bayesgrasp/mask"]
+    infer_args = cfg.infer_args()
     infer = _start(infer_args, out / "infer_node.log", env)
     procs = {"camera (play_bag)": camera, "segmentation_node": seg, "infer_node": infer}
     result: dict = {"config": {k: str(v) for k, v in cfg.__dict__.items()}}

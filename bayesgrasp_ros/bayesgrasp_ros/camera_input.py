@@ -6,7 +6,15 @@ reading"). Bad input never raises: the reason is kept in ``last_input_error`` an
 
 With ``require_mask`` a frame is complete only with its object mask (``segmentation_node``'s mono8 image of the same
 stamp, :meth:`DepthCamera.on_mask`): checked frames wait in a short buffer for their mask, and only a frame with a
-mask becomes the latest one.
+mask becomes the latest one. :meth:`DepthCamera.on_cloud` takes ``segmentation_node``'s object cloud instead (a
+PointCloud2 already in the workspace frame, 24 kB against a 1.2 MB depth image: no pairing, no conversion of depth):
+its frames carry ``points_S`` and no depth. A cloud arrives after its depth frame by the segmentation's time, so its
+"received" time is taken back to its depth frame's stamp (with ``stamp_clock``, the ROS clock the stamps are on:
+received = now - (clock now - stamp)); a stamp more than ``MAX_CLOUD_LAG_S`` old or in the future (another clock:
+a bag not restamped, sim time) counts as received on arrival.
+
+Freshness: :meth:`DepthCamera.wait_for_frame` returns the first frame received after the request, or with
+``max_age_s > 0`` the newest frame at once when it was received at most that long ago (docs/latency.md).
 Threads: the callbacks and :meth:`DepthCamera.wait_for_frame` may run on different executor threads.
 """
 
@@ -18,12 +26,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
-from bayesgrasp_ros.conversions import camera_info_to_intrinsics, image_to_depth, image_to_mask
+from bayesgrasp_ros.conversions import camera_info_to_intrinsics, cloud_msg_to_points, image_to_depth, image_to_mask
 
-__all__ = ["Frame", "DepthCamera"]
+__all__ = ["Frame", "DepthCamera", "DEFAULT_MAX_IMAGE_PIXELS", "DEFAULT_MAX_CLOUD_POINTS"]
 
 DEFAULT_MAX_IMAGE_PIXELS = 1280 * 1024
 """Largest depth image accepted (a node's ``max_image_pixels``): 1.3 Mpx covers the common depth cameras (RealSense
@@ -34,16 +42,24 @@ PAIRING_BUFFER = 30
 segmentation node that lags a few frames behind still finds its depth frame)."""
 
 
+DEFAULT_MAX_CLOUD_POINTS = 65536
+"""Largest object cloud accepted (segmentation_node sends 2048 points)."""
+MAX_CLOUD_LAG_S = 2.0
+"""A cloud whose stamp is older than this (or in the future) is taken as on another clock (module docstring)."""
+
+
 @dataclass
 class Frame:
-    """A checked depth frame: metric depth (H, W) float32, K (3, 3), its header, monotonic receive time (s), and
-    the object mask (H, W) bool when the frame was paired with one."""
+    """A checked frame: metric depth (H, W) float32 and K (3, 3) (None for a cloud frame), its header, monotonic
+    receive time (s), the object mask (H, W) bool when the frame was paired with one, and the object points
+    (N, 3) float32 in the workspace frame, metres, for a cloud frame (N = 0: no object)."""
 
-    depth_m: np.ndarray
-    K: np.ndarray
+    depth_m: np.ndarray | None
+    K: np.ndarray | None
     header: Header
     received_s: float
     mask: np.ndarray | None = None
+    points_S: np.ndarray | None = None
 
 
 def _stamp_key(header: Header) -> tuple[int, int]:
@@ -66,6 +82,11 @@ class DepthCamera:
         self._unmasked: dict[tuple[int, int], Frame] = {}
         self._masks: dict[tuple[int, int], Image] = {}
         self.interrupted = ""
+        self.cloud_frame = "workspace"
+        """The frame_id an object cloud must carry (on_cloud)."""
+        self.max_cloud_points = DEFAULT_MAX_CLOUD_POINTS
+        self.stamp_clock: Callable[[], float] | None = None
+        """The stamps' clock now, in seconds (a node's ROS clock); None: clouds count as received on arrival."""
         self._cv = threading.Condition()
 
     def _too_large(self, width: int, height: int, what: str) -> bool:
@@ -138,6 +159,26 @@ class DepthCamera:
             return
         self._attach_mask(frame, msg)
 
+    def on_cloud(self, msg: PointCloud2) -> None:
+        """An object cloud in the workspace frame (segmentation_node's; no points: no object in the frame)."""
+        try:
+            if msg.header.frame_id != self.cloud_frame:
+                raise ValueError(f"the object cloud is in frame {msg.header.frame_id!r}, not the workspace frame "
+                                 f"{self.cloud_frame!r}")
+            if msg.width * msg.height > self.max_cloud_points:
+                raise ValueError(f"an object cloud of {msg.width * msg.height} points is beyond max_cloud_points = "
+                                 f"{self.max_cloud_points}")
+            points = cloud_msg_to_points(msg)
+        except ValueError as err:
+            self._error(str(err))
+            return
+        points = points[np.isfinite(points).all(axis=1)]
+        received = time.monotonic()
+        if self.stamp_clock is not None:
+            lag = self.stamp_clock() - (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+            received -= lag if 0.0 <= lag <= MAX_CLOUD_LAG_S else 0.0
+        self._publish(Frame(None, None, msg.header, received, points_S=points))
+
     def _attach_mask(self, frame: Frame, msg: Image) -> None:
         try:
             mask = image_to_mask(msg)
@@ -171,11 +212,14 @@ class DepthCamera:
         with self._cv:
             self.interrupted = ""
 
-    def wait_for_frame(self, newer_than_s: float, timeout_s: float) -> Frame | None:
+    def wait_for_frame(self, newer_than_s: float, timeout_s: float, max_age_s: float = 0.0) -> Frame | None:
         """The first frame received after the monotonic time newer_than_s, waiting at most timeout_s; else None
-        (at once while interrupted)."""
+        (at once while interrupted). With max_age_s > 0 the latest frame is returned at once when it was received
+        at most max_age_s before newer_than_s (a caller that knows the scene is static)."""
         deadline = newer_than_s + timeout_s
         with self._cv:
+            if max_age_s > 0 and self.frame is not None and newer_than_s - self.frame.received_s <= max_age_s:
+                return None if self.interrupted else self.frame
             while self.frame is None or self.frame.received_s <= newer_than_s:
                 if self.interrupted:
                     return None

@@ -3,10 +3,13 @@
 Starts (as their own processes, with the packages' YAML parameters) ``sim_node``, ``segmentation_node``,
 ``infer_node`` and ``planner_node`` (the pip-only bringup, infer_node on segmentation_node's masks; ``launch/cell.launch.py`` starts the same on a regular
 install, then run this with ``--no-bringup``). Each round: ``/sim/new_scene`` (seed = base seed + round); then per
-step ``/bayesgrasp/request_grasp`` -> ``/bayesgrasp/execute_grasp`` (plan + execute on the arm) ->
+step ``/bayesgrasp/request_grasp`` -> the ``/bayesgrasp/execute_grasp`` action (plan + execute on the arm through
+FollowJointTrajectory and GripperCommand; each grasp line ends with the action's feedback phases) ->
 ``/sim/scene_status`` (did the grasp hold? the sim then removes the object); the round ends when no object is left,
 no grasp is found or reachable, or 2 grasps fail in a row, as the VGN protocol. Prints every grasp and each round's
-success rate and percent cleared, and the totals with 95 % Wilson intervals.
+success rate and percent cleared, and the totals with 95 % Wilson intervals. ``--camera FILE`` gives the simulated
+camera (a camera YAML, :mod:`bayesgrasp_core.camera_config`, docs/camera.md: resolution, K, encoding, near/far,
+noise, pose); it is checked here before anything starts and handed to sim_node as its ``camera_file``.
 """
 
 from __future__ import annotations
@@ -19,14 +22,19 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from bayesgrasp_core.camera_config import CameraConfigError, load_camera_file
 from bayesgrasp_core.metrics import wilson_interval
-from bayesgrasp_interfaces.srv import ExecuteGrasp, NewScene, RequestGrasp, SceneStatus
+
+from bayesgrasp_interfaces.action import ExecuteGrasp
+from bayesgrasp_interfaces.srv import NewScene, RequestGrasp, SceneStatus
+from bayesgrasp_ros.controller_clients import RaceFreeActionClient
 from bayesgrasp_ros.conversions import msg_to_scored_grasp, seconds_to_duration
 
 MAX_CONSECUTIVE_FAILURES = 2
@@ -43,6 +51,9 @@ TRANSIENT_PREFIXES = ("no depth frame", "busy", "the node is not configured")
 MASK_TOPIC = "/bayesgrasp/mask"
 """segmentation_node's output; infer_node plans on these masks in the cell (as launch/cell.launch.py sets it)."""
 WAIT_S = 120.0
+PHASE_NAMES = {ExecuteGrasp.Feedback.PHASE_PLANNING: "planning", ExecuteGrasp.Feedback.PHASE_READY: "ready",
+               ExecuteGrasp.Feedback.PHASE_APPROACH: "approach", ExecuteGrasp.Feedback.PHASE_CLOSE: "close",
+               ExecuteGrasp.Feedback.PHASE_LIFT: "lift", ExecuteGrasp.Feedback.PHASE_RETREAT: "retreat"}
 
 
 def _config_file(package: str, name: str) -> str | None:
@@ -84,7 +95,9 @@ class CellDriver:
         self.new_scene = self.node.create_client(NewScene, "/sim/new_scene")
         self.status = self.node.create_client(SceneStatus, "/sim/scene_status")
         self.request = self.node.create_client(RequestGrasp, "/bayesgrasp/request_grasp")
-        self.execute = self.node.create_client(ExecuteGrasp, "/bayesgrasp/execute_grasp")
+        self.execute = RaceFreeActionClient(self.node, ExecuteGrasp, "/bayesgrasp/execute_grasp")
+        self.phases: list[int] = []
+        """Feedback phases of the last ExecuteGrasp goal, in order of arrival."""
 
     def call(self, client, request, timeout_s: float = WAIT_S, resend: bool = True):  # noqa: ANN001, ANN201
         """The answer; a server that disappears while the call waits (killed) is waited for and, with resend (safe
@@ -96,7 +109,7 @@ class CellDriver:
             event = threading.Event()
             future = client.call_async(request)
             future.add_done_callback(lambda _: event.set())
-            if self._wait(client, event, timeout_s):
+            if self._wait(client.service_is_ready, event, timeout_s):
                 return future.result()
             client.remove_pending_request(future)
             self.reconnects += 1
@@ -104,18 +117,43 @@ class CellDriver:
             if not resend:
                 return None
 
-    def _wait(self, client, event: threading.Event, timeout_s: float) -> bool:  # noqa: ANN001
+    @staticmethod
+    def _wait(server_ready: Callable[[], bool], event: threading.Event, timeout_s: float) -> bool:
+        """Wait for event at most timeout_s; False early once the server has been gone for SERVER_GONE_S."""
         end, gone_since = time.monotonic() + timeout_s, None
         while time.monotonic() < end:
             if event.wait(0.25):
                 return True
-            if client.service_is_ready():
+            if server_ready():
                 gone_since = None
             elif gone_since is None:
                 gone_since = time.monotonic()
             elif time.monotonic() - gone_since > SERVER_GONE_S:
                 return False
         return event.is_set()
+
+    def execute_grasp(self, candidates: list, timeout_s: float = WAIT_S) -> ExecuteGrasp.Result | None:
+        """The ExecuteGrasp action's result; None when the planner went away during the goal (never sent twice).
+        Raises RuntimeError when no server comes within RECONNECT_S or the goal is rejected."""
+        if not self.execute.wait_for_server(timeout_sec=RECONNECT_S):
+            raise RuntimeError("action /bayesgrasp/execute_grasp is not available")
+        self.phases = []
+        sent, done = threading.Event(), threading.Event()
+        goal = self.execute.send_goal_async(ExecuteGrasp.Goal(candidates=candidates, execute=True),
+                                            feedback_callback=lambda msg: self.phases.append(msg.feedback.phase))
+        goal.add_done_callback(lambda _: sent.set())
+        if not self._wait(self.execute.server_is_ready, sent, timeout_s):
+            self.reconnects += 1
+            return None
+        if not goal.result().accepted:
+            raise RuntimeError("the ExecuteGrasp goal was rejected")
+        result = goal.result().get_result_async()
+        result.add_done_callback(lambda _: done.set())
+        if not self._wait(self.execute.server_is_ready, done, timeout_s):
+            self.reconnects += 1
+            print("  /bayesgrasp/execute_grasp: no result, the server went away", flush=True)
+            return None
+        return result.result().result
 
     def request_grasp(self) -> RequestGrasp.Response:
         """A grasp request, retried while the answer is transient (a restarted node has no frame or mask yet)."""
@@ -148,14 +186,13 @@ class CellDriver:
                 break
             # never sent twice: a planner killed during the motion may have closed the gripper already; the
             # simulator's grasp counter says whether it did (then the grasp counts once), else plan anew
-            motion = self.call(self.execute, ExecuteGrasp.Request(candidates=answer.candidates, execute=True),
-                               resend=False)
+            motion = self.execute_grasp(answer.candidates)
             if motion is None:
                 after = self.call(self.status, SceneStatus.Request())
                 if after.grasps_attempted == status.grasps_attempted:
                     print("  grasp lost with the planner before the gripper closed; planning again", flush=True)
                     continue
-                motion = ExecuteGrasp.Response(success=after.last_grasp_held, chosen=0,
+                motion = ExecuteGrasp.Result(success=after.last_grasp_held, chosen=0,
                                                message="executed by a planner that went away")
             if motion.chosen < 0:
                 end = f"no reachable grasp ({motion.message})"
@@ -168,7 +205,8 @@ class CellDriver:
             g = msg_to_scored_grasp(answer.candidates[motion.chosen])
             print(f"  grasp {grasps}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
                   f"{math.degrees(g.yaw_rad):.0f} deg, log p {g.log_posterior:.2f} -> "
-                  f"{'held ' + after.last_grasp_object if held else 'failed'} ({motion.message[:80]})", flush=True)
+                  f"{'held ' + after.last_grasp_object if held else 'failed'} ({motion.message[:80]}) "
+                  f"[{' > '.join(PHASE_NAMES.get(p, str(p)) for p in dict.fromkeys(self.phases))}]", flush=True)
         cleared = successes  # objects removed by a grasp that held (the sim takes each held object out)
         sr = successes / grasps if grasps else 0.0
         print(f"  round end: {end}; success {successes}/{grasps} ({100 * sr:.0f} %), cleared {cleared}/{placed}",
@@ -192,8 +230,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene-type", default="packed")
     parser.add_argument("--no-bringup", action="store_true", help="the nodes are already running (launch file)")
     parser.add_argument("--log", help="append one JSON line per round to this file")
+    parser.add_argument("--camera", type=Path, help="camera YAML for sim_node (docs/camera.md); default: its YAML's")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
-    procs = [] if args.no_bringup else bringup([])
+    sim_args = []
+    if args.camera is not None:
+        if args.no_bringup:
+            parser.error("--camera configures the sim_node this command starts; with --no-bringup give the launch "
+                         "file camera_file:=FILE instead")
+        try:
+            print(f"camera {args.camera}: {load_camera_file(args.camera)}", flush=True)
+        except CameraConfigError as err:
+            parser.error(str(err))
+        sim_args = ["-p", f"camera_file:={args.camera.resolve()}"]
+    procs = [] if args.no_bringup else bringup(sim_args)
     rclpy.init()
     driver = CellDriver(args.log)
     totals = {"placed": 0, "grasps": 0, "successes": 0, "cleared": 0}

@@ -8,6 +8,7 @@ plumb bob. Every function is pure and has an inverse; each pair is round-trip te
 
 from __future__ import annotations
 
+import array
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,6 +113,12 @@ def msg_to_scored_grasp(msg: GraspCandidate) -> ScoredGrasp:
     )
 
 
+def _buffer(data: object) -> object:
+    """A message's uint8[] field as a buffer numpy can view without copying (rclpy gives array.array or bytes; a
+    list, as tests build messages, is copied once)."""
+    return data if isinstance(data, (bytes, bytearray, memoryview, array.array)) else bytes(data)
+
+
 def depth_to_image(depth_m: np.ndarray, header: Header, encoding: str = "32FC1") -> Image:
     """Metric depth (H, W) (0 = no reading) -> sensor_msgs/Image in 32FC1 metres or 16UC1 millimetres."""
     if encoding == "32FC1":
@@ -143,9 +150,12 @@ def image_to_depth(msg: Image) -> np.ndarray:
     if len(msg.data) != msg.step * msg.height:
         raise ValueError(f"image data has {len(msg.data)} bytes, expected step {msg.step} x height {msg.height}")
     dtype = "<f4" if msg.encoding == "32FC1" else "<u2"
-    raw = np.frombuffer(bytes(msg.data), dtype=dtype).reshape(msg.height, msg.width)
-    depth = raw.astype(np.float32) / (1.0 if msg.encoding == "32FC1" else np.float32(_MM_PER_M))
-    depth[~np.isfinite(depth) | (depth < 0)] = 0.0
+    raw = np.frombuffer(_buffer(msg.data), dtype=dtype).reshape(msg.height, msg.width)  # a view, no copy
+    if msg.encoding == "32FC1":  # the one copy: the result is writable and owns its memory
+        depth = raw.astype(np.float32, copy=True)
+        depth[~(depth >= 0) | ~np.isfinite(depth)] = 0.0  # NaN fails >= 0
+    else:
+        depth = np.divide(raw, np.float32(_MM_PER_M), dtype=np.float32)
     return depth
 
 
@@ -206,7 +216,7 @@ def cloud_msg_to_points(msg: PointCloud2) -> np.ndarray:
     n_points = msg.width * msg.height
     if len(msg.data) != n_points * msg.point_step:
         raise ValueError(f"cloud data has {len(msg.data)} bytes, expected {n_points} points x {msg.point_step}")
-    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(-1, msg.point_step)
+    raw = np.frombuffer(_buffer(msg.data), dtype=np.uint8).reshape(-1, msg.point_step)
     cols = [raw[:, offsets[n]:offsets[n] + 4].copy().view("<f4").ravel() for n in "xyz"]
     return np.stack(cols, axis=1)
 
@@ -222,7 +232,9 @@ def image_to_mask(msg: Image) -> np.ndarray:
     """mono8 Image -> boolean mask (H, W) (non-zero = object)."""
     if msg.encoding != "mono8" or msg.step != msg.width:
         raise ValueError(f"a mask must be mono8 with step = width, got {msg.encoding} step {msg.step}")
-    return np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.width) > 0
+    if len(msg.data) != msg.step * msg.height:
+        raise ValueError(f"mask data has {len(msg.data)} bytes, expected step {msg.step} x height {msg.height}")
+    return np.frombuffer(_buffer(msg.data), dtype=np.uint8).reshape(msg.height, msg.width) > 0
 
 
 def seconds_to_duration(seconds: float) -> Duration:

@@ -1,73 +1,74 @@
 """``ros2 run bayesgrasp_ros planner_node``: grasp candidates -> joint trajectories (Pinocchio IK, OMPL, Ruckig).
 
-Serves ``/bayesgrasp/execute_grasp`` (bayesgrasp_interfaces/srv/ExecuteGrasp): for each candidate in order (the
-ranked candidates of infer_node), :func:`bayesgrasp_core.planning.plan_grasp_motion` from the current joint state
+Serves the ``/bayesgrasp/execute_grasp`` action (bayesgrasp_interfaces/action/ExecuteGrasp: feedback with the phase
+and the candidate, cancelable at any phase) and, for one-shot callers, the service of the same name
+(bayesgrasp_interfaces/srv/ExecuteGrasp: the same work, without feedback or cancel). For each candidate in order
+(the ranked candidates of infer_node), :func:`bayesgrasp_core.planning.plan_grasp_motion` from the current joint state
 (``/joint_states``) with the latest object cloud (``/bayesgrasp/object_points``, workspace frame) as obstacles; the
 first candidate with IK solutions and a collision-free path wins, and every failure is reported with its reason.
-With ``execute`` it first brings the arm to its ready pose, opens the gripper, sends the approach (pre-grasp path + straight approach) on
-``/panda_arm_controller/joint_trajectory``, waits until ``/joint_states`` reaches its last point, closes the gripper on
-``/panda_hand_controller/joint_trajectory``, waits, sends the lift and waits again (each wait bounded by
-``motion_timeout_s``, and ended early when the arm stops short of the goal); after a failed motion the arm goes back
-to its ready pose, and so it does after every executed grasp (a lifted arm over the workspace would be in the next
-camera frame). Grasp poses are converted from the workspace frame with ``workspace_pose_W``; the robot base is
-at the world origin.
-"""
+With ``execute`` it first brings the arm to its ready pose, opens the gripper, runs the approach (pre-grasp path +
+straight approach), closes the gripper, runs the lift, and goes back to its ready pose (a lifted arm over the
+workspace would be in the next camera frame; so it does after a failed motion, with the gripper opened).
 
+The arm and the hand are driven through ros2_control's actions (:mod:`bayesgrasp_ros.controller_clients`):
+``control_msgs/action/FollowJointTrajectory`` on ``<arm_controller>/follow_joint_trajectory`` and
+``control_msgs/action/GripperCommand`` on ``gripper_action``; their result codes (goal rejected, path or goal
+tolerance violated, aborted) are in the answer's message. ``controller_interface: topic`` uses the bare
+JointTrajectory topics instead. A cancel stops the arm where it is (the FollowJointTrajectory goal is canceled: the
+controller holds position), leaves the gripper as it is (a held object stays held) and does not send the arm home.
+Grasp poses are converted from the workspace frame with ``workspace_pose_W``; the robot base is at the world origin.
+
+The node holds the parameters, the sensor state and the service / action servers; the planning and the execution
+sequence are :mod:`bayesgrasp_ros.grasp_execution` (:class:`~bayesgrasp_ros.grasp_execution.CandidatePlanner`,
+:class:`~bayesgrasp_ros.grasp_execution.GraspExecution`).
+"""
 from __future__ import annotations
 
 import math
 import sys
 import threading
-import time
+from collections.abc import Callable
 
 import numpy as np
-from builtin_interfaces.msg import Duration
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from bayesgrasp_core.frames import pose7_to_matrix, transform_points
-from bayesgrasp_core.planning import (
-    PANDA_READY_Q,
-    PlanningConfig,
-    Trajectory,
-    plan_grasp_motion,
-    plan_path,
-    time_parametrize,
-    top_down_grasp_pose,
+from bayesgrasp_core.planning import PlanningConfig
+from bayesgrasp_interfaces.action import ExecuteGrasp
+from bayesgrasp_interfaces.srv import ExecuteGrasp as ExecuteGraspSrv
+from bayesgrasp_ros.controller_clients import (
+    ActionArm,
+    ActionGripper,
+    ControllerConfig,
+    TopicArm,
+    TopicGripper,
 )
-from bayesgrasp_interfaces.srv import ExecuteGrasp
-from bayesgrasp_ros.conversions import cloud_msg_to_points, msg_to_scored_grasp
-from bayesgrasp_ros.planner_inputs import PlannerLimits, check_candidate, check_cloud, check_orientation
-from bayesgrasp_ros.qos import COMMANDS, SENSOR
+from bayesgrasp_ros.conversions import cloud_msg_to_points
+from bayesgrasp_ros.grasp_execution import (
+    ARM_JOINTS,
+    FINGER_JOINTS,
+    CandidatePlanner,
+    GraspExecution,
+    GraspJob,
+    concatenate,
+    trajectory_msg,
+)
+from bayesgrasp_ros.planner_inputs import PlannerLimits, check_cloud
+from bayesgrasp_ros.qos import SENSOR
 from bayesgrasp_ros.node_main import run_node
 from bayesgrasp_ros.params import declare
 
-ARM_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
-FINGER_JOINTS = ["panda_finger_joint1", "panda_finger_joint2"]
-_NS_PER_S = 1_000_000_000
-_POLL_S = 0.25
-"""How often a motion's progress is checked."""
-_STALL_S = 1.5
-"""A motion that has not moved for this long has stopped (blocked, or finished short of its goal)."""
-_STALL_MOTION_RAD = 1e-4
+__all__ = ["PlannerNode", "main",
+           # moved to bayesgrasp_ros.grasp_execution, importable from here as before
+           "ARM_JOINTS", "FINGER_JOINTS", "trajectory_msg", "concatenate"]
 
-
-def trajectory_msg(traj: Trajectory, joint_names: list[str], time_offset_s: float = 0.0) -> JointTrajectory:
-    """A sampled trajectory (times (T,), q (T, J), dq (T, J)) -> JointTrajectory (times from its start)."""
-    points = []
-    for t, q, dq in zip(traj.times, traj.q, traj.dq):
-        ns = int(round((t + time_offset_s) * _NS_PER_S))
-        points.append(JointTrajectoryPoint(positions=[float(v) for v in q], velocities=[float(v) for v in dq],
-                                           time_from_start=Duration(sec=ns // _NS_PER_S, nanosec=ns % _NS_PER_S)))
-    return JointTrajectory(joint_names=list(joint_names), points=points)
-
-
-def concatenate(a: Trajectory, b: Trajectory) -> Trajectory:
-    """b after a (b's first sample, equal to a's last, dropped)."""
-    return Trajectory(times=np.concatenate([a.times, b.times[1:] + a.times[-1]]), q=np.concatenate([a.q, b.q[1:]]),
-                      dq=np.concatenate([a.dq, b.dq[1:]]))
+_JOINT_STATES_DEPTH = 10
+"""History depth of the /joint_states subscription."""
+_CLOUD_DROP_LOG_PERIOD_S = 5.0
+"""At most one "cloud dropped" warning per this many seconds."""
 
 
 class _Value:
@@ -84,35 +85,54 @@ class PlannerNode(Node):
         super().__init__("planner_node")
         d = self._declare
         self.T_WS = pose7_to_matrix(d("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]).value)
-        self.motion_timeout_s = float(d("motion_timeout_s", 30.0).value)
         self.reach_tolerance_rad = float(d("reach_tolerance_rad", 0.01).value)
         self.gripper_open_m = float(d("gripper_open_m", 0.08).value)
-        self.gripper_time_s = float(d("gripper_time_s", 0.5).value)
+        self.ctl = ControllerConfig(
+            interface=str(d("controller_interface", "action").value),
+            arm_controller=str(d("arm_controller", ControllerConfig.arm_controller).value),
+            gripper_action=str(d("gripper_action", ControllerConfig.gripper_action).value),
+            gripper_position_scale=float(d("gripper_position_scale", ControllerConfig.gripper_position_scale).value),
+            gripper_max_effort_n=float(d("gripper_max_effort_n", ControllerConfig.gripper_max_effort_n).value),
+            server_timeout_s=float(d("server_timeout_s", ControllerConfig.server_timeout_s).value),
+            motion_timeout_s=float(d("motion_timeout_s", 30.0).value), reach_tolerance_rad=self.reach_tolerance_rad,
+            gripper_time_s=float(d("gripper_time_s", 0.5).value))
+        if self.ctl.interface not in ("action", "topic"):
+            raise ValueError(f"controller_interface must be 'action' or 'topic', got {self.ctl.interface!r}")
         self.config = PlanningConfig(dynamics_scale=float(d("dynamics_scale", 0.3).value))
         self.limits = PlannerLimits(
             max_execute_candidates=int(d("max_execute_candidates", PlannerLimits.max_execute_candidates).value),
             max_cloud_points=int(d("max_cloud_points", PlannerLimits.max_cloud_points).value))
-        self._busy = threading.Lock()
+        self.arm_joints = ARM_JOINTS
         self.q: np.ndarray | None = None
         self.fingers: np.ndarray | None = None
         self.cloud_W: np.ndarray | None = None
         self._state_cv = threading.Condition()
         sensors = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(JointState, d("joint_states_topic", "/joint_states").value, self._on_joints, 10,
-                                 callback_group=sensors)
+        self.create_subscription(JointState, d("joint_states_topic", "/joint_states").value, self._on_joints,
+                                 _JOINT_STATES_DEPTH, callback_group=sensors)
         self.create_subscription(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points").value, self._on_cloud,
                                  SENSOR, callback_group=sensors)
-        self.arm_pub = self.create_publisher(JointTrajectory, d("arm_trajectory_topic",
-                                                                "/panda_arm_controller/joint_trajectory").value, COMMANDS)
-        self.hand_pub = self.create_publisher(JointTrajectory, d("gripper_trajectory_topic",
-                                                                 "/panda_hand_controller/joint_trajectory").value, COMMANDS)
-        self.create_service(ExecuteGrasp, d("service", "/bayesgrasp/execute_grasp").value, self._on_execute,
-                            callback_group=ReentrantCallbackGroup())
+        arm_topic = d("arm_trajectory_topic", "/panda_arm_controller/joint_trajectory").value
+        hand_topic = d("gripper_trajectory_topic", "/panda_hand_controller/joint_trajectory").value
+        if self.ctl.interface == "action":
+            self.arm = ActionArm(self, self.ctl, MutuallyExclusiveCallbackGroup())
+            self.hand = ActionGripper(self, self.ctl, MutuallyExclusiveCallbackGroup())
+        else:
+            self.arm = TopicArm(self, arm_topic, self.ctl, self)
+            self.hand = TopicGripper(self, hand_topic, self.ctl, FINGER_JOINTS)
+        self.execution = GraspExecution(self, CandidatePlanner(self.T_WS, self.config, self.limits), self.arm,
+                                        self.hand, self.gripper_open_m, self.reach_tolerance_rad, self.get_logger())
+        name = d("service", "/bayesgrasp/execute_grasp").value
+        self.create_service(ExecuteGraspSrv, name, self._on_service, callback_group=ReentrantCallbackGroup())
+        self.action = ActionServer(self, ExecuteGrasp, d("action", name).value, self._on_goal_execute,
+                                   cancel_callback=lambda _: CancelResponse.ACCEPT,
+                                   callback_group=ReentrantCallbackGroup())
 
     def _declare(self, name: str, default: object) -> _Value:
         """Declare with dynamic typing (an integer for a float parameter is accepted: bayesgrasp_ros.params)."""
         return _Value(declare(self, name, default))
 
+    # ------------------------------------------------------------------------------------------ sensor state
     def _on_joints(self, msg: JointState) -> None:
         pos = dict(zip(msg.name, msg.position))
         if all(j in pos for j in ARM_JOINTS) and all(math.isfinite(pos[j]) for j in ARM_JOINTS):
@@ -126,132 +146,41 @@ class PlannerNode(Node):
         try:
             points = check_cloud(cloud_msg_to_points(msg), msg.header.frame_id, self.limits)
         except ValueError as err:
-            self.get_logger().warn(f"cloud dropped: {err}", throttle_duration_sec=5.0)
+            self.get_logger().warn(f"cloud dropped: {err}", throttle_duration_sec=_CLOUD_DROP_LOG_PERIOD_S)
             return
         self.cloud_W = transform_points(self.T_WS, points.astype(float))
 
-    def _wait_until(self, predicate, timeout_s: float) -> bool:  # noqa: ANN001
+    def wait_until(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
+        """Block until predicate() holds (re-checked on each joint state) or timeout_s passes."""
         with self._state_cv:
             return self._state_cv.wait_for(predicate, timeout=timeout_s)
 
-    def _on_execute(self, request: ExecuteGrasp.Request, response: ExecuteGrasp.Response) -> ExecuteGrasp.Response:
-        response.chosen = -1
-        if len(request.candidates) > self.limits.max_execute_candidates:
-            response.success = False
-            response.message = (f"invalid request: {len(request.candidates)} candidates, beyond "
-                                f"max_execute_candidates = {self.limits.max_execute_candidates}")
-            return response
-        if not self._busy.acquire(blocking=False):
-            response.success, response.message = False, "busy: another grasp is being planned or executed; try again"
-            return response
-        try:
-            return self._execute_request(request, response)
-        except Exception as err:  # noqa: BLE001 - no request may stop the node; the reason goes back
-            self.get_logger().error(f"execute_grasp failed: {err}")
-            response.success, response.message = False, f"planning failed: {err}"
-            return response
-        finally:
-            self._busy.release()
-
-    def _execute_request(self, request: ExecuteGrasp.Request, response: ExecuteGrasp.Response) -> ExecuteGrasp.Response:
-        if not self._wait_until(lambda: self.q is not None, 5.0):
-            response.success, response.message = False, "no /joint_states received"
-            return response
-        if not request.candidates:
-            response.success, response.message = False, "no candidate given"
-            return response
-        if request.execute and not self._go_home():
-            response.success, response.message = False, "the arm cannot get back to its ready pose"
-            return response
-        reasons = []
-        for k, cand in enumerate(request.candidates):
-            if cand.pose.header.frame_id not in ("", "workspace"):
-                reasons.append(f"candidate {k}: frame {cand.pose.header.frame_id!r} is not the workspace frame")
-                continue
-            try:
-                o = cand.pose.pose.orientation
-                check_orientation(o.x, o.y, o.z, o.w, self.limits)
-                grasp = check_candidate(msg_to_scored_grasp(cand), self.limits)
-            except ValueError as err:
-                reasons.append(f"candidate {k}: {err}")
-                continue
-            x_W = transform_points(self.T_WS, np.array([grasp.x_S]))[0]
-            yaw_W = grasp.yaw_rad + math.atan2(self.T_WS[1, 0], self.T_WS[0, 0])
-            motion = plan_grasp_motion(self.q.copy(), top_down_grasp_pose(x_W, yaw_W), self.cloud_W, self.config)
-            if not motion.success:
-                reasons.append(f"candidate {k}: {motion.reason}")
-                continue
-            response.chosen = k
-            approach = concatenate(motion.to_pregrasp, motion.approach)
-            response.approach = trajectory_msg(approach, ARM_JOINTS)
-            response.lift = trajectory_msg(motion.lift, ARM_JOINTS)
-            break
-        if response.chosen < 0:
-            response.success, response.message = False, "no candidate is reachable: " + "; ".join(reasons)
-            self.get_logger().warn(response.message)
-            return response
-        note = f" (after {len(reasons)} unreachable: {'; '.join(reasons)})" if reasons else ""
-        if not request.execute:
-            response.success, response.message = True, f"planned candidate {response.chosen}{note}"
-            return response
-        ok, what = self._execute(response.approach, response.lift)
-        if not ok:
-            self._gripper(self.gripper_open_m)
-        # back out of the camera's view: a lifted arm over the workspace is seen (and segmented) in the next frame
-        self._go_home()
-        response.success = ok
-        response.message = f"candidate {response.chosen}: {what}{note}"
+    # ------------------------------------------------------------------------------------ service and action
+    def _on_service(self, request: ExecuteGraspSrv.Request, response: ExecuteGraspSrv.Response
+                    ) -> ExecuteGraspSrv.Response:
+        result = self.execution.run(request.candidates, request.execute, GraspJob())
+        for field in ("success", "message", "chosen", "approach", "lift"):
+            setattr(response, field, getattr(result, field))
         return response
 
-    def _gripper(self, width_m: float) -> None:
-        ns = int(self.gripper_time_s * _NS_PER_S)
-        self.hand_pub.publish(JointTrajectory(joint_names=FINGER_JOINTS, points=[JointTrajectoryPoint(
-            positions=[0.5 * width_m] * 2, time_from_start=Duration(sec=ns // _NS_PER_S, nanosec=ns % _NS_PER_S))]))
+    def _on_goal_execute(self, goal_handle: object) -> ExecuteGrasp.Result:
+        def feedback(phase: int, candidate: int, text: str) -> None:
+            goal_handle.publish_feedback(ExecuteGrasp.Feedback(phase=phase, candidate=candidate, status=text))
 
-    def _send_and_wait(self, traj: JointTrajectory) -> bool:
-        """Send the trajectory; True once /joint_states is within tolerance of its last point, False when the arm
-        stops short of it (no motion for `stall_s`) or after motion_timeout_s."""
-        goal = np.array(traj.points[-1].positions)
-        self.arm_pub.publish(traj)
-        start = time.monotonic()
-        last_q, last_change = None, time.monotonic()
-        while time.monotonic() - start < self.motion_timeout_s:
-            if self._wait_until(lambda: np.abs(self.q - goal).max() < self.reach_tolerance_rad, _POLL_S):
-                return True
-            q = self.q.copy()
-            if last_q is None or np.abs(q - last_q).max() > _STALL_MOTION_RAD:
-                last_q, last_change = q, time.monotonic()
-            elif time.monotonic() - last_change > _STALL_S:
-                return False
-        return False
-
-    def _go_home(self) -> bool:
-        """Back to the ready pose (the cloud is not an obstacle here: the arm may be touching an object)."""
-        home = np.array(PANDA_READY_Q)
-        if np.abs(self.q - home).max() < self.reach_tolerance_rad:
-            return True
-        path = plan_path(self.q.copy(), home, None, self.config) or [self.q.copy(), home]
-        times, q, dq = time_parametrize(np.array(path), self.config)
-        return self._send_and_wait(trajectory_msg(Trajectory(times=times, q=q, dq=dq), ARM_JOINTS))
-
-    def _execute(self, approach: JointTrajectory, lift: JointTrajectory) -> tuple[bool, str]:
-        self._gripper(self.gripper_open_m)
-        if not self._send_and_wait(approach):
-            return False, f"the arm stopped short of the grasp (max error {self._error(approach):.3f} rad: blocked?)"
-        before = time.monotonic()
-        self._gripper(0.0)
-        self._wait_until(lambda: time.monotonic() - before > self.gripper_time_s, 2 * self.gripper_time_s + 1.0)
-        if not self._send_and_wait(lift):
-            return False, f"the arm stopped short of the lift (max error {self._error(lift):.3f} rad)"
-        return True, "executed: approach, close, lift"
-
-    def _error(self, traj: JointTrajectory) -> float:
-        return float(np.abs(self.q - np.array(traj.points[-1].positions)).max())
+        job = GraspJob(canceled=lambda: goal_handle.is_cancel_requested, feedback=feedback)
+        result = self.execution.run(goal_handle.request.candidates, goal_handle.request.execute, job)
+        if goal_handle.is_cancel_requested and not result.success:
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run bayesgrasp_ros planner_node``."""
-    return run_node(PlannerNode, "planner_node", threads=3, args=args)
+    return run_node(PlannerNode, "planner_node", threads=4, args=args)
 
 
 if __name__ == "__main__":

@@ -4,11 +4,12 @@ Subscribes the depth Image (32FC1 metres or 16UC1 millimetres, any size whose Ca
 and its CameraInfo; for every frame publishes ``/bayesgrasp/mask`` (mono8, 255 on objects, the image's header) and
 ``/bayesgrasp/object_points`` (PointCloud2 in the workspace frame, exactly 2048 points: ``bayesgrasp_core.perception``).
 Both outputs use the input's ``camera_qos`` (sensor_data or reliable). ``infer_node`` with ``mask_topic`` set
-consumes the mask. The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W``, or /tf_static
+consumes the mask; ``infer_node`` with ``cloud_topic`` set consumes the cloud (docs/latency.md). The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W``, or /tf_static
 (``world_frame`` -> the image's frame), or the latched PoseStamped on ``camera_pose_topic``
-(:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. A frame without objects publishes the
-(empty) mask and no cloud, with a log line; bad input is logged and skipped (images beyond ``max_image_pixels``
-included).
+(:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. A frame without objects (or with
+fewer valid object points than the cloud needs) publishes the (empty) mask and an **empty cloud** (0 points, the
+frame's stamp: "no object", so that infer_node answers at once instead of waiting for a cloud), with a log line; bad
+input is logged and skipped (images beyond ``max_image_pixels`` included).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
 from bayesgrasp_core.frames import pose7_to_matrix
-from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
+from bayesgrasp_core.perception import (CloudConfig, EmptyMaskError, InsufficientPointsError, PerceptionError,
+                                        depth_to_cloud_S)
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
@@ -69,17 +71,20 @@ class SegmentationNode(Node):
     def _segment_frame(self, frame: Frame) -> None:
         mask = self.segmenter.mask(frame.depth_m)
         self.mask_pub.publish(mask_to_image(mask, frame.header))
-        T_WC = self.camera_pose.T_WC(frame.header.frame_id)
+        T_WC = self.camera_pose.T_WC(frame.header.frame_id, frame.header.stamp)  # at the frame's stamp: eye-in-hand
         if T_WC is None:
             self.get_logger().warn(f"mask published, no cloud: {self.camera_pose.missing(frame.header.frame_id)}",
                                    throttle_duration_sec=5.0)
             return
+        header = Header(stamp=frame.header.stamp, frame_id=self.workspace_frame)
         try:
             points, _ = depth_to_cloud_S(frame.depth_m, mask, frame.K, T_WC, self.T_WS, self.cloud_config)
+        except (EmptyMaskError, InsufficientPointsError) as err:
+            self.get_logger().info(f"empty object cloud: {err}", throttle_duration_sec=5.0)
+            points = np.zeros((0, 3), dtype=np.float32)
         except PerceptionError as err:
             self.get_logger().info(f"no object cloud: {err}", throttle_duration_sec=5.0)
             return
-        header = Header(stamp=frame.header.stamp, frame_id=self.workspace_frame)
         self.cloud_pub.publish(points_to_cloud_msg(np.asarray(points), header))
 
 

@@ -21,6 +21,11 @@ infer_node:
     camera_info_topic: /camera/depth/camera_info
     camera_pose_topic: /camera/depth/pose     # latched PoseStamped of the optical frame in world (if camera_pose_W unset)
     mask_topic: ""                   # "": segment here; /bayesgrasp/mask: use segmentation_node's (the cell, the launch file)
+    cloud_topic: ""                  # /bayesgrasp/object_points: plan on segmentation_node's object cloud (fastest; docs/latency.md)
+    debug_dir: ""                    # a directory: one PNG per plan there (docs/visualisation.md); "": off
+    max_frame_age_s: 0.0             # 0: a frame received after the request; > 0: the newest frame if at most this old
+    plan_cache_size: 8               # plans kept: requests on the same frame and settings share one
+    max_cloud_points: 65536          # object clouds with more points are dropped (logged)
     # camera_pose_W: [x, y, z, qx, qy, qz, qw]   # the camera calibration; set it on a real cell
     workspace_pose_W: [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]   # T_WS, as sim_bridge's WorkspaceConfig
     workspace_frame: workspace

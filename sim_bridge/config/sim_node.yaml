@@ -29,6 +29,8 @@ sim_node:
     camera_polar_rad: 1.0471975511965976   # pi/3 from the vertical
     camera_azimuth_rad: 0.0
     noise: true                      # the dex depth noise model
+    camera_file: ""                  # a camera YAML (config/camera/*.yaml, docs/camera.md): replaces the camera
+                                     # parameters above (size, K, encoding, near/far, noise level, pose)
     seed: 0                          # first scene's seed; each new scene without a seed takes the next
     object_set: test                 # train | test | a .urdf | a file listing URDF paths
     num_objects: 5
@@ -36,3 +38,13 @@ sim_node:
     max_trajectory_duration_s: 300.0 # longer arm / gripper trajectories are refused (logged with this limit)
     max_trajectory_points: 10000     # trajectories with more points are refused
     trajectory_chunk_s: 0.2          # simulated seconds per executor tick: other callbacks run between slices
+    # ros2_control's actions (sim_bridge.controllers), served beside the topics above
+    arm_action: /panda_arm_controller/follow_joint_trajectory   # control_msgs/action/FollowJointTrajectory
+    gripper_action: /panda_hand_controller/gripper_cmd          # control_msgs/action/GripperCommand (half the opening)
+    goal_tolerance_rad: 0.02         # per joint at the end, unless the goal sets goal_tolerance (GOAL_TOLERANCE_VIOLATED)
+    path_tolerance_rad: 0.0          # per joint while moving; 0 = not checked (JTC's default) (PATH_TOLERANCE_VIOLATED)
+    feedback_period_s: 0.05          # wall time between FollowJointTrajectory feedback messages
+    gripper_allow_stalling: true     # closing on an object succeeds with stalled = true
+    camera_mount: fixed              # fixed | hand (eye-in-hand: the camera on camera_hand_link, moving on /tf)
+    camera_hand_link: panda_hand
+    camera_pose_hand: [0.06, 0.0, 0.0, 0.0, 0.09983341664682815, 0.0, 0.9950041652780258]  # optical frame in the hand

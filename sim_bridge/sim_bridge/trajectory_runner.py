@@ -6,7 +6,9 @@ with the simulator's own tracking (:meth:`PandaArm.follow_trajectory` on the sli
 :meth:`SimCell.execute_arm`, which settles the grasp bookkeeping). A slice starts at the reference of the whole
 trajectory at its start time (cubic Hermite with velocities, linear without, the same interpolation the arm uses),
 so the reference is continuous across slices. A trajectory longer than ``max_duration_s`` or with more than
-``max_points`` points is refused with the limit named.
+``max_points`` points is refused with the limit named. :mod:`sim_bridge.controllers` serves the FollowJointTrajectory
+action over this runner (``generation`` tells a goal that its trajectory was replaced or cancelled; ``desired`` and
+``last_report`` give its feedback and tolerance checks).
 """
 
 from __future__ import annotations
@@ -59,6 +61,10 @@ class TrajectoryRunner:
         self._traj: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None = None
         self._t = 0.0
         self._max_error = 0.0
+        self.generation = 0
+        """Counts starts and cancels: an action goal whose trajectory was replaced sees it change."""
+        self.last_report: object | None = None
+        """The TrackingReport of the last simulated slice (per-joint errors for path tolerances)."""
 
     @property
     def active(self) -> bool:
@@ -71,6 +77,21 @@ class TrajectoryRunner:
 
     def start(self, times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None) -> None:
         """Validate and make it the active trajectory (preempting the running one). Raises ValueError."""
+        self.validate(times, positions, velocities)
+        times = np.asarray(times, dtype=float)
+        if times[0] > 0.0:  # from the measured configuration at rest, as the arm does
+            times = np.concatenate([[0.0], times])
+            positions = np.vstack([self.cell.arm.arm_positions(), positions])
+            if velocities is not None:
+                velocities = np.vstack([np.zeros(positions.shape[1]), velocities])
+        if self._traj is not None:
+            self.log(f"arm trajectory preempted at {self._t:.2f} s of {self._traj[0][-1]:.2f} s")
+        self._traj, self._t, self._max_error = (times, positions, velocities), 0.0, 0.0
+        self.generation += 1
+        self.last_report = None
+
+    def validate(self, times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None) -> None:
+        """Raises ValueError with the reason when the trajectory cannot be started (nothing changes)."""
         times = np.asarray(times, dtype=float)
         self.check_size(len(times))
         if not np.isfinite(times).all() or times[0] < 0.0 or np.any(np.diff(times) <= 0.0) or times[-1] <= 0.0:
@@ -82,20 +103,29 @@ class TrajectoryRunner:
             raise ValueError("positions and velocities must be finite")
         lower, upper = self.cell.arm.joint_limits
         if np.any(positions < lower) or np.any(positions > upper):
-            raise ValueError("a waypoint is outside the joint limits")
-        if times[0] > 0.0:  # from the measured configuration at rest, as the arm does
-            times = np.concatenate([[0.0], times])
-            positions = np.vstack([self.cell.arm.arm_positions(), positions])
-            if velocities is not None:
-                velocities = np.vstack([np.zeros(positions.shape[1]), velocities])
-        if self._traj is not None:
-            self.log(f"arm trajectory preempted at {self._t:.2f} s of {self._traj[0][-1]:.2f} s")
-        self._traj, self._t, self._max_error = (times, positions, velocities), 0.0, 0.0
+            bad = np.argwhere((positions < lower) | (positions > upper))[0]
+            raise ValueError(f"waypoint {bad[0]} is outside the joint limits (joint {bad[1] + 1}: "
+                             f"{positions[bad[0], bad[1]]:.4f} rad not in [{lower[bad[1]]:.4f}, {upper[bad[1]]:.4f}])")
 
     def cancel(self, reason: str) -> None:
+        """Stop where the arm is (the simulator is not stepped between slices, so the arm holds its position)."""
         if self._traj is not None:
             self.log(f"arm trajectory cancelled at {self._t:.2f} s: {reason}")
+            self.generation += 1
         self._traj = None
+
+    def desired(self) -> tuple[float, np.ndarray, np.ndarray | None] | None:
+        """(time from start s, q_ref (J,) rad, qd_ref (J,) rad/s or None) of the active trajectory now, or None."""
+        if self._traj is None:
+            return None
+        times, pos, vel = self._traj
+        q, qd = _sample(times, pos, vel, self._t)
+        return self._t, q, qd
+
+    @property
+    def duration_s(self) -> float:
+        """Duration of the active trajectory (0 when none)."""
+        return float(self._traj[0][-1]) if self._traj is not None else 0.0
 
     def step(self) -> object | None:
         """Simulate the next slice; the final TrackingReport when the trajectory ends, else None."""
@@ -122,6 +152,7 @@ class TrajectoryRunner:
             raise
         self._t = t1
         self._max_error = max(self._max_error, report.max_error_rad)
+        self.last_report = report
         if last:
             self._traj = None
             return report

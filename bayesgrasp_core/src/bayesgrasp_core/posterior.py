@@ -16,7 +16,9 @@ with :math:`p(x)` uniform on the workspace box and :math:`q` uniform on :math:`\
 * MAP: Riemannian gradient ascent, multi-start from the best prior samples (it needs no gHMC, so the frame-to-MAP
   path is segmentation, cloud, encoding, prior sampling and the ascent; the gHMC samples come after it).
 
-The occupancy planes are computed once per observation and reused by every evaluation.
+The occupancy planes are computed once per observation and reused by every evaluation; the ratio ensemble's heads
+run fused (:mod:`bayesgrasp_core.fused_ensemble`), and log r and log p(o=1) share one pass where both are needed.
+:func:`plan_points` is :func:`plan` from an object cloud already in S (segmentation_node's).
 
 Ablations (``PlanConfig.prior = "uniform"``, ``PlanConfig.use_ratio = False``) replace a term by a constant and keep
 everything else, so the benchmark compares like with like; ``posterior_chains = 0`` skips the gHMC samples.
@@ -35,6 +37,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
 from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
@@ -43,7 +46,8 @@ from bayesgrasp_core.optim import MAPConfig, riemannian_gradient_ascent
 from bayesgrasp_core.perception import CloudConfig, EmptyMaskError, depth_to_cloud_S
 from bayesgrasp_core.samplers import GHMCConfig, geodesic_hmc, hmc_box
 
-__all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan", "chain_starts",
+__all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan",
+           "plan_points", "chain_starts",
            "WeightsError", "DEFAULT_WEIGHTS_DIR", "PRIORS"]
 
 DEFAULT_WEIGHTS_DIR = Path(__file__).parent / "weights" / "default"
@@ -175,6 +179,8 @@ class PlanConfig:
     """Chains of the box HMC on the occupancy (their final states are the prior samples)."""
     prior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.004, num_steps=5,
                                                                      num_transitions=10, burn_in=9, thin=1))
+    """10 transitions; 5 (burn-in 4) save ~40 ms here but the packed benchmark's ``full`` dropped from 49 % to 43 %
+    grasp success with 15 MAP iterations (intervals overlapping; docs/latency.md), so the default stays."""
     posterior_chains: int = 32
     """gHMC chains, started from prior samples; 0 skips the posterior sampling (the MAP needs none)."""
     posterior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.1, num_steps=5,
@@ -274,17 +280,22 @@ class GraspPosterior:
             return self._zero(h)
         hb = self._batch(h)
         psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
-        return self.models.ratio(self.planes, psi, hb).reshape(h.shape[:-1])
+        return ensemble_log_ratio(self.models.ratio, self.planes, psi, hb).reshape(h.shape[:-1])
+
+    def log_terms(self, h: Tensor) -> tuple[Tensor, Tensor]:
+        """(log r, log p(o=1 | x, P)) for h (..., 5) in one pass (the terms share the point features); each (...)."""
+        if self.config.prior == "uniform" or not self.config.use_ratio:
+            return self.log_ratio(h), self.log_prior(h)
+        hb = self._batch(h)
+        psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
+        log_r = ensemble_log_ratio(self.models.ratio, self.planes, psi, hb)
+        log_p = F.logsigmoid(self.models.occupancy.decode(self.planes, hb[..., :3], psi))
+        return log_r.reshape(h.shape[:-1]), log_p.reshape(h.shape[:-1])
 
     def log_posterior(self, h: Tensor) -> Tensor:
         """log p^ up to a constant for h (..., 5); shape (...)."""
-        if self.config.prior == "uniform" or not self.config.use_ratio:
-            return self.log_ratio(h) + self.log_prior(h)
-        hb = self._batch(h)  # both terms share the point features
-        psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
-        log_r = self.models.ratio(self.planes, psi, hb)
-        log_p = F.logsigmoid(self.models.occupancy.decode(self.planes, hb[..., :3], psi))
-        return (log_r + log_p).reshape(h.shape[:-1])
+        log_r, log_p = self.log_terms(h)
+        return log_r + log_p
 
     def sample_prior(self, num_chains: int, generator: torch.Generator) -> Tensor:
         """Prior samples h (num_chains, 5): x by box HMC on the occupancy (uniform in the box with the uniform
@@ -304,9 +315,13 @@ class GraspPosterior:
     def sample_posterior(self, h0: Tensor, generator: torch.Generator) -> tuple[Tensor, Tensor, float]:
         """gHMC (on the scaled coordinates) from h0 (C, 5): kept samples (S*C, 5), their log posteriors, acceptance."""
         cfg = self.config
-        res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0),
-                           lambda hs: self.log_ratio(self.from_scaled(hs)),
-                           lambda hs: self.log_prior(self.from_scaled(hs)), cfg.posterior_hmc, generator)
+        if cfg.posterior_hmc.prior_in_kicks:  # kicks and test both on log r + log p: one pass shares the features
+            res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0),
+                               lambda hs: self.log_posterior(self.from_scaled(hs)), None, cfg.posterior_hmc, generator)
+        else:
+            res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0),
+                               lambda hs: self.log_ratio(self.from_scaled(hs)),
+                               lambda hs: self.log_prior(self.from_scaled(hs)), cfg.posterior_hmc, generator)
         return self.from_scaled(res.flat()), res.log_target.reshape(-1), float(res.acceptance_rate.mean())
 
     def map_estimate(self, starts: Tensor) -> tuple[Tensor, float]:
@@ -314,6 +329,16 @@ class GraspPosterior:
         res = riemannian_gradient_ascent(self.scaled_manifold, self.to_scaled(starts),
                                          lambda hs: self.log_posterior(self.from_scaled(hs)), self.config.map)
         return self.from_scaled(res.best), float(res.best_log_density)
+
+
+def _stopwatch(timings: dict[str, float]):  # noqa: ANN202 - lap(name): the ms since the previous lap into timings
+    last = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        timings[name], last[0] = 1000.0 * (now - last[0]), now
+
+    return lap
 
 
 def chain_starts(h_prior: Tensor, chains: int) -> Tensor:
@@ -338,13 +363,7 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
     """
     cfg = config if config is not None else PlanConfig()
     timings: dict[str, float] = {}
-    t = time.perf_counter()
-
-    def lap(name: str) -> None:
-        nonlocal t
-        now = time.perf_counter()
-        timings[name] = 1000.0 * (now - t)
-        t = now
+    lap = _stopwatch(timings)
 
     if mask is None:
         mask = models.segmenter.mask(depth_m)
@@ -353,12 +372,31 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
         raise EmptyMaskError("the segmentation found no object (empty workspace)")
     points, n_valid = depth_to_cloud_S(depth_m, mask, K, T_WC, T_WS, cfg.cloud)
     lap("cloud")
-    post = GraspPosterior(models, points, cfg)
+    return plan_points(points, models, cfg, n_valid, timings)
+
+
+def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | None = None,
+                num_object_points: int | None = None, timings: dict[str, float] | None = None) -> PlanResult:
+    """Object cloud -> MAP grasp and posterior samples: :func:`plan` after its cloud stage (for a cloud already in
+    S, e.g. segmentation_node's ``/bayesgrasp/object_points``).
+
+    Args:
+        points_S: (N, 3) object points in the workspace frame, metres (N >= 1; plan() passes cfg.cloud.num_points).
+        num_object_points: the valid object points the cloud came from (N when None).
+        timings: stages already timed (ms), continued here.
+    """
+    cfg = config if config is not None else PlanConfig()
+    timings = {} if timings is None else timings
+    lap = _stopwatch(timings)
+
+    n_valid = len(points_S) if num_object_points is None else num_object_points
+    post = GraspPosterior(models, points_S, cfg)
     lap("encoding")
     g = torch.Generator().manual_seed(cfg.seed)
     h_prior = post.sample_prior(cfg.prior_chains, g)
     with torch.no_grad():
-        prior_log_post = post.log_posterior(h_prior)
+        prior_log_ratio, prior_log_prior = post.log_terms(h_prior)
+        prior_log_post = prior_log_ratio + prior_log_prior
     lap("prior_sampling")
     starts = h_prior[torch.argsort(prior_log_post, descending=True)[: cfg.map_starts]]
     h_map, lp_map = post.map_estimate(starts)
@@ -371,11 +409,9 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
     lap("posterior_sampling")
     order = torch.argsort(log_post, descending=True)
     samples = samples[order]
-    with torch.no_grad():
-        sample_log_ratio = post.log_ratio(samples) if len(samples) else log_post[:0]
-        prior_log_ratio = post.log_ratio(h_prior)
-        lr_map = float(post.log_ratio(h_map[None])[0])
-        lpr_map = float(post.log_prior(h_map[None])[0])
+    with torch.no_grad():  # the MAP's terms and the samples' ratios in one batch
+        log_r, log_p = post.log_terms(torch.cat([h_map[None], samples]))
+    lr_map, lpr_map, sample_log_ratio = float(log_r[0]), float(log_p[0]), log_r[1:]
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
         log_prior_map=lpr_map, samples=samples.numpy(), sample_log_posterior=log_post[order].numpy(),

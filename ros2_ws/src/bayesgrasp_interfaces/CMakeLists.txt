@@ -3,6 +3,7 @@ project(bayesgrasp_interfaces)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(action_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(std_msgs REQUIRED)
@@ -15,7 +16,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/NewScene.srv"
   "srv/SceneStatus.srv"
   "srv/ExecuteGrasp.srv"
-  DEPENDENCIES builtin_interfaces geometry_msgs std_msgs trajectory_msgs
+  "action/ExecuteGrasp.action"
+  DEPENDENCIES action_msgs builtin_interfaces geometry_msgs std_msgs trajectory_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

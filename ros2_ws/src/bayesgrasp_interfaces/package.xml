@@ -3,13 +3,14 @@
 <package format="3">
   <name>bayesgrasp_interfaces</name>
   <version>0.1.0</version>
-  <description>Messages and services of the bayesgrasp grasp-inference node suite: grasp candidates and the grasp-request service.</description>
+  <description>Messages and services of the bayesgrasp grasp-inference node suite: grasp candidates, the grasp-request service and the grasp-execution action.</description>
   <maintainer email="bayesgrasp@example.com">bayesgrasp developers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
+  <depend>action_msgs</depend>
   <depend>builtin_interfaces</depend>
   <depend>geometry_msgs</depend>
   <depend>std_msgs</depend>

@@ -1,23 +1,12 @@
 r"""The simulation half of the benchmark report: clutter removal against ablations and baselines, and sample efficiency.
 
-No ROS here (``bayesgrasp_ros.report`` adds the latency through ROS and writes the report). All on the VGN/GIGA
+No ROS here (``sim_bridge.report`` adds the latency through ROS and writes the report). All on the VGN/GIGA
 protocol of :mod:`sim_bridge.sim.harness` (one noisy side view, the free Franka hand, a round ends when the scene is
 cleared, no grasp is proposed, or 2 grasps fail in a row), every method on the same seeded scenes (round r uses scene
 seed ``seed + r``; the scene seed also seeds the depth noise, so all methods see the same first frame).
 
-Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one thing changed):
-
-* ``full``: occupancy prior + ensemble of 6 ratios + MAP by Riemannian ascent (the paper's method);
-* ``uniform_prior``: p(x) uniform on the box instead of p(x | o=1, P) (samples uniform, no occupancy term);
-* ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
-* ``one_ratio``: the first ensemble member instead of the six;
-* ``best_sample``: the gHMC sample of highest posterior density instead of the MAP;
-* ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
-  top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
-  the ROS cell's planner does with the arm, not part of the paper's method;
-* ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
-* ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
-  simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
+Methods: :mod:`sim_bridge.sim.methods` (``full`` is the paper's; the others are its ablations, additions of
+our own, baselines and the ``oracle`` ceiling).
 
 Sample efficiency (Sec. 2 of the issue), on packed test scenes: the number of simulated trials until the first
 success when drawing h i.i.d. from uniform, from the prior and from the posterior (each trial from the same settled
@@ -25,7 +14,8 @@ scene; capped at ``max_trials``, a censored count), and the success of posterior
 transitions (chains fixed) and of chains (transitions fixed).
 
 Every run appends to JSON lines under ``out`` and resumes where it stopped (refusing a directory made with other
-settings). ``python -m sim_bridge.sim.benchmark --rounds 200 --out runs/report/sim`` runs this part alone.
+settings). ``python -m sim_bridge.sim.benchmark --rounds 200 --out runs/report/sim`` runs this part alone;
+``--camera FILE`` evaluates on another camera (a camera YAML, docs/camera.md).
 """
 
 from __future__ import annotations
@@ -34,33 +24,36 @@ import argparse
 import json
 import math
 import sys
-import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from bayesgrasp_core.approach import HandGeometry, approach_blocked
 from bayesgrasp_core.metrics import wilson_interval
-from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts, plan
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts
 from sim_bridge.sim.engines import fan_out
-from sim_bridge.sim.geometry import camera_pose_on_sphere
+from bayesgrasp_core.camera_config import CameraConfig
+from sim_bridge.sim.camera import camera_fields
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
-from sim_bridge.sim.harness import HarnessConfig, format_summary, plot_summaries, read_jsonl, run_benchmark
-from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
-from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
-from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
+from sim_bridge.sim.harness import (
+    HarnessConfig,
+    add_camera_arguments,
+    camera_from_args,
+    camera_pose_W,
+    format_summary,
+    observe,
+    plot_summaries,
+    read_jsonl,
+    run_benchmark,
+)
+from sim_bridge.sim.methods import METHODS, UPPER_BOUNDS, PosteriorPolicy, make_policy
+from sim_bridge.sim.policies import Policy
+from sim_bridge.sim.world import SceneConfig, SimWorld
 
-__all__ = ["METHODS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
+__all__ = ["METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
            "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES"]
-
-METHODS = ("full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic",
-           "oracle")
-UPPER_BOUNDS = ("oracle",)
-"""Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
 PUBLISHED = {
     # success rate %, percent cleared %: packed scenes, single side view, as reported
@@ -85,78 +78,13 @@ FAILURE_CAUSES = {
 """Outcome label -> cause, for the failure breakdown (IK / planning failures exist only on the arm, in the ROS cell)."""
 
 
-class PosteriorPolicy:
-    """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
-    grasp; None when no object is seen."""
-
-    PICKS = ("map", "best_sample", "checked")
-
-    def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
-                 hand: HandGeometry | None = None) -> None:
-        if pick not in self.PICKS:
-            raise ValueError(f"pick must be one of {self.PICKS}, got {pick!r}")
-        self.hand = hand if hand is not None else HandGeometry()
-        self.models, self.config, self.pick = models, config, pick
-        self.plan_ms: list[float] = []
-
-    def __call__(self, observation: Observation) -> Grasp | None:
-        t0 = time.perf_counter()
-        try:
-            result = plan(observation.depth_m, observation.K, observation.T_WC, observation.workspace.T_WS,
-                          self.models, self.config)
-        except PerceptionError:
-            return None
-        finally:
-            self.plan_ms.append(1000.0 * (time.perf_counter() - t0))
-        if self.pick == "best_sample":
-            h = result.samples[0]
-        elif self.pick == "checked":
-            h = self._first_free(observation, np.vstack([result.h_map[None], result.samples]))
-        else:
-            h = result.h_map
-        return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
-
-    def _first_free(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
-        """The first candidate (C, 5) whose approach is free in the observed points; the first when none is."""
-        blocked = approach_blocked(observation_cloud_S(observation), candidates[:, :3],
-                                   np.arctan2(candidates[:, 4], candidates[:, 3]),
-                                   observation.workspace.table_height_S_m, self.hand)
-        free = np.flatnonzero(~blocked)
-        return candidates[free[0] if len(free) else 0]
-
-
-def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
-    """The policy of a method name (see the module docstring)."""
-    map_only = PlanConfig(posterior_chains=0, seed=seed)  # the MAP needs no gHMC samples
-    if method == "full":
-        return PosteriorPolicy(models, map_only)
-    if method == "uniform_prior":
-        return PosteriorPolicy(models, replace(map_only, prior="uniform"))
-    if method == "prior_only":
-        return PosteriorPolicy(models, replace(map_only, use_ratio=False))
-    if method == "one_ratio":
-        one = GraspModels(models.segmenter, models.occupancy, RatioEnsemble([models.ratio.members[0]]))
-        return PosteriorPolicy(one, map_only)
-    if method == "best_sample":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="best_sample")
-    if method == "full_checked":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="checked")
-    if method == "random":
-        return RandomPolicy(seed)
-    if method == "heuristic":
-        return HeuristicPolicy()
-    if method == "oracle":
-        return OraclePolicy(OracleConfig(seed=seed))
-    raise ValueError(f"unknown method {method!r}; one of {METHODS}")
-
-
 def _run_method(method: str, models: GraspModels | Path, cfg: HarnessConfig, rounds: int, out: Path,
                 show_progress: bool) -> tuple[str, dict]:
     """One method's rounds (resumed) -> (method, summary); models may be a weights directory (a worker loads it)."""
     if isinstance(models, Path):
         torch.set_num_threads(1)
         models = GraspModels.load(models)
-    _check_run_config(out / method, {"harness": asdict(cfg), "method": method})
+    _check_run_config(out / method, {"harness": run_record(cfg), "method": method})
     policies: list[Policy] = []
 
     def factory() -> Policy:
@@ -183,6 +111,20 @@ def run_clutter_removal(models: GraspModels, methods: list[str], cfg: HarnessCon
         done = dict(fan_out(_run_method, tasks, "process", workers))
         return {m: done[m] for m in methods}
     return dict(_run_method(m, models, cfg, rounds, out, show_progress) for m in methods)
+
+
+LATER_HARNESS_FIELDS = {"camera_pose_W": None, "depth_encoding": "32FC1"}
+"""HarnessConfig fields added after results were first recorded: left out of the record at these defaults, so a
+directory made before them resumes."""
+
+
+def run_record(cfg: HarnessConfig) -> dict:
+    """The harness settings a results directory records (asdict, less LATER_HARNESS_FIELDS at their defaults)."""
+    record = asdict(cfg)
+    for key, default in LATER_HARNESS_FIELDS.items():
+        if record[key] == default:
+            del record[key]
+    return record
 
 
 def _check_run_config(directory: Path, config: dict) -> None:
@@ -244,8 +186,8 @@ def _scene_record(world: SimWorld, models: GraspModels, cfg: SampleEfficiencyCon
     if not world.objects:
         return None
     hc = cfg.harness
-    T_WC = camera_pose_on_sphere(world.workspace, hc.camera_radius_m, hc.camera_polar_rad, hc.camera_azimuth_rad)
-    frame = world.render_depth(hc.camera, T_WC, hc.noise)
+    T_WC = camera_pose_W(hc, world.workspace)
+    frame = observe(world, hc, T_WC)
     plan_cfg = PlanConfig(seed=seed)
     try:
         points, _ = depth_to_cloud_S(frame.depth_m, models.segmenter.mask(frame.depth_m), frame.K, T_WC,
@@ -293,7 +235,7 @@ def run_sample_efficiency(models: GraspModels, cfg: SampleEfficiencyConfig, out:
     out/sample_efficiency/summary.json)."""
     from tqdm.auto import tqdm
 
-    _check_run_config(out / "sample_efficiency", asdict(cfg))
+    _check_run_config(out / "sample_efficiency", {**asdict(cfg), "harness": run_record(cfg.harness)})
     path = out / "sample_efficiency" / "scenes.jsonl"
     records = read_jsonl(path) if path.exists() else []
     path.write_text("".join(json.dumps(r) + "\n" for r in records))  # without an incomplete last line
@@ -369,19 +311,17 @@ def plot_sample_efficiency(summary: dict, path: Path) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The simulation benchmark's settings (shared with ``bayesgrasp_ros.report``)."""
+    """The simulation benchmark's settings (shared with ``sim_bridge.report``); the camera of the parsed arguments:
+    :func:`sim_bridge.sim.harness.camera_from_args`."""
     parser.add_argument("--rounds", type=int, default=200, help="clutter-removal rounds on packed scenes")
     parser.add_argument("--pile-rounds", type=int, default=100, help="rounds on pile scenes (0: none)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="packed scenes")
     parser.add_argument("--pile-methods", nargs="+", choices=METHODS,
-                        default=["full", "full_checked", "random", "heuristic", "oracle"])
+                        default=["full", "full_checked", "full_robust", "random", "heuristic", "oracle"])
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
-    parser.add_argument("--camera-radius", type=float, default=0.6, help="m from the workspace centre")
-    parser.add_argument("--camera-polar", type=float, default=math.pi / 3, help="rad from the vertical")
-    parser.add_argument("--camera-azimuth", type=float, default=0.0, help="rad")
-    parser.add_argument("--no-noise", action="store_true", help="noise-free depth")
+    add_camera_arguments(parser)
     parser.add_argument("--seed", type=int, default=0, help="round r uses scene seed seed + r")
     parser.add_argument("--max-attempts", type=int, default=HarnessConfig.max_attempts_per_round,
                         help="grasps per round at most (1: the first grasp's success on each scene)")
@@ -390,29 +330,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=1, help="methods run in parallel processes (same results)")
 
 
-def harness_config(args: argparse.Namespace, scene_type: str) -> HarnessConfig:
-    """The harness settings of the parsed arguments for a scene type ("packed" or "pile")."""
+def harness_config(args: argparse.Namespace, scene_type: str, camera: CameraConfig | None = None) -> HarnessConfig:
+    """The harness settings of the parsed arguments for a scene type ("packed" or "pile") and a camera (default: the
+    protocol's)."""
+    camera = camera if camera is not None else CameraConfig()
     return HarnessConfig(
         scene=SceneConfig(scene_type=scene_type, num_objects=args.num_objects, object_set=args.objects,
                           scale_range=tuple(args.scale_range)),
-        noise=NoiseConfig(enabled=not args.no_noise), camera_radius_m=args.camera_radius,
-        camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed,
+        **camera_fields(camera), depth_encoding=camera.depth_encoding, seed=args.seed,
         max_attempts_per_round=args.max_attempts)
 
 
-def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = True) -> dict:
-    """Clutter removal (packed, pile) and sample efficiency as the arguments say; results under out (resumed)."""
+def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = True,
+                   camera: CameraConfig | None = None) -> dict:
+    """Clutter removal (packed, pile) and sample efficiency as the arguments say, with the camera (default: the
+    protocol's); results under out (resumed)."""
     models = GraspModels.load(args.weights)
     results: dict = {"clutter": {}}
     for scene_type, rounds, methods in (("packed", args.rounds, args.methods),
                                         ("pile", args.pile_rounds, args.pile_methods)):
         if rounds > 0 and methods:
-            cfg = harness_config(args, scene_type)
+            cfg = harness_config(args, scene_type, camera)
             results["clutter"][scene_type] = run_clutter_removal(models, list(methods), cfg, rounds,
                                                                  out / scene_type, show_progress,
                                                                  workers=args.workers, weights=args.weights)
     if args.efficiency_scenes > 0:
-        packed = harness_config(args, "packed")
+        packed = harness_config(args, "packed", camera)
         se_cfg = SampleEfficiencyConfig(scenes=args.efficiency_scenes, scene=packed.scene, harness=packed)
         results["sample_efficiency"] = run_sample_efficiency(models, se_cfg, out, show_progress)
         plot_sample_efficiency(results["sample_efficiency"], out / "sample_efficiency.png")
@@ -422,13 +365,13 @@ def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = Tr
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sim_bridge.sim.benchmark``: the simulation part alone (``ros2 run bayesgrasp_ros report`` runs it
+    """``python -m sim_bridge.sim.benchmark``: the simulation part alone (``ros2 run sim_bridge report`` runs it
     too, and resumes from the same --out)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("runs/report/sim"))
     args = parser.parse_args(argv)
-    results = run_simulation(args, args.out)
+    results = run_simulation(args, args.out, camera=camera_from_args(parser, args))
     for scene_type, summaries in results["clutter"].items():
         print(f"{scene_type}:")
         for name, summary in summaries.items():

@@ -7,6 +7,8 @@ Gamma(k = 1000, theta = 0.001), plus a zero-mean Gaussian field of sigma = 5 mm 
 upsampled bicubically (spatially correlated), on valid pixels.
 
 :meth:`sim_bridge.sim.world.SimWorld.render_depth` calls :func:`render_depth` with its client, objects and generator.
+:func:`camera_fields` turns a camera description (:class:`bayesgrasp_core.camera_config.CameraConfig`, the camera
+YAML every command reads) into the simulator's intrinsics, noise and pose settings.
 """
 
 from __future__ import annotations
@@ -17,9 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from bayesgrasp_core.camera_config import CameraConfig, CameraNoise, CameraOnSphere, load_camera_file
 from sim_bridge.sim.geometry import CameraIntrinsics, invert_transform
 
-__all__ = ["NoiseConfig", "DepthFrame", "render_depth", "dex_noise", "gl_projection", "gl_view"]
+__all__ = ["NoiseConfig", "DepthFrame", "render_depth", "dex_noise", "gl_projection", "gl_view", "camera_fields",
+           "camera_of_parameters"]
 
 _TINY_RENDERER_ROW_OFFSET_PX = 1.0
 
@@ -109,3 +113,38 @@ def dex_noise(depth: np.ndarray, noise: NoiseConfig, rng: np.random.Generator) -
     out[valid] += gp[valid]
     out[~valid] = 0.0
     return np.clip(out, 0.0, None)
+
+
+def camera_fields(camera: CameraConfig) -> dict:
+    """A camera description -> the simulator's settings of it, as keyword arguments of HarnessConfig and CellConfig:
+    ``camera`` (CameraIntrinsics with near/far), ``noise`` (NoiseConfig; the Gamma scale is 1 / shape, mean 1),
+    ``camera_radius_m``, ``camera_polar_rad``, ``camera_azimuth_rad`` (the pose on the sphere) and ``camera_pose_W``
+    (the 7-number pose in world as a list, or None when the pose is on the sphere)."""
+    s = camera.on_sphere
+    return {"camera": CameraIntrinsics(camera.width, camera.height, camera.fx, camera.fy, camera.cx, camera.cy,
+                                       camera.near_m, camera.far_m),
+            "noise": NoiseConfig(enabled=camera.noise.enabled, gamma_shape=camera.noise.gamma_shape,
+                                 gamma_scale=1.0 / camera.noise.gamma_shape, gp_sigma_m=camera.noise.sigma_m),
+            "camera_radius_m": s.radius_m, "camera_polar_rad": s.polar_rad, "camera_azimuth_rad": s.azimuth_rad,
+            "camera_pose_W": None if camera.pose_W is None else list(camera.pose_W)}
+
+
+def camera_of_parameters(p: dict) -> CameraConfig:
+    """sim_node's camera from its parameters: the ``camera_file`` when one is named (it then replaces every camera
+    parameter: width, height, fx, fy, cx, cy, depth_encoding, noise, camera_radius_m, camera_polar_rad,
+    camera_azimuth_rad, camera_pose_W), else those parameters (near/far and the noise level at the defaults).
+
+    Raises:
+        CameraConfigError (a ValueError): an unreadable or invalid file or parameter value, with the reason.
+    """
+    if p.get("camera_file"):
+        return load_camera_file(p["camera_file"])
+    pose = np.asarray(p["camera_pose_W"], dtype=float) if p.get("camera_pose_W") else None
+    if pose is not None and pose.shape == (7,) and np.linalg.norm(pose[3:]) > 0:  # as before: any scale is accepted
+        pose = np.r_[pose[:3], pose[3:] / np.linalg.norm(pose[3:])]
+    return CameraConfig(width=p["width"], height=p["height"], fx=float(p["fx"]), fy=float(p["fy"]), cx=float(p["cx"]),
+                        cy=float(p["cy"]), depth_encoding=p["depth_encoding"],
+                        noise=CameraNoise(enabled=bool(p["noise"])),
+                        on_sphere=CameraOnSphere(float(p["camera_radius_m"]), float(p["camera_polar_rad"]),
+                                                 float(p["camera_azimuth_rad"])),
+                        pose_W=None if pose is None else tuple(float(v) for v in pose))

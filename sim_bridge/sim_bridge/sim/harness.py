@@ -1,6 +1,10 @@
 """The clutter-removal benchmark (VGN/GIGA protocol, ../shared/notes/benchmark-protocol.md) with pluggable policies.
 
-``python -m sim_bridge.sim.harness --policy heuristic --rounds 100 [--objects test] [--num-objects 5] ...``
+``python -m sim_bridge.sim.harness --policy heuristic --rounds 100 [--objects test] [--num-objects 5] [--camera FILE]``
+
+The camera (resolution, K, depth encoding, near/far, noise, pose) is a camera YAML (``--camera FILE``,
+:mod:`bayesgrasp_core.camera_config`, docs/camera.md); without one, the protocol's camera. ``--camera-radius``,
+``--camera-polar``, ``--camera-azimuth`` and ``--no-noise`` still work and override the file's values.
 
 A round: a new scene (seed = base seed + round), the objects counted right after it settles; then repeatedly
 observe (one noisy depth frame from the configured view), ask the policy for ONE grasp, execute it with the free
@@ -22,20 +26,24 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from bayesgrasp_core.camera_config import CameraConfig, CameraConfigError, CameraOnSphere, depth_as_encoded, \
+    load_camera_file
+from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.metrics import wilson_interval
-from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
+from sim_bridge.sim.camera import DepthFrame, camera_fields
+from sim_bridge.sim.geometry import CameraIntrinsics, WorkspaceConfig, camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GripperConfig
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import HeuristicPolicy, Observation, Policy, RandomPolicy
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["HarnessConfig", "RoundLog", "wilson_interval", "run_round", "run_benchmark", "summarize", "main",
-           "read_jsonl"]
+           "read_jsonl", "camera_pose_W", "observe", "add_camera_arguments", "camera_from_args"]
 
 
 @dataclass
@@ -50,6 +58,10 @@ class HarnessConfig:
     camera_polar_rad: float = math.pi / 3
     """The single side view of the protocol ("elevation" pi/3, measured from the vertical as VGN does)."""
     camera_azimuth_rad: float = 0.0
+    camera_pose_W: list[float] | None = None
+    """[x, y, z, qx, qy, qz, qw] of the optical frame in world (a camera file's pose_W); None: on the sphere above."""
+    depth_encoding: str = "32FC1"
+    """The depth as the policy receives it: 16UC1 rounds it to millimetres, as a 16-bit camera delivers it."""
     max_consecutive_failures: int = 2
     max_attempts_per_round: int = 50
     """Hard stop (a round cannot take more grasps than this)."""
@@ -70,13 +82,59 @@ class RoundLog:
     wall_s: float = 0.0
 
 
+def camera_pose_W(cfg: HarnessConfig, workspace: WorkspaceConfig) -> np.ndarray:
+    """T_WC (4, 4) of the configured camera: camera_pose_W when set, else on the sphere around the workspace."""
+    if cfg.camera_pose_W is not None:
+        return pose7_to_matrix(cfg.camera_pose_W)
+    return camera_pose_on_sphere(workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
+
+
+def observe(world: SimWorld, cfg: HarnessConfig, T_WC: np.ndarray) -> DepthFrame:
+    """One frame of the configured camera (intrinsics, near/far, noise), its depth as the encoding delivers it."""
+    frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
+    return replace(frame, depth_m=depth_as_encoded(frame.depth_m, cfg.depth_encoding))
+
+
+def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--camera FILE`` and the older per-value options (which override the file's values when given)."""
+    parser.add_argument("--camera", type=Path, default=None,
+                        help="camera YAML (docs/camera.md: resolution, K, encoding, near/far, noise, pose); "
+                             "default: the protocol's camera")
+    parser.add_argument("--camera-radius", type=float, default=None,
+                        help=f"m from the workspace centre (default {CameraOnSphere.radius_m})")
+    parser.add_argument("--camera-polar", type=float, default=None,
+                        help=f"rad from the vertical (default {CameraOnSphere.polar_rad:.4f}, pi/3)")
+    parser.add_argument("--camera-azimuth", type=float, default=None,
+                        help=f"rad (default {CameraOnSphere.azimuth_rad})")
+    parser.add_argument("--no-noise", action="store_true", help="noise-free depth")
+
+
+def camera_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> CameraConfig:
+    """The camera of the parsed arguments: the file (or the defaults) with the per-value options applied; a bad file
+    or value ends the command with the reason (parser.error)."""
+    try:
+        camera = load_camera_file(args.camera) if args.camera is not None else CameraConfig()
+        sphere = {key: value for key, value in (("radius_m", args.camera_radius), ("polar_rad", args.camera_polar),
+                                                ("azimuth_rad", args.camera_azimuth)) if value is not None}
+        if sphere and camera.pose_W is not None:
+            raise CameraConfigError(f"{args.camera}: pose_W is set; --camera-radius/--camera-polar/--camera-azimuth "
+                                    "place the camera on the sphere instead: use one or the other")
+        if sphere:
+            camera = replace(camera, on_sphere=replace(camera.on_sphere, **sphere))
+        if args.no_noise:
+            camera = replace(camera, noise=replace(camera.noise, enabled=False))
+    except CameraConfigError as err:
+        parser.error(str(err))
+    return camera
+
+
 def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: int) -> RoundLog:
     """Play one round of clutter removal (see the module docstring)."""
     t0 = time.perf_counter()
     seed = cfg.seed + round_index
     placed = world.new_scene(cfg.scene, seed=seed)
     log = RoundLog(round_index, seed, placed)
-    T_WC = camera_pose_on_sphere(world.workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
+    T_WC = camera_pose_W(cfg, world.workspace)
     hand = FrankaHand(world, cfg.gripper)
     failures = 0
     try:
@@ -91,7 +149,7 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
                 log.end_reason = "attempt limit"
                 break
             hand.park()
-            frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
+            frame = observe(world, cfg, T_WC)
             grasp = policy(Observation(frame.depth_m, frame.K, T_WC, world.workspace))
             if grasp is None:
                 log.end_reason = "no grasp"
@@ -247,18 +305,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scene-type", choices=["packed", "pile"], default="packed")
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
-    parser.add_argument("--camera-radius", type=float, default=0.6)
-    parser.add_argument("--camera-polar", type=float, default=math.pi / 3, help="rad from the vertical")
-    parser.add_argument("--camera-azimuth", type=float, default=0.0)
-    parser.add_argument("--no-noise", action="store_true")
+    add_camera_arguments(parser)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/harness"))
     args = parser.parse_args(argv)
+    camera = camera_from_args(parser, args)
     cfg = HarnessConfig(
         scene=SceneConfig(scene_type=args.scene_type, num_objects=args.num_objects, object_set=args.objects,
                           scale_range=tuple(args.scale_range)),
-        noise=NoiseConfig(enabled=not args.no_noise), camera_radius_m=args.camera_radius,
-        camera_polar_rad=args.camera_polar, camera_azimuth_rad=args.camera_azimuth, seed=args.seed)
+        **camera_fields(camera), depth_encoding=camera.depth_encoding, seed=args.seed)
     summaries = {}
     for name in args.policy or ["random", "heuristic"]:
         summaries[name] = run_benchmark(lambda: POLICIES[name](args.seed), cfg, args.rounds, args.out / name)

@@ -33,7 +33,7 @@ from pathlib import Path
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
 
-__all__ = ["run_study", "collect", "plot", "main"]
+__all__ = ["run_study", "collect", "plot", "occupancy_checkpoint", "main"]
 
 
 def _run(args: list[str], log: Path) -> None:
@@ -54,7 +54,7 @@ def _first_grasp(weights: Path, out: Path, rounds: int, seed: int, log: Path) ->
               "--out", str(out)], log)
 
 
-def _occupancy_checkpoint(weights: Path, occ: Path) -> None:
+def occupancy_checkpoint(weights: Path, occ: Path) -> None:
     """The occupancy network of a weights directory as a training checkpoint (what the ratio command reads)."""
     import torch
 
@@ -73,7 +73,7 @@ def run_study(args: argparse.Namespace) -> None:
     log = out / "study.log"
     occ = out / "occupancy"
     if args.occupancy_from is not None and not (occ / "occupancy_metrics.json").exists():
-        _occupancy_checkpoint(args.occupancy_from, occ)
+        occupancy_checkpoint(args.occupancy_from, occ)
     if not (occ / "occupancy_metrics.json").exists():
         _run(["bayesgrasp_core.train.occupancy", "--train", str(args.train), "--test", str(args.test), "--out", str(occ),
               "--steps", str(args.occupancy_steps)], log)
@@ -95,26 +95,42 @@ def run_study(args: argparse.Namespace) -> None:
             _first_grasp(weights, run / "first_grasp", args.eval_rounds, args.eval_seed, log)
 
 
-def _summary(path: Path) -> dict:
-    s = json.loads((path / "packed" / "full" / "summary.json").read_text())
+def _summary(path: Path, method: str = "full") -> dict:
+    s = json.loads((path / "packed" / method / "summary.json").read_text())
     return {"first_grasp_success": s["success_rate"], "first_grasp_ci95": s["success_rate_ci95"], "scenes": s["rounds"],
             "grasps": s["grasps"]}
 
 
+def _row(run: Path, label: str) -> dict:
+    """One table row from a run directory: its ratio's metrics and config, weights, first-grasp results (the full
+    method's, and the robust decision's where ``first_grasp_robust`` exists)."""
+    metrics = json.loads((run / "ratio_metrics.json").read_text())
+    config = json.loads((run / "ratio_seed0.config.json").read_text())
+    size = sum(p.stat().st_size for p in (run / "weights").glob("*.safetensors"))
+    row = {"run": label, "train_scenes": metrics.get("train_scenes"), "train_trials": metrics["train_trials"],
+           "hidden_dim": config["model"]["hidden_dim"], "crop_size_m": config["model"]["crop_size_m"],
+           "crop_cells": config["model"]["crop_cells"], "members": len(metrics["members"]), "steps": config["steps"],
+           "test_auc": metrics["ensemble"]["auc"], "test_ece": metrics["ensemble"]["ece"], "weights_mb": size / 1e6,
+           **_summary(run / "first_grasp")}
+    robust = run / "first_grasp_robust"
+    if (robust / "packed" / "full_robust" / "summary.json").exists():
+        s = json.loads((robust / "packed" / "full_robust" / "summary.json").read_text())
+        row.update({"robust_first_grasp_success": s["success_rate"], "robust_first_grasp_ci95": s["success_rate_ci95"]})
+    return row
+
+
 def collect(args: argparse.Namespace) -> dict:
-    """The study's table from the files the steps wrote."""
+    """The study's table from the files the steps wrote (and from the ``--extra`` run directories)."""
     out: Path = args.out
     rows = []
     for scenes in args.scenes:
         for hidden in args.hidden:
             run = out / f"scenes{scenes}_hidden{hidden}"
-            if not (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
-                continue
-            metrics = json.loads((run / "ratio_metrics.json").read_text())
-            size = sum(p.stat().st_size for p in (run / "weights").glob("*.safetensors"))
-            rows.append({"train_scenes": scenes, "train_trials": metrics["train_trials"], "hidden_dim": hidden,
-                         "members": len(metrics["members"]), "steps": args.steps, "test_auc": metrics["ensemble"]["auc"],
-                         "test_ece": metrics["ensemble"]["ece"], "weights_mb": size / 1e6, **_summary(run / "first_grasp")})
+            if (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
+                rows.append({**_row(run, run.name), "train_scenes": scenes})
+    for run in args.extra:
+        if (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
+            rows.append(_row(run, run.name))
     occupancy = json.loads((out / "occupancy" / "occupancy_metrics.json").read_text())
     reference = out / "reference" / "first_grasp"
     return {"date": datetime.date.today().isoformat(),
@@ -133,8 +149,14 @@ def plot(table: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-    for hidden in sorted({r["hidden_dim"] for r in table["rows"]}):
-        rows = sorted((r for r in table["rows"] if r["hidden_dim"] == hidden), key=lambda r: r["train_trials"])
+    study = [r for r in table["rows"] if r["run"].startswith("scenes")]
+    for r in (r for r in table["rows"] if not r["run"].startswith("scenes")):  # the extra runs: single points
+        ax1.errorbar([r["train_trials"]], [100 * r["first_grasp_success"]], marker="s", capsize=3, ls="none",
+                     yerr=[[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0])],
+                           [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"])]],
+                     label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")
+    for hidden in sorted({r["hidden_dim"] for r in study}):
+        rows = sorted((r for r in study if r["hidden_dim"] == hidden), key=lambda r: r["train_trials"])
         x = [r["train_trials"] for r in rows]
         y = [100 * r["first_grasp_success"] for r in rows]
         err = [[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0]) for r in rows],
@@ -176,6 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="also write the table here")
     parser.add_argument("--png", type=Path, default=None, help="also write the plot here")
     parser.add_argument("--collect-only", action="store_true", help="tabulate what exists, run nothing")
+    parser.add_argument("--extra", type=Path, nargs="*", default=[],
+                        help="more run directories to tabulate (ratio_metrics.json, weights/, first_grasp/ in each)")
     args = parser.parse_args(argv)
     if not args.collect_only:
         run_study(args)
@@ -187,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
         for path in filter(None, (args.out / "scaling.png", args.png)):
             plot(table, path)
     for r in table["rows"]:
-        print(f"scenes {r['train_scenes']:5d} ({r['train_trials']:7d} trials) hidden {r['hidden_dim']:4d}: AUC "
+        print(f"{r['run']:22s} ({r['train_trials']:7d} trials, {r['members']} members) hidden {r['hidden_dim']:4d}: AUC "
               f"{r['test_auc']:.3f} ECE {r['test_ece']:.3f} first grasp {100 * r['first_grasp_success']:.1f} % "
               f"[{100 * r['first_grasp_ci95'][0]:.1f}, {100 * r['first_grasp_ci95'][1]:.1f}]")
     ref = table["reference_shipped_weights"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -23,11 +23,15 @@ SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
 
 
-def load_scenes(directory: Path | str, keys: list[str], max_scenes: int | None = None) -> dict[str, np.ndarray]:
-    """Concatenate the given keys of every shard in directory along the scene axis."""
-    paths = sorted(Path(directory).glob("shard_*.npz"))
+def load_scenes(directory: Path | str | Sequence[Path | str], keys: list[str],
+                max_scenes: int | None = None) -> dict[str, np.ndarray]:
+    """Concatenate the given keys of every shard in directory (or in each of several directories, in order: a data
+    set and its sequential rounds) along the scene axis; the first max_scenes scenes only when given."""
+    directories = [directory] if isinstance(directory, (str, Path)) else list(directory)
+    paths = [p for d in directories for p in sorted(Path(d).glob("shard_*.npz"))]
     if not paths:
-        raise FileNotFoundError(f"no shard_*.npz in {directory}: generate data first (python -m sim_bridge.sim.datagen)")
+        raise FileNotFoundError(f"no shard_*.npz in {', '.join(map(str, directories))}: generate data first "
+                                "(python -m sim_bridge.sim.datagen)")
     out: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     count = 0
     for path in paths:
@@ -142,6 +146,7 @@ def binary_auc(scores: np.ndarray, labels: np.ndarray) -> float:
 
 def add_data_arguments(parser: argparse.ArgumentParser) -> None:
     """The data and output options every training command takes: --train, --test, --out."""
-    parser.add_argument("--train", type=Path, default=Path("data/train"), help="training shards")
+    parser.add_argument("--train", type=Path, nargs="+", default=[Path("data/train")],
+                        help="training shards: one directory or several (a data set and its sequential rounds)")
     parser.add_argument("--test", type=Path, default=Path("data/test"), help="test shards")
     parser.add_argument("--out", type=Path, default=Path("runs/train"), help="checkpoints and metrics")

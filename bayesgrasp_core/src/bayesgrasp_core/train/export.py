@@ -58,8 +58,29 @@ def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = Non
     return models
 
 
-def write_model_card(to: Path, train_dir: Path, test_dir: Path, notes: list[str] | None = None) -> str:
-    """MODEL_CARD.md from the metrics and configs in `to` and the data manifests: what, how, how good."""
+def _data_line(name: str, directory: Path) -> str:
+    """One model-card line describing a data directory from its manifest (scenes, trials, objects, proposals)."""
+    path = directory / "manifest.json"
+    if not path.exists():
+        return f"- {name}: `{directory}` (no manifest.json)"
+    m = json.loads(path.read_text())
+    cfg = m.get("config", {})
+    totals = m.get("totals", {})
+    mix = {k: v for k, v in cfg.get("proposals", {}).items() if k in ("near_surface", "informed", "posterior", "uniform") and v}
+    trials = totals.get("grasp_trials", m.get("num_scenes", 0) * cfg.get("grasps_per_scene", 0))
+    positives = f"{100 * totals['positive_fraction']:.1f} % successes" if "positive_fraction" in totals else "successes ?"
+    return (f"- {name}: `{directory}`: {m.get('num_scenes', '?')} {cfg.get('scene', {}).get('scene_type', '?')} scenes of "
+            f"{cfg.get('scene', {}).get('num_objects', '?')} `{cfg.get('scene', {}).get('object_set', '?')}` objects, "
+            f"{trials} trials ({positives}), scene seeds from {cfg.get('seed', '?')}, "
+            f"labels `{cfg.get('labels', 'dynamic')}`, proposal mix {json.dumps(mix)}"
+            + (f" (posterior of `{cfg['proposals']['posterior_weights']}`)" if mix.get("posterior") else "")
+            + f", schema {m.get('schema_version', '?')}.")
+
+
+def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, notes: list[str] | None = None,
+                     recipe: Path | None = None) -> str:
+    """MODEL_CARD.md from the metrics and configs in `to`, the data manifests and, when given, the recipe (the shell
+    script whose commands made these weights, embedded verbatim): what, how, how good."""
     import platform
 
     def load(name: str) -> dict:
@@ -68,36 +89,40 @@ def write_model_card(to: Path, train_dir: Path, test_dir: Path, notes: list[str]
 
     seg, occ, ratio = load("segmenter_metrics.json"), load("occupancy_metrics.json"), load("ratio_metrics.json")
     cfgs = load("configs.json")
-    manifests = {}
-    for name, d in (("train", train_dir), ("test", test_dir)):
-        m = d / "manifest.json"
-        manifests[name] = json.loads(m.read_text()) if m.exists() else {}
+    train_dirs = [train_dir] if isinstance(train_dir, Path) else list(train_dir)
     ratio_wall = sum(r["train_wall_s"] for r in ratio.get("training", []))
     members = ratio.get("members", [])
+    if recipe is not None:
+        how = [f"Made by `{recipe}` on this machine's CPU; nothing was downloaded. Load with",
+               "`bayesgrasp_core.posterior.GraspModels.load()` (safetensors, no pickle). The recipe, verbatim:", "",
+               "```bash", recipe.read_text().rstrip(), "```"]
+    else:
+        how = [
+            "Trained by `scripts/train_pipeline.sh` on data this project generated in its own pybullet cell; nothing was",
+            "downloaded. Load with `bayesgrasp_core.posterior.GraspModels.load()` (safetensors, no pickle). The steps:",
+            "",
+            "```bash",
+            "python -m sim_bridge.sim.datagen --out data/train --scenes 320 --workers 2 --seed 100000 --objects train",
+            "python -m sim_bridge.sim.datagen --out data/test --scenes 40 --workers 2 --seed 0 --objects test",
+            f"python -m bayesgrasp_core.train.segmentation --out RUNS --steps {seg.get('steps', '?')}",
+            f"python -m bayesgrasp_core.train.occupancy --out RUNS --steps {occ.get('steps', '?')}",
+            f"python -m bayesgrasp_core.train.ratio --out RUNS --occupancy RUNS/occupancy.pt --members {cfgs.get('ratio_members', '?')}"
+            f" --steps {ratio.get('training', [{}])[0].get('steps', '?')}",
+            "python -m bayesgrasp_core.train.export --runs RUNS --to bayesgrasp_core/src/bayesgrasp_core/weights/default",
+            "```",
+        ]
     lines = [
         "# Model card: bayesgrasp default weights",
         "",
-        "Trained by `scripts/train_pipeline.sh` on data this project generated in its own pybullet cell; nothing was",
-        "downloaded. Load with `bayesgrasp_core.posterior.GraspModels.load()` (safetensors, no pickle). The steps:",
+        *how,
         "",
-        "```bash",
-        "python -m sim_bridge.sim.datagen --out data/train --scenes 320 --workers 2 --seed 100000 --objects train",
-        "python -m sim_bridge.sim.datagen --out data/test --scenes 40 --workers 2 --seed 0 --objects test",
-        f"python -m bayesgrasp_core.train.segmentation --out RUNS --steps {seg.get('steps', '?')}",
-        f"python -m bayesgrasp_core.train.occupancy --out RUNS --steps {occ.get('steps', '?')}",
-        f"python -m bayesgrasp_core.train.ratio --out RUNS --occupancy RUNS/occupancy.pt --members {cfgs.get('ratio_members', '?')}"
-        f" --steps {ratio.get('training', [{}])[0].get('steps', '?')}",
-        "python -m bayesgrasp_core.train.export --runs RUNS --to bayesgrasp_core/src/bayesgrasp_core/weights/default",
-        "```",
-        "",
-        "## Data",
-        f"- train: {seg.get('train_scenes', '?')} packed scenes of 5 objects from the train split (random_urdfs 000-899),"
-        f" {ratio.get('train_trials', '?')} simulated grasp trials, 8192 occupancy queries per scene, one noisy depth frame per"
-        " scene from a random viewpoint (`python -m sim_bridge.sim.datagen --objects train --seed 100000`).",
-        f"- test: {seg.get('test_scenes', '?')} scenes of the test split (900-999), {ratio.get('test_trials', '?')} trials"
-        f" ({ratio.get('test_successes', '?')} successes) (`--objects test --seed 0`).",
-        f"- data schema version {manifests['train'].get('schema_version', '?')}; the proposal of the trials is in"
-        " `sim_bridge/sim/datagen.py`.",
+        "## Data (the ratio's training data; the segmenter and the occupancy network may come from earlier weights,",
+        "see the recipe)",
+        *[_data_line("train" if i == 0 else f"train, part {i + 1}", d) for i, d in enumerate(train_dirs)],
+        _data_line("test", test_dir),
+        f"- ratio training trials: {ratio.get('train_trials', '?')}; test trials {ratio.get('test_trials', '?')}"
+        f" ({ratio.get('test_successes', '?')} successes). One noisy depth frame per scene from a random viewpoint;"
+        " the trial proposals and labels: `sim_bridge/sim/proposals.py`, `fastlabel.py`, `docs/data_engine.md`.",
         "",
         "## Models and training",
         f"- segmenter: U-Net on depth at 1/{cfgs.get('segmenter', {}).get('downsample', '?')} resolution, "
@@ -135,13 +160,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=Path("runs/train"))
     parser.add_argument("--to", type=Path, required=True)
     parser.add_argument("--members", type=int, default=6)
-    parser.add_argument("--train-data", type=Path, default=Path("data/train"))
+    parser.add_argument("--train-data", type=Path, nargs="+", default=[Path("data/train")])
     parser.add_argument("--test-data", type=Path, default=Path("data/test"))
     parser.add_argument("--note", action="append", default=[], help="a provenance line for the model card")
     parser.add_argument("--segmenter-from", type=Path, default=None, help="take the segmenter from this weights directory")
+    parser.add_argument("--recipe", type=Path, default=None,
+                        help="the script that made these weights, embedded verbatim in the model card")
     args = parser.parse_args(argv)
     export(args.runs, args.to, args.members, args.segmenter_from)
-    write_model_card(args.to, args.train_data, args.test_data, args.note)
+    write_model_card(args.to, args.train_data, args.test_data, args.note, args.recipe)
     size = sum(p.stat().st_size for p in args.to.glob("*.safetensors"))
     print(f"wrote {args.to} ({size / 1e6:.2f} MB of safetensors)")
     return 0

@@ -54,7 +54,7 @@ def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labe
             "accuracy": float((pred == labels).mean())}
 
 
-def train_occupancy(train_dir: Path, test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
+def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
     torch.manual_seed(cfg.seed)
     keys = ["points_S", "occ_points_S", "occ_labels"]
     data = load_scenes(train_dir, keys)

@@ -177,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
                               args.out / "ratio_reliability.png")
     metrics["training"] = runs
     metrics["train_trials"] = int(train["grasp_success"].size)
+    metrics["train_scenes"] = int(len(train["grasp_success"]))
     save_json(args.out / "ratio_metrics.json", metrics)
     for row in metrics["members"]:
         print(f"ratio member {row['member']}: AUC {row['auc']:.3f}, ECE {row['ece']:.3f}")

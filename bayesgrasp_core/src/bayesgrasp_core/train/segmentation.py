@@ -52,7 +52,7 @@ def segmentation_iou(model: Segmenter, depth_mm: np.ndarray, masks: np.ndarray, 
     return inter / max(union, 1)
 
 
-def train_segmenter(train_dir: Path, test_dir: Path, out: Path, cfg: SegTrainConfig, show_progress: bool = True) -> dict:
+def train_segmenter(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg: SegTrainConfig, show_progress: bool = True) -> dict:
     """Train (resumably) and evaluate; returns the metrics written to out/segmenter_metrics.json."""
     torch.manual_seed(cfg.seed)
     data = load_scenes(train_dir, ["depth_mm", "mask"])

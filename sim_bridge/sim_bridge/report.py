@@ -1,4 +1,8 @@
-"""``ros2 run bayesgrasp_ros report``: the benchmark report (markdown + JSON + PNG) from runs it makes itself.
+"""``ros2 run sim_bridge report``: the benchmark report (markdown + JSON + PNG) from runs it makes itself.
+
+(Also ``python -m sim_bridge.report``.) It lives on the simulation side because it runs the simulator: the product
+package ``bayesgrasp_ros`` never imports ``sim_bridge`` (tests/test_dependencies.py checks that), while this report
+uses both.
 
 1. Clutter removal in simulation (:mod:`sim_bridge.sim.benchmark`): the full method against its ablations and the
    baselines on the same seeded packed scenes, and on pile scenes; 95 % Wilson intervals; the failure breakdown by
@@ -13,6 +17,8 @@ Writes ``<out>/report.md``, ``<out>/report.json`` and PNGs beside them; the simu
 ``<out>/sim`` and resumed by a second run with the same settings. ``--quick`` is the CI size (a few rounds and
 requests: it checks the report is produced and well formed, not the numbers). Every figure in the report comes from
 the runs it made (or resumed); nothing is typed in except the published numbers, which are labelled as such.
+``--camera FILE`` (a camera YAML, docs/camera.md) sets the simulated camera of the simulation sections; the report
+records it under ``meta.camera``.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import numpy as np
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_ros.bench_ros import RosBenchConfig, run_ros_benchmark
 from sim_bridge.sim.benchmark import PUBLISHED, PUBLISHED_DIFFERENCES, add_arguments, run_simulation
+from sim_bridge.sim.harness import camera_from_args
 
 __all__ = ["main", "render_markdown", "render_headline", "TARGETS"]
 
@@ -219,7 +226,15 @@ def render_markdown(report: dict) -> str:
              f"{meta['date']} on {meta['machine']}; weights `{meta['weights']}`; objects `{meta['objects']}`, "
              f"{meta['num_objects']} per scene, camera radius {meta['camera_radius_m']} m, polar "
              f"{meta['camera_polar_rad']:.3f} rad, azimuth {meta['camera_azimuth_rad']:.3f} rad, noise "
-             f"{'off' if meta['no_noise'] else 'on'}, seed {meta['seed']}.", "", "## Headline", ""]
+             f"{'off' if meta['no_noise'] else 'on'}, seed {meta['seed']}.", ""]
+    camera = meta.get("camera")
+    if camera:  # reports made before camera files existed have none
+        pose = camera["pose"].get("pose_W")
+        lines += [f"Camera: {camera['width']}x{camera['height']}, K {camera['K']}, {camera['depth_encoding']}, "
+                  f"depth {camera['near_m']}-{camera['far_m']} m, noise {camera['noise']}"
+                  + (f", pose_W {pose}" if pose else "") + (f" (from `{meta['camera_file']}`)" if meta.get(
+                      "camera_file") else " (the default camera)") + ".", ""]
+    lines += ["## Headline", ""]
     lines += render_headline(report) + [""]
     sim = report.get("simulation", {})
     clutter = sim.get("clutter", {})
@@ -311,6 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         for key, value in QUICK.items():
             setattr(args, key, value)
+    camera = camera_from_args(parser, args)
     reliability = json.loads(args.reliability.read_text()) if args.reliability is not None else None
     if args.render_only:
         if reliability is None:
@@ -323,11 +339,12 @@ def main(argv: list[str] | None = None) -> int:
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": machine_description(),
         "weights": str(args.weights), "objects": args.objects, "num_objects": args.num_objects,
-        "camera_radius_m": args.camera_radius, "camera_polar_rad": args.camera_polar,
-        "camera_azimuth_rad": args.camera_azimuth, "no_noise": args.no_noise, "seed": args.seed,
+        "camera_radius_m": camera.on_sphere.radius_m, "camera_polar_rad": camera.on_sphere.polar_rad,
+        "camera_azimuth_rad": camera.on_sphere.azimuth_rad, "no_noise": not camera.noise.enabled, "seed": args.seed,
+        "camera": camera.to_dict(), "camera_file": None if args.camera is None else str(args.camera),
         "quick": args.quick, "rounds": args.rounds, "pile_rounds": args.pile_rounds}}
     if not args.skip_sim:
-        report["simulation"] = run_simulation(args, args.out / "sim")
+        report["simulation"] = run_simulation(args, args.out / "sim", camera=camera)
         for scene_type in report["simulation"]["clutter"]:
             (args.out / f"clutter_{scene_type}.png").write_bytes((args.out / "sim" / f"clutter_{scene_type}.png")
                                                                 .read_bytes())

@@ -1,0 +1,163 @@
+"""Numbers that cannot go stale: the README's headline table and the docs' benchmark tables, generated from the
+committed JSON results.
+
+``python -m sim_bridge.doc_tables``           rewrite every generated block (between its markers) from the JSONs
+``python -m sim_bridge.doc_tables --check``   exit 1 and name the blocks that differ from what the JSONs say
+
+A block is ``<!-- NAME:begin -->`` ... ``<!-- NAME:end -->`` in a markdown file; :data:`BLOCKS` says which file,
+which JSON and which renderer. ``tests/test_doc_tables.py`` runs the check, so a changed result without its table
+(or a hand-edited table) fails CI. docs/data_engine.md and the report's reliability section have their own renderers
+(``sim_bridge.sim.data_engine_bench --render-only``, ``sim_bridge.report --render-only``) and tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
+
+ROOT = Path(__file__).resolve().parents[1].parent
+"""The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
+
+METHOD_ORDER = ("full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
+                "heuristic", "oracle")
+
+
+def _ci(value: float, ci: list[float], scale: float = 1.0) -> str:
+    return f"{scale * value:.1f} [{scale * ci[0]:.1f}, {scale * ci[1]:.1f}]"
+
+
+def headline(report: dict) -> list[str]:
+    """Success and percent cleared per method, packed and pile, with 95 % Wilson intervals (report.json)."""
+    meta, clutter = report["meta"], report["simulation"]["clutter"]
+    packed, pile = clutter.get("packed", {}), clutter.get("pile", {})
+    seeds = f"scene seeds {meta['seed']}-{meta['seed'] + meta['rounds'] - 1}"
+    lines = [f"Measured {meta['date']} on {meta['machine']}: {meta['rounds']} packed and {meta['pile_rounds']} pile "
+             f"rounds per method, {meta['num_objects']} `{meta['objects']}` objects, {seeds}, one noisy side view "
+             "(`docs/report/report.json`; 95 % Wilson intervals).", "",
+             "| method | packed: success % | packed: cleared % | pile: success % | pile: cleared % |",
+             "|---|---|---|---|---|"]
+    for m in [m for m in METHOD_ORDER if m in packed or m in pile] + sorted(set(packed) - set(METHOD_ORDER)):
+        cells = []
+        for part in (packed, pile):
+            row = part.get(m)
+            cells += ([_ci(row["success_rate"], row["success_rate_ci95"], 100.0),
+                       _ci(row["percent_cleared"], row["percent_cleared_ci95"])] if row else ["-", "-"])
+        name = f"{m} (the cell's ceiling, not a method)" if m == "oracle" else m
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def scaling(table: dict) -> list[str]:
+    """The scaling study's rows (docs/benchmarks/scaling.json)."""
+    lines = [f"Measured {table['date']} on {table['machine']}; first grasp of the MAP on packed scenes with seeds "
+             f"{table['eval_seeds'][0]}-{table['eval_seeds'][1]} (development range); `full_robust`: the robust "
+             "decision among the same posterior's candidates.", "",
+             "| run | training trials | hidden | crop (m / cells) | members | steps | test AUC | test ECE | "
+             "first grasp, full % | first grasp, full_robust % |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in table["rows"]:
+        robust = (_ci(r["robust_first_grasp_success"], r["robust_first_grasp_ci95"], 100.0)
+                  if "robust_first_grasp_success" in r else "-")
+        lines.append(f"| {r.get('run', '')} | {r['train_trials']:,} | {r['hidden_dim']} | "
+                     f"{r.get('crop_size_m', 0.1):.2f} / {r.get('crop_cells', 8)} | {r['members']} | {r['steps']} | "
+                     f"{r['test_auc']:.3f} | {r['test_ece']:.3f} | "
+                     f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {robust} |")
+    ref = table.get("reference_shipped_weights")
+    if ref:
+        lines.append("| the shipped weights (model card) | | | | | | | | "
+                     f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | - |")
+    return lines
+
+
+def latency(result: dict) -> list[str]:
+    """The grasp service's latency figures (docs/benchmarks/latency.json)."""
+    keys = [("map_only_p50_ms", "RequestGrasp `map_only`, p50"), ("map_only_p95_ms", "RequestGrasp `map_only`, p95"),
+            ("default_p50_ms", "RequestGrasp default samples, p50"), ("default_p95_ms", "RequestGrasp default samples, p95"),
+            ("topic_p50_ms", "topic path frame -> grasp, p50"), ("concurrent_p50_ms", "concurrent clients, p50"),
+            ("plan_alone_map_p50_ms", "plan() alone to the MAP, p50")]
+    lines = [f"Measured {result.get('date', '?')} on {result.get('machine', '?')} (`docs/benchmarks/latency.json`).", "",
+             "| figure | ms |", "|---|---|"]
+    for key, label in keys:
+        if result.get(key) is not None:
+            lines.append(f"| {label} | {float(result[key]):.0f} |")
+    if "concurrent_lost" in result:
+        lines.append(f"| concurrent clients: requests lost | {result['concurrent_lost']} |")
+    return lines
+
+
+@dataclass(frozen=True)
+class Block:
+    """One generated block: its markdown file, its JSON source and renderer (relative to the repository root)."""
+
+    name: str
+    markdown: str
+    source: str
+    render: Callable[[dict], list[str]]
+
+
+BLOCKS = (
+    Block("headline", "README.md", "docs/report/report.json", headline),
+    Block("report_headline", "docs/benchmarks.md", "docs/report/report.json", headline),
+    Block("scaling", "docs/training.md", "docs/benchmarks/scaling.json", scaling),
+    Block("latency", "docs/benchmarks.md", "docs/benchmarks/latency.json", latency),
+    Block("latency_readme", "README.md", "docs/benchmarks/latency.json", latency),
+)
+
+
+def _markers(name: str) -> tuple[str, str]:
+    return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+
+
+def render_block(block: Block, root: Path = ROOT) -> str | None:
+    """The block's text as the JSON says it (None when the JSON does not exist yet)."""
+    source = root / block.source
+    if not source.is_file():
+        return None
+    return "\n".join(block.render(json.loads(source.read_text())))
+
+
+def update(root: Path = ROOT, check: bool = False) -> list[str]:
+    """Rewrite (or, with check, compare) every block; returns the names of blocks that differed."""
+    stale = []
+    for block in BLOCKS:
+        path = root / block.markdown
+        begin, end = _markers(block.name)
+        text = path.read_text() if path.is_file() else ""
+        if begin not in text:
+            continue  # the markdown does not carry this block
+        body = render_block(block, root)
+        if body is None:
+            raise FileNotFoundError(f"{block.markdown} has the block {block.name!r} but {block.source} is missing")
+        head, rest = text.split(begin, 1)
+        if end not in rest:
+            raise ValueError(f"{block.markdown}: {begin} without {end}")
+        current, tail = rest.split(end, 1)
+        if current.strip() != body.strip():
+            stale.append(f"{block.markdown}:{block.name}")
+            if not check:
+                path.write_text(f"{head}{begin}\n{body}\n{end}{tail}")
+    return stale
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="compare only; exit 1 when a block is stale")
+    parser.add_argument("--root", type=Path, default=ROOT, help="the repository root")
+    args = parser.parse_args(argv)
+    stale = update(args.root, check=args.check)
+    if args.check and stale:
+        print("stale generated tables (run python -m sim_bridge.doc_tables): " + ", ".join(stale), file=sys.stderr)
+        return 1
+    print(("rewrote " + ", ".join(stale)) if stale else "every generated table matches its JSON")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

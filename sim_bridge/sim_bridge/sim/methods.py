@@ -1,0 +1,119 @@
+r"""The methods of the clutter-removal benchmark: the learned policies (:func:`bayesgrasp_core.posterior.plan` with one
+thing changed), the baselines and the cell's ceiling, by name (:func:`make_policy`).
+
+Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one thing changed):
+
+* ``full``: occupancy prior + ensemble of 6 ratios + MAP by Riemannian ascent (the paper's method);
+* ``uniform_prior``: p(x) uniform on the box instead of p(x | o=1, P) (samples uniform, no occupancy term);
+* ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
+* ``one_ratio``: the first ensemble member instead of the six;
+* ``best_sample``: the gHMC sample of highest posterior density instead of the MAP;
+* ``full_robust``: the full method's candidates (the MAP and the gHMC samples), the one of highest robust score
+  (the members' lower estimate averaged over small pose errors, :mod:`bayesgrasp_core.decision`); not the paper's;
+* ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
+  top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
+  the ROS cell's planner does with the arm, not part of the paper's method;
+* ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
+* ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
+  simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from bayesgrasp_core.approach import HandGeometry, approach_blocked
+from bayesgrasp_core.decision import robust_choice
+from bayesgrasp_core.models.ratio import RatioEnsemble
+from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
+from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, plan
+from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
+from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
+
+__all__ = ["METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
+
+METHODS = ("full", "full_checked", "full_robust", "uniform_prior", "prior_only", "one_ratio",
+           "best_sample", "random", "heuristic", "oracle")
+UPPER_BOUNDS = ("oracle",)
+"""Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
+
+
+class PosteriorPolicy:
+    """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
+    grasp; None when no object is seen."""
+
+    PICKS = ("map", "best_sample", "checked", "robust")
+
+    def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
+                 hand: HandGeometry | None = None) -> None:
+        if pick not in self.PICKS:
+            raise ValueError(f"pick must be one of {self.PICKS}, got {pick!r}")
+        self.hand = hand if hand is not None else HandGeometry()
+        self.models, self.config, self.pick = models, config, pick
+        self.plan_ms: list[float] = []
+
+    def __call__(self, observation: Observation) -> Grasp | None:
+        t0 = time.perf_counter()
+        try:
+            result = plan(observation.depth_m, observation.K, observation.T_WC, observation.workspace.T_WS,
+                          self.models, self.config)
+        except PerceptionError:
+            return None
+        finally:
+            self.plan_ms.append(1000.0 * (time.perf_counter() - t0))
+        if self.pick == "best_sample":
+            h = result.samples[0]
+        elif self.pick == "checked":
+            h = self._first_free(observation, np.vstack([result.h_map[None], result.samples]))
+        elif self.pick == "robust":
+            h = self._most_robust(observation, np.vstack([result.h_map[None], result.samples]))
+        else:
+            h = result.h_map
+        return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
+
+    def _most_robust(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
+        """The candidate (C, 5) of highest robust score (bayesgrasp_core.decision) on the same object cloud."""
+        mask = self.models.segmenter.mask(observation.depth_m)
+        points_S, _ = depth_to_cloud_S(observation.depth_m, mask, observation.K, observation.T_WC,
+                                       observation.workspace.T_WS, self.config.cloud)
+        best, _ = robust_choice(GraspPosterior(self.models, points_S, self.config), candidates)
+        return candidates[best]
+
+    def _first_free(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
+        """The first candidate (C, 5) whose approach is free in the observed points; the first when none is."""
+        blocked = approach_blocked(observation_cloud_S(observation), candidates[:, :3],
+                                   np.arctan2(candidates[:, 4], candidates[:, 3]),
+                                   observation.workspace.table_height_S_m, self.hand)
+        free = np.flatnonzero(~blocked)
+        return candidates[free[0] if len(free) else 0]
+
+
+def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
+    """The policy of a method name (see the module docstring)."""
+    map_only = PlanConfig(posterior_chains=0, seed=seed)  # the MAP needs no gHMC samples
+    if method == "full":
+        return PosteriorPolicy(models, map_only)
+    if method == "uniform_prior":
+        return PosteriorPolicy(models, replace(map_only, prior="uniform"))
+    if method == "prior_only":
+        return PosteriorPolicy(models, replace(map_only, use_ratio=False))
+    if method == "one_ratio":
+        one = GraspModels(models.segmenter, models.occupancy, RatioEnsemble([models.ratio.members[0]]))
+        return PosteriorPolicy(one, map_only)
+    if method == "best_sample":
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="best_sample")
+    if method == "full_checked":
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="checked")
+    if method == "full_robust":
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="robust")
+    if method == "random":
+        return RandomPolicy(seed)
+    if method == "heuristic":
+        return HeuristicPolicy()
+    if method == "oracle":
+        return OraclePolicy(OracleConfig(seed=seed))
+    raise ValueError(f"unknown method {method!r}; one of {METHODS}")
