@@ -30,7 +30,6 @@ import json
 import os
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -39,8 +38,8 @@ import rclpy
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.benchmarks.plan_latency import default_frame
-from bayesgrasp_ros.bench_ros import (RosBenchConfig, _Client, _find_bag, _integrity, _latency, _percentiles,
-                                      _start, _stop)
+from bayesgrasp_ros.bench_ros import (RosBenchConfig, _Client, _find_bag, _latency, _percentiles, _start, _stop,
+                                      concurrent_clients)
 
 __all__ = ["run_latency", "main"]
 
@@ -57,26 +56,7 @@ def _service_runs(client: _Client, cfg: RosBenchConfig, result: dict, out: Path)
         client.call(0, True, cfg.timeout_s)
     for mode, map_only in (("map_only", True), ("default", False)):
         result[f"service_{mode}"] = _latency([client.call(0, map_only, cfg.timeout_s) for _ in range(cfg.requests)])
-    before = client.late_or_repeated
-    batches: list[list[dict]] = [[] for _ in range(cfg.clients)]
-
-    def worker(i: int) -> None:
-        for _ in range(cfg.requests_per_client):
-            batches[i].append(client.call(i, True, cfg.timeout_s))
-
-    threads = [threading.Thread(target=worker, args=(i,)) for i in range(cfg.clients)]
-    t0 = time.perf_counter()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    records = [r for b in batches for r in b]
-    concurrent = _integrity(records, before, client.late_or_repeated)
-    concurrent.update(clients=cfg.clients, wall_s=time.perf_counter() - t0,
-                      shared_plans=sum(bool(r.get("shared_plan")) for r in records),
-                      round_trip_ms=_percentiles([r["rtt_ms"] for r in records if r.get("success")]),
-                      round_trips_ms=[round(r["rtt_ms"], 2) for r in records if r.get("success")])
-    result["concurrent"] = concurrent
+    result["concurrent"] = concurrent_clients(client, cfg)
 
 
 def run_latency(cfg: RosBenchConfig, out: Path) -> dict:

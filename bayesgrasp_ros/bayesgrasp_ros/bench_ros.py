@@ -240,6 +240,32 @@ def _integrity(records: list[dict], late_before: int, late_after: int) -> dict:
             "max_stamp_lead_ms": 1000.0 * max(leads, default=0.0)}
 
 
+def concurrent_clients(client: "_Client", cfg: RosBenchConfig) -> dict:
+    """cfg.clients threads sending cfg.requests_per_client map_only requests each, all at once: the integrity figures
+    (answered, lost, late, duplicated, busy), the wall time, how many answers came from a shared plan, and the round
+    trips of the successful ones."""
+    before = client.late_or_repeated
+    batches: list[list[dict]] = [[] for _ in range(cfg.clients)]
+
+    def worker(i: int) -> None:
+        for _ in range(cfg.requests_per_client):
+            batches[i].append(client.call(i, True, cfg.timeout_s))
+
+    threads = [threading.Thread(target=worker, args=(i,)) for i in range(cfg.clients)]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    records = [r for b in batches for r in b]
+    result = _integrity(records, before, client.late_or_repeated)
+    result.update(clients=cfg.clients, wall_s=time.perf_counter() - t0,
+                  shared_plans=sum(bool(r.get("shared_plan")) for r in records),
+                  round_trip_ms=_percentiles([r["rtt_ms"] for r in records if r.get("success")]),
+                  round_trips_ms=[round(r["rtt_ms"], 2) for r in records if r.get("success")])
+    return result
+
+
 def run_ros_benchmark(cfg: RosBenchConfig, out: Path, progress: bool = True) -> dict:
     """Bring the camera stand-in and the two nodes up, measure (see the module docstring), tear down."""
     from tqdm.auto import tqdm
@@ -288,25 +314,7 @@ def run_ros_benchmark(cfg: RosBenchConfig, out: Path, progress: bool = True) -> 
         soak["memory_growth_percent"] = 100.0 * (rss_end - rss_warm) / rss_warm if rss_warm else None
         soak["round_trip_ms"] = _percentiles([r["rtt_ms"] for r in records if r.get("success")])
         result["soak"] = soak
-        # concurrent clients
-        before = client.late_or_repeated
-        batches: list[list[dict]] = [[] for _ in range(cfg.clients)]
-
-        def worker(i: int) -> None:
-            for _ in range(cfg.requests_per_client):
-                batches[i].append(client.call(i, True, cfg.timeout_s))
-
-        threads = [threading.Thread(target=worker, args=(i,)) for i in range(cfg.clients)]
-        t0 = time.perf_counter()
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        concurrent = _integrity([r for b in batches for r in b], before, client.late_or_repeated)
-        concurrent["clients"] = cfg.clients
-        concurrent["wall_s"] = time.perf_counter() - t0
-        concurrent["round_trip_ms"] = _percentiles([r["rtt_ms"] for b in batches for r in b if r.get("success")])
-        result["concurrent"] = concurrent
+        result["concurrent"] = concurrent_clients(client, cfg)
         result["peak_memory_mb"] = {name: ProcessTree(p.pid).peak_mb() for name, p in procs.items()}
         result["exited_early"] = [name for name, p in procs.items() if p.poll() is not None]
         # topic path: a continuous infer_node (MAP only) in place of the service-driven one

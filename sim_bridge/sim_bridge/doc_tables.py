@@ -81,13 +81,15 @@ def latency(result: dict) -> list[str]:
             ("default_p50_ms", "RequestGrasp default samples, p50"), ("default_p95_ms", "RequestGrasp default samples, p95"),
             ("topic_p50_ms", "topic path frame -> grasp, p50"), ("concurrent_p50_ms", "concurrent clients, p50"),
             ("plan_alone_map_p50_ms", "plan() alone to the MAP, p50")]
+    targets = result.get("targets_ms", {})
     lines = [f"Measured {result.get('date', '?')} on {result.get('machine', '?')} (`docs/benchmarks/latency.json`).", "",
-             "| figure | ms |", "|---|---|"]
+             "| figure | ms | target ms |", "|---|---|---|"]
     for key, label in keys:
         if result.get(key) is not None:
-            lines.append(f"| {label} | {float(result[key]):.0f} |")
+            target = f"<= {targets[key]:.0f}" if key in targets else ""
+            lines.append(f"| {label} | {float(result[key]):.0f} | {target} |")
     if "concurrent_lost" in result:
-        lines.append(f"| concurrent clients: requests lost | {result['concurrent_lost']} |")
+        lines.append(f"| concurrent clients: requests lost | {result['concurrent_lost']} | 0 |")
     return lines
 
 

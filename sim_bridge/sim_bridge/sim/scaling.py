@@ -150,11 +150,6 @@ def plot(table: dict, path: Path) -> None:
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     study = [r for r in table["rows"] if r["run"].startswith("scenes")]
-    for r in (r for r in table["rows"] if not r["run"].startswith("scenes")):  # the extra runs: single points
-        ax1.errorbar([r["train_trials"]], [100 * r["first_grasp_success"]], marker="s", capsize=3, ls="none",
-                     yerr=[[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0])],
-                           [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"])]],
-                     label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")
     for hidden in sorted({r["hidden_dim"] for r in study}):
         rows = sorted((r for r in study if r["hidden_dim"] == hidden), key=lambda r: r["train_trials"])
         x = [r["train_trials"] for r in rows]
@@ -163,6 +158,11 @@ def plot(table: dict, path: Path) -> None:
                [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"]) for r in rows]]
         ax1.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"hidden {hidden}")
         ax2.plot(x, [r["test_auc"] for r in rows], marker="o", label=f"hidden {hidden}")
+    for r in (r for r in table["rows"] if not r["run"].startswith("scenes")):  # the extra runs: single points
+        ax1.errorbar([r["train_trials"]], [100 * r["first_grasp_success"]], marker="s", capsize=3, ls="none",
+                     yerr=[[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0])],
+                           [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"])]],
+                     label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")
     ref = table.get("reference_shipped_weights")
     if ref:
         ax1.axhline(100 * ref["first_grasp_success"], color="0.5", ls="--", label="shipped weights")
