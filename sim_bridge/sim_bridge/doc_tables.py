@@ -93,6 +93,19 @@ def latency(result: dict) -> list[str]:
     return lines
 
 
+def heldout(result: dict) -> list[str]:
+    """The held-out shape set's figures (docs/benchmarks/heldout.json)."""
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['rows']['full']['rounds']} "
+             f"{result['scene_type']} rounds per method, scene seeds {result['scene_seeds'][0]}-"
+             f"{result['scene_seeds'][1]}, {result['weights']} weights (`docs/benchmarks/heldout.json`).", "",
+             "| method | success % | cleared % | grasps |", "|---|---|---|---|"]
+    for m, row in result["rows"].items():
+        name = f"{m} (the cell's ceiling)" if m == "oracle" else m
+        lines.append(f"| {name} | {_ci(row['success_rate'], row['success_rate_ci95'], 100.0)} | "
+                     f"{_ci(row['percent_cleared'], row['percent_cleared_ci95'])} | {row['grasps']} |")
+    return lines
+
+
 @dataclass(frozen=True)
 class Block:
     """One generated block: its markdown file, its JSON source and renderer (relative to the repository root)."""
@@ -109,6 +122,7 @@ BLOCKS = (
     Block("scaling", "docs/training.md", "docs/benchmarks/scaling.json", scaling),
     Block("latency", "docs/benchmarks.md", "docs/benchmarks/latency.json", latency),
     Block("latency_readme", "README.md", "docs/benchmarks/latency.json", latency),
+    Block("heldout", "docs/benchmarks.md", "docs/benchmarks/heldout.json", heldout),
 )
 
 
