@@ -9,17 +9,13 @@ import sys
 from pathlib import Path
 
 import bayesgrasp_core
+from helpers.import_block import import_blocker
 
-BLOCKER = r"""
-import importlib.abc, sys
-BLOCKED = ("rclpy", "rosidl", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs",
-           "trajectory_msgs", "tf2_msgs", "bayesgrasp_interfaces", "bayesgrasp_ros", "sim_bridge", "ament_index_python")
-class Block(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in BLOCKED:
-            raise ImportError(f"{name} blocked by the test")
-        return None
-sys.meta_path.insert(0, Block())
+ROS_PACKAGES = ("rclpy", "rosidl", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs",
+                "trajectory_msgs", "tf2_msgs", "bayesgrasp_interfaces", "bayesgrasp_ros", "ament_index_python")
+"""Every ROS package and our ROS-facing one: unimportable while the core (and the simulator's core) run."""
+
+BLOCKER = import_blocker(ROS_PACKAGES + ("sim_bridge",)) + r"""
 import pkgutil, importlib, bayesgrasp_core
 names = [m.name for m in pkgutil.walk_packages(bayesgrasp_core.__path__, "bayesgrasp_core.")]
 for n in names:
@@ -65,7 +61,7 @@ def test_no_ros_import_in_core_source() -> None:
     assert [m.name for m in pkgutil.iter_modules(bayesgrasp_core.__path__)]
 
 
-SIM_BLOCKER = BLOCKER.split("import pkgutil, importlib, bayesgrasp_core")[0].replace('"sim_bridge", ', "") + r"""
+SIM_BLOCKER = import_blocker(ROS_PACKAGES) + r"""
 import importlib, pkgutil
 import sim_bridge, sim_bridge.sim
 names = [m.name for m in pkgutil.walk_packages(sim_bridge.sim.__path__, "sim_bridge.sim.")]

@@ -18,20 +18,14 @@ from pathlib import Path
 
 import pytest
 
+from helpers.import_block import import_blocker
+
 ROOT = Path(__file__).resolve().parents[1]
 PRODUCT_SRC = ROOT / "bayesgrasp_ros"
 LAUNCH_FILE = ROOT / "bayesgrasp_ros" / "launch" / "cell.launch.py"
 SIMULATOR = ("sim_bridge", "pybullet")
 
-BLOCKER = r"""
-import importlib, importlib.abc, pkgutil, sys
-BLOCKED = ("sim_bridge", "pybullet", "pybullet_data")
-class Block(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in BLOCKED:
-            raise ImportError(f"{name} blocked by the test")
-        return None
-sys.meta_path.insert(0, Block())
+BLOCKER = import_blocker(("sim_bridge", "pybullet", "pybullet_data")) + r"""
 sys.path.insert(0, sys.argv[1])  # the source tree, not the colcon copy
 import bayesgrasp_ros
 assert bayesgrasp_ros.__file__.startswith(sys.argv[1]), bayesgrasp_ros.__file__

@@ -54,7 +54,7 @@ def _basic(typename: str) -> st.SearchStrategy:
         return st.floats(width=32, allow_nan=True, allow_infinity=True)
     if typename in ("double", "long double"):
         return st.floats(allow_nan=True, allow_infinity=True)
-    raise NotImplementedError(typename)
+    raise TypeError(f"no fuzz strategy for the IDL basic type {typename!r}")
 
 
 def _message_class(t: d.NamespacedType) -> type:
@@ -80,7 +80,7 @@ def for_slot(t: object, depth: int = 0) -> st.SearchStrategy:
             return st.binary(max_size=maximum or MAX_BYTES)
         size = min(maximum or MAX_SEQUENCE, MAX_SEQUENCE if depth < 2 else 1)
         return st.lists(for_slot(value, depth + 1), max_size=size)
-    raise NotImplementedError(type(t).__name__)
+    raise TypeError(f"no fuzz strategy for the IDL type {type(t).__name__}")
 
 
 def _fields(cls: type) -> list[tuple[str, object]]:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bayesgrasp_core.camera_config import CameraConfig
 from bayesgrasp_core.frames import (  # noqa: F401  (re-exported: the shared frame conventions)
     back_project,
     invert_transform,
@@ -71,17 +72,18 @@ class WorkspaceConfig:
 
 @dataclass
 class CameraIntrinsics:
-    """A pinhole depth camera (defaults: the VGN/GIGA simulated camera)."""
+    """A pinhole depth camera (defaults: the VGN/GIGA simulated camera, those of the camera file,
+    :class:`bayesgrasp_core.camera_config.CameraConfig`)."""
 
-    width: int = 640
-    height: int = 480
-    fx: float = 540.0
-    fy: float = 540.0
-    cx: float = 320.0
-    cy: float = 240.0
-    near_m: float = 0.1
+    width: int = CameraConfig.width
+    height: int = CameraConfig.height
+    fx: float = CameraConfig.fx
+    fy: float = CameraConfig.fy
+    cx: float = CameraConfig.cx
+    cy: float = CameraConfig.cy
+    near_m: float = CameraConfig.near_m
     """Near clipping distance of the renderer."""
-    far_m: float = 2.0
+    far_m: float = CameraConfig.far_m
     """Far clipping distance; farther (and background) pixels read 0 (no return)."""
 
     @property
