@@ -55,6 +55,18 @@ def test_fused_heads_equal_the_ensemble_values_and_gradients(models: GraspModels
     torch.testing.assert_close(g_fused, g_ref, rtol=1e-3, atol=1e-3)
 
 
+@pytest.mark.parametrize("crop_kind", ["xy", "gripper"])
+def test_fused_heads_equal_the_ensemble_for_either_crop(models: GraspModels, cloud: np.ndarray, crop_kind: str) -> None:
+    torch.manual_seed(1)
+    ensemble = RatioEnsemble([RatioNet(RatioConfig(crop_kind=crop_kind)) for _ in range(3)])
+    post = GraspPosterior(models, cloud)
+    h = post.sample_prior(8, torch.Generator().manual_seed(1))[None]
+    psi = models.occupancy.point_features(post.planes, h[..., :3])
+    assert fused_heads(ensemble) is not None
+    torch.testing.assert_close(ensemble_log_ratio(ensemble, post.planes, psi, h), ensemble(post.planes, psi, h),
+                               rtol=1e-4, atol=1e-4)
+
+
 def test_an_ensemble_of_another_shape_falls_back_to_its_own_forward() -> None:
     member = RatioNet(RatioConfig())
     member.head = torch.nn.Sequential(torch.nn.Linear(81, 64), torch.nn.Tanh(), torch.nn.Linear(64, 2))

@@ -3,6 +3,7 @@ extraction and its typed errors, the posterior's gradient against finite differe
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -11,7 +12,16 @@ import pytest
 import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
-from bayesgrasp_core.models.ratio import RatioEnsemble, RatioNet, nre_loss_within_scene, rotated_crop
+from bayesgrasp_core.models.convonet import Planes
+from bayesgrasp_core.models.ratio import (
+    RatioConfig,
+    RatioEnsemble,
+    RatioNet,
+    gripper_grid_crop,
+    gripper_grid_offsets,
+    nre_loss_within_scene,
+    rotated_crop,
+)
 from bayesgrasp_core.perception import (
     CloudConfig,
     EmptyMaskError,
@@ -106,6 +116,48 @@ def test_rotated_crop_is_equivariant_to_scene_rotation() -> None:
     # and a rotation of q alone changes it far more than interpolation does
     other = rotated_crop(plane_of(0.0), x, torch.tensor([[[math.cos(theta + 1.0), math.sin(theta + 1.0)]]]), 0.1, 8, size)
     assert float((other - crop0).abs().max()) > 4 * worst
+
+
+def test_gripper_grid_reads_the_planes_at_points_fixed_in_the_gripper_frame() -> None:
+    """With planes whose features are the normalised coordinates (c_xy = (u_x, u_y, 0), c_xz = (0, 0, u_z)), psi on
+    the grid returns each grid point's position: the grid sits on the closing axis (sin t, -cos t), across it and
+    above the TCP as configured, for any yaw."""
+    size, res = 0.30, 32
+    centres = (torch.arange(res) + 0.5) / res
+    vv, uu = torch.meshgrid(centres, centres, indexing="ij")  # rows: the plane's second axis
+    zero = torch.zeros_like(uu)
+    planes = Planes(torch.stack([uu, vv, zero])[None], torch.stack([zero, zero, vv])[None],
+                    torch.zeros(1, 3, res, res))
+    cfg = RatioConfig(feature_dim=3, crop_kind="gripper", gripper_cells=(5, 3, 4))
+    offsets = gripper_grid_offsets(cfg)
+    assert offsets.shape == (60, 3)
+    x = torch.tensor([0.15, 0.14, 0.10])
+    for theta in (0.0, 0.6, 2.2):
+        c, s = math.cos(theta), math.sin(theta)
+        h = torch.tensor([[[*x.tolist(), c, s]]])
+        got_S = gripper_grid_crop(planes, h, offsets, size)[0] * size  # (P, 3) positions in S
+        closing, across = torch.tensor([s, -c, 0.0]), torch.tensor([c, s, 0.0])
+        want_S = x + offsets[:, :1] * closing + offsets[:, 1:2] * across + offsets[:, 2:3] * torch.tensor([0, 0, 1.0])
+        assert torch.allclose(got_S, want_S, atol=1e-5), theta
+
+
+def test_gripper_grid_member_shapes_gradients_and_config_round_trip() -> None:
+    torch.manual_seed(0)
+    occ = ConvONet()
+    cfg = RatioConfig(crop_kind="gripper")
+    ratio = RatioNet(RatioConfig(**json.loads(json.dumps(cfg.to_dict()))))  # lists from JSON become tuples again
+    assert ratio.config == cfg
+    planes = occ.encode(_cloud()[None]).detach()
+    theta = torch.rand(1, 16) * 6.28
+    h = torch.cat([torch.rand(1, 16, 3) * 0.3, torch.cos(theta)[..., None], torch.sin(theta)[..., None]], -1)
+    h.requires_grad_(True)
+    logits = ratio(planes, occ.point_features(planes, h[..., :3]), h)
+    assert logits.shape == (1, 16, 2)
+    loss = nre_loss_within_scene(logits, torch.rand(1, 16) < 0.3)
+    _grads_reach_every_parameter(ratio, loss)
+    assert torch.isfinite(h.grad).all() and float(h.grad[..., 3:].abs().sum()) > 0  # the grid turns with q
+    with pytest.raises(ValueError, match="crop_kind"):
+        RatioConfig(crop_kind="volume")
 
 
 def test_posterior_gradient_matches_finite_differences() -> None:

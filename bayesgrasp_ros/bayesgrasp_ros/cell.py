@@ -48,6 +48,12 @@ TRANSIENT_RETRIES = 6
 TRANSIENT_WAIT_S apart, before the round ends on them."""
 TRANSIENT_WAIT_S = 5.0
 TRANSIENT_PREFIXES = ("no depth frame", "busy", "the node is not configured")
+REQUEST_NUM_SAMPLES = 320
+"""Posterior samples per RequestGrasp (infer_node's default): the candidates after the MAP are then posterior samples.
+With 0, infer_node samples no posterior and ranks prior samples after the MAP, which mostly collide."""
+REQUEST_MAX_CANDIDATES = 20
+"""Ranked candidates handed to ExecuteGrasp; the planner takes the first it can reach collision-free
+(docs/benchmarks/planner_confusion.json measures how its verdicts match the simulator's)."""
 MASK_TOPIC = "/bayesgrasp/mask"
 """segmentation_node's output; infer_node plans on these masks in the cell (as launch/cell.launch.py sets it)."""
 WAIT_S = 120.0
@@ -85,8 +91,10 @@ def bringup(sim_args: list[str]) -> list[subprocess.Popen]:
 class CellDriver:
     """Service clients of the cell and the round loop."""
 
-    def __init__(self, log_path: str | None = None) -> None:
+    def __init__(self, log_path: str | None = None, num_samples: int = REQUEST_NUM_SAMPLES,
+                 max_candidates: int = REQUEST_MAX_CANDIDATES) -> None:
         self.log_path = log_path
+        self.num_samples, self.max_candidates = num_samples, max_candidates
         self.reconnects = 0
         self.node = Node("cell_driver")
         self.executor = SingleThreadedExecutor()
@@ -158,8 +166,9 @@ class CellDriver:
     def request_grasp(self) -> RequestGrasp.Response:
         """A grasp request, retried while the answer is transient (a restarted node has no frame or mask yet)."""
         for attempt in range(TRANSIENT_RETRIES + 1):
-            answer = self.call(self.request, RequestGrasp.Request(num_samples=0, timeout=seconds_to_duration(10.0),
-                                                                  max_candidates=5))
+            answer = self.call(self.request, RequestGrasp.Request(num_samples=self.num_samples,
+                                                                  timeout=seconds_to_duration(10.0),
+                                                                  max_candidates=self.max_candidates))
             if answer.success or not answer.message.startswith(TRANSIENT_PREFIXES) or attempt == TRANSIENT_RETRIES:
                 return answer
             time.sleep(TRANSIENT_WAIT_S)
@@ -230,8 +239,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene-type", default="packed")
     parser.add_argument("--no-bringup", action="store_true", help="the nodes are already running (launch file)")
     parser.add_argument("--log", help="append one JSON line per round to this file")
+    parser.add_argument("--num-samples", type=int, default=REQUEST_NUM_SAMPLES,
+                        help="posterior samples per grasp request (0: the MAP and prior samples only)")
+    parser.add_argument("--max-candidates", type=int, default=REQUEST_MAX_CANDIDATES,
+                        help="ranked candidates the planner may try per grasp")
     parser.add_argument("--camera", type=Path, help="camera YAML for sim_node (docs/camera.md); default: its YAML's")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
+    if args.num_samples < 0 or args.max_candidates < 1:
+        parser.error("--num-samples must be >= 0 and --max-candidates >= 1")
     sim_args = []
     if args.camera is not None:
         if args.no_bringup:
@@ -244,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
         sim_args = ["-p", f"camera_file:={args.camera.resolve()}"]
     procs = [] if args.no_bringup else bringup(sim_args)
     rclpy.init()
-    driver = CellDriver(args.log)
+    driver = CellDriver(args.log, args.num_samples, args.max_candidates)
     totals = {"placed": 0, "grasps": 0, "successes": 0, "cleared": 0}
     code = 0
     try:

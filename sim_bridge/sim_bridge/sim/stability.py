@@ -1,11 +1,12 @@
 """How stable is the executed grasp? The MAP re-planned on the same scene under millimetre quantisation of the depth
 (what a 16UC1 camera delivers) and under a fresh draw of the depth noise.
 
-``python -m sim_bridge.sim.stability --scenes 40 --seed 3000 [--weights DIR] --out runs/stability.json``
+``python -m sim_bridge.sim.stability --scenes 40 --seed 3000 [--weights DIR] [--method full_robust] --out runs/stability.json``
 
 Per packed test scene (the benchmark's camera and noise): frame A (noisy depth), frame Q = A rounded to whole
-millimetres, frame B = a second noisy frame of the same scene; the MAP of the full method (map only) on each,
-all three executed with the dynamic trial from the same snapshot. Reported: the MAP's displacement (position, m;
+millimetres, frame B = a second noisy frame of the same scene; the grasp the method executes on each (``full``: the
+MAP; ``full_robust``: the robust decision among the same posterior's candidates, bayesgrasp_core.decision; any
+benchmark method), all three executed with the dynamic trial from the same snapshot. Reported: the MAP's displacement (position, m;
 yaw modulo pi, rad) from A to Q and from A to B, the share of scenes where it moves more than 1 cm, and how often
 the outcome (success or not) agrees between A and Q, and A and B; with the success rate of each.
 """
@@ -22,11 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from bayesgrasp_core.metrics import wilson_interval
-from bayesgrasp_core.perception import PerceptionError
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, plan
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand
 from sim_bridge.sim.harness import HarnessConfig
+from sim_bridge.sim.methods import UPPER_BOUNDS, METHODS, make_policy
+from sim_bridge.sim.policies import Grasp, Observation
 from sim_bridge.sim.world import SimWorld
 
 __all__ = ["measure_scene", "summarize", "main"]
@@ -35,40 +37,36 @@ MOVED_M = 0.01
 """A MAP that moves more than this counts as moved."""
 
 
-def _map(models: GraspModels, depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
-         seed: int) -> np.ndarray | None:
-    try:
-        return plan(depth_m, K, T_WC, T_WS, models, PlanConfig(posterior_chains=0, seed=seed)).h_map
-    except PerceptionError:
-        return None
-
-
-def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, scene_seed: int) -> dict | None:
-    """The three MAPs of one scene and their outcomes (None when a frame shows no object)."""
+def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, scene_seed: int,
+                  method: str = "full") -> dict | None:
+    """The method's three grasps of one scene and their outcomes (None when a frame shows no object)."""
     world.new_scene(cfg.scene, seed=scene_seed)
     T_WC = camera_pose_on_sphere(world.workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
     a = world.render_depth(cfg.camera, T_WC, cfg.noise)
     b = world.render_depth(cfg.camera, T_WC, cfg.noise)
     frames = {"A": a.depth_m, "Q": np.round(a.depth_m * 1000.0) / 1000.0, "B": b.depth_m}
-    maps = {k: _map(models, d, a.K, T_WC, world.workspace.T_WS, scene_seed) for k, d in frames.items()}
-    if any(h is None for h in maps.values()):
+    grasps: dict[str, Grasp | None] = {}
+    for k, depth in frames.items():
+        policy = make_policy(method, models, seed=scene_seed)  # the same seed on every frame: only the frame differs
+        grasps[k] = policy(Observation(depth, a.K, T_WC, world.workspace))
+    if any(g is None for g in grasps.values()):
         return None
     hand = FrankaHand(world, cfg.gripper)
     hand.park()
     state = world.save_state()
     outcomes = {}
-    for k, h in maps.items():
+    for k, g in grasps.items():
         world.restore_state(state)
-        outcomes[k] = hand.execute(h[:3], float(math.atan2(h[4], h[3]))).success
+        outcomes[k] = hand.execute(g.x_S, g.yaw_rad).success
     hand.close()
 
-    def yaw_gap(h1: np.ndarray, h2: np.ndarray) -> float:
-        d = (math.atan2(h1[4], h1[3]) - math.atan2(h2[4], h2[3])) % math.pi
+    def yaw_gap(g1: Grasp, g2: Grasp) -> float:
+        d = (g1.yaw_rad - g2.yaw_rad) % math.pi
         return float(min(d, math.pi - d))
 
     return {"scene_seed": scene_seed, "success": outcomes,
-            "moved_m": {k: float(np.linalg.norm(maps[k][:3] - maps["A"][:3])) for k in ("Q", "B")},
-            "yaw_rad": {k: yaw_gap(maps[k], maps["A"]) for k in ("Q", "B")}}
+            "moved_m": {k: float(np.linalg.norm(grasps[k].x_S - grasps["A"].x_S)) for k in ("Q", "B")},
+            "yaw_rad": {k: yaw_gap(grasps[k], grasps["A"]) for k in ("Q", "B")}}
 
 
 def summarize(records: list[dict]) -> dict:
@@ -94,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenes", type=int, default=40)
     parser.add_argument("--seed", type=int, default=3000, help="first scene seed (development range)")
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS_DIR)
+    parser.add_argument("--method", default="full", choices=[m for m in METHODS if m not in UPPER_BOUNDS],
+                        help="whose executed grasp is measured (full: the MAP; full_robust: the robust decision)")
     parser.add_argument("--out", type=Path, default=Path("runs/stability.json"))
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
@@ -103,11 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     world = SimWorld(seed=args.seed)
     try:
         records = [r for s in tqdm(range(args.seed, args.seed + args.scenes), desc="scenes")
-                   if (r := measure_scene(world, models, cfg, s)) is not None]
+                   if (r := measure_scene(world, models, cfg, s, args.method)) is not None]
     finally:
         world.close()
     summary = summarize(records)
-    summary.update(date=datetime.date.today().isoformat(), weights=str(args.weights), first_seed=args.seed)
+    summary.update(date=datetime.date.today().isoformat(), weights=str(args.weights), first_seed=args.seed,
+                   method=args.method)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"summary": summary, "records": records}, indent=2))
     for name in ("quantised_1mm", "fresh_noise"):

@@ -25,7 +25,7 @@ from torch.nn import functional as F
 
 from bayesgrasp_core.models.unet import UNet2d
 
-__all__ = ["ConvONetConfig", "Planes", "ConvONet", "sample_plane", "normalise_S"]
+__all__ = ["ConvONetConfig", "Planes", "ConvONet", "sample_plane", "plane_point_features", "normalise_S"]
 
 PLANE_AXES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
 
@@ -79,6 +79,15 @@ def sample_plane(plane: Tensor, uv: Tensor) -> Tensor:
     grid = (2.0 * uv - 1.0).unsqueeze(1)  # (B, 1, M, 2)
     out = F.grid_sample(plane, grid, mode="bilinear", padding_mode="border", align_corners=False)
     return out.squeeze(2).transpose(1, 2)
+
+
+def plane_point_features(planes: Planes, x_S: Tensor, workspace_size_m: float) -> Tensor:
+    """psi(P, x): the sum of the three planes' bilinear features at queries x_S (B, M, 3) in S -> (B, M, C)."""
+    u = normalise_S(x_S, workspace_size_m)
+    out = 0.0
+    for plane, axes in zip(planes.as_tuple(), PLANE_AXES.values()):
+        out = out + sample_plane(plane, u[..., list(axes)])
+    return out
 
 
 class _ResBlock(nn.Module):
@@ -144,11 +153,7 @@ class ConvONet(nn.Module):
     # ------------------------------------------------------------------------------------------- decoder
     def point_features(self, planes: Planes, x_S: Tensor) -> Tensor:
         """psi(P, x) for queries (B, M, 3) in S -> (B, M, C)."""
-        u = normalise_S(x_S, self.config.workspace_size_m)
-        out = 0.0
-        for plane, axes in zip(planes.as_tuple(), PLANE_AXES.values()):
-            out = out + sample_plane(plane, u[..., list(axes)])
-        return out
+        return plane_point_features(planes, x_S, self.config.workspace_size_m)
 
     def decode(self, planes: Planes, x_S: Tensor, psi: Tensor | None = None) -> Tensor:
         """Occupancy logits (B, M) at queries (B, M, 3) in S; psi may be passed if already computed."""

@@ -7,6 +7,11 @@ Inputs of one member, for a grasp :math:`h = (x, q)` and the frozen occupancy pl
   gripper's span), **rotated by q**: the crop's axes are the gripper's closing axis and its finger axis, so
   rotating the scene about z and q together leaves the crop unchanged (up to interpolation). Taken with
   ``affine_grid`` + ``grid_sample``, hence differentiable in x and q;
+* or, with ``crop_kind = "gripper"``, :math:`\Psi_E(P, h)`: :math:`\psi` at a 3-D grid of points fixed in the
+  gripper's frame (along the closing axis, across the fingers, and from just below the TCP up past the finger roots),
+  so that the member sees the three planes (the height profile under the fingers' path), not the top view alone.
+  The grid turns with q, differentiable in x and q; the features are only as rotation-invariant as the planes
+  (c_xz and c_yz are projections along the axes of S, so, unlike the xy crop, this is not exactly equivariant);
 * the height of the TCP above the table, normalised.
 
 A two-layer MLP embeds the (aligned) crop, another maps everything to two logits :math:`f_0, f_1`; member output
@@ -23,15 +28,19 @@ ratios** (a geometric mean of ratios, which smooths the posterior as the paper i
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from bayesgrasp_core.models.convonet import Planes
+from bayesgrasp_core.models.convonet import Planes, plane_point_features
 
-__all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "nre_loss_within_scene"]
+__all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "gripper_grid_offsets", "gripper_grid_crop",
+           "nre_loss_within_scene"]
+
+CROP_KINDS = ("xy", "gripper")
 
 
 @dataclass
@@ -48,6 +57,30 @@ class RatioConfig:
     """Width of the head."""
     workspace_size_m: float = 0.30
     table_height_m: float = 0.05
+    crop_kind: str = "xy"
+    """"xy": the rotated crop of c_xy (crop_size_m, crop_cells); "gripper": psi on the gripper-frame grid below."""
+    gripper_cells: tuple[int, int, int] = (9, 3, 5)
+    """Grid points along the closing axis, across the fingers, and in height."""
+    gripper_half_span_m: tuple[float, float] = (0.06, 0.015)
+    """Half extent of the grid along the closing axis (8 cm open jaw plus the fingers) and across the fingers."""
+    gripper_height_range_m: tuple[float, float] = (-0.01, 0.07)
+    """Heights of the grid above the TCP: from below the fingertips to above the finger roots (5 cm fingers)."""
+
+    def __post_init__(self) -> None:
+        if self.crop_kind not in CROP_KINDS:
+            raise ValueError(f"crop_kind {self.crop_kind!r}: expected one of {CROP_KINDS}")
+        # configs read back from JSON carry lists
+        self.gripper_cells = tuple(int(n) for n in self.gripper_cells)
+        self.gripper_half_span_m = tuple(float(x) for x in self.gripper_half_span_m)
+        self.gripper_height_range_m = tuple(float(x) for x in self.gripper_height_range_m)
+        if len(self.gripper_cells) != 3 or min(self.gripper_cells) < 1:
+            raise ValueError(f"gripper_cells {self.gripper_cells}: expected three counts >= 1")
+
+    def crop_inputs(self) -> int:
+        """Number of inputs of the crop embedding."""
+        if self.crop_kind == "gripper":
+            return self.feature_dim * math.prod(self.gripper_cells)
+        return self.feature_dim * self.crop_cells * self.crop_cells
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -74,23 +107,53 @@ def rotated_crop(plane_xy: Tensor, x_S: Tensor, q: Tensor, size_m: float, cells:
     return F.grid_sample(planes, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
 
 
+def gripper_grid_offsets(cfg: RatioConfig) -> Tensor:
+    """The grid in the gripper's frame, (P, 3) = (along the closing axis, across the fingers, height above TCP), m."""
+    (n_close, n_across, n_up), (half_close, half_across) = cfg.gripper_cells, cfg.gripper_half_span_m
+    a = torch.linspace(-half_close, half_close, n_close)
+    b = torch.linspace(-half_across, half_across, n_across) if n_across > 1 else torch.zeros(1)
+    w = torch.linspace(*cfg.gripper_height_range_m, n_up)
+    return torch.stack(torch.meshgrid(a, b, w, indexing="ij"), dim=-1).reshape(-1, 3)
+
+
+def gripper_grid_crop(planes: Planes, h: Tensor, offsets_E: Tensor, workspace_size_m: float) -> Tensor:
+    """psi at the gripper-frame grid offsets_E (P, 3) of grasps h (B, M, 5) -> (B * M, P, C).
+
+    For q = (cos t, sin t) the closing axis is (sin t, -cos t), across the fingers (cos t, sin t), up is z of S.
+    """
+    b, m, _ = h.shape
+    c, s = h[..., 3:4], h[..., 4:5]  # (B, M, 1)
+    a, across, up = offsets_E[:, 0], offsets_E[:, 1], offsets_E[:, 2]  # (P,)
+    px = h[..., 0:1] + a * s + across * c
+    py = h[..., 1:2] - a * c + across * s
+    pz = h[..., 2:3] + up
+    points_S = torch.stack([px, py, pz.expand_as(px)], dim=-1).reshape(b, -1, 3)  # (B, M * P, 3)
+    psi = plane_point_features(planes, points_S, workspace_size_m)
+    return psi.reshape(b * m, offsets_E.shape[0], -1)
+
+
 class RatioNet(nn.Module):
     """One ratio member: (planes, psi, h) -> logits (B, M, 2) for S = 0, 1."""
 
     def __init__(self, config: RatioConfig | None = None) -> None:
         super().__init__()
         self.config = cfg = config if config is not None else RatioConfig()
-        c, k, hdim = cfg.feature_dim, cfg.crop_cells, cfg.hidden_dim
+        c, hdim = cfg.feature_dim, cfg.hidden_dim
+        self._offsets_E = gripper_grid_offsets(cfg) if cfg.crop_kind == "gripper" else None
         # The crop is already centred on the grasp and aligned with it, so a dense layer over its cells serves; it
         # is also ~10x cheaper than convolutions when six members run vectorised inside HMC (measured).
-        self.crop_net = nn.Sequential(nn.Flatten(), nn.Linear(c * k * k, hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU())
+        self.crop_net = nn.Sequential(nn.Flatten(), nn.Linear(cfg.crop_inputs(), hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU())
         self.head = nn.Sequential(
             nn.Linear(hdim + c + 1, hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU(), nn.Linear(hdim, 2))
 
     def features(self, planes: Planes, psi: Tensor, h: Tensor) -> tuple[Tensor, Tensor]:
-        """The member-independent inputs: crops (B * M, C, K, K) and the point features + height (B, M, C + 1)."""
+        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C) on the gripper grid, and the point
+        features + height (B, M, C + 1)."""
         cfg = self.config
-        crop = rotated_crop(planes.xy, h[..., :3], h[..., 3:], cfg.crop_size_m, cfg.crop_cells, cfg.workspace_size_m)
+        if self._offsets_E is not None:
+            crop = gripper_grid_crop(planes, h, self._offsets_E.to(h.dtype), cfg.workspace_size_m)
+        else:
+            crop = rotated_crop(planes.xy, h[..., :3], h[..., 3:], cfg.crop_size_m, cfg.crop_cells, cfg.workspace_size_m)
         height = (h[..., 2:3] - cfg.table_height_m) / cfg.workspace_size_m
         return crop, torch.cat([psi, height], dim=-1)
 

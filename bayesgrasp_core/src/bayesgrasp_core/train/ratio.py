@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes
-from bayesgrasp_core.models.ratio import RatioConfig, RatioNet, nre_loss_within_scene
+from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json
 
 __all__ = ["RatioTrainConfig", "encode_scenes", "train_ratio_member", "evaluate_ratios", "main"]
@@ -148,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--crop-size-m", type=float, default=RatioConfig.crop_size_m,
                         help="side of the rotated crop the ratio sees (metres)")
     parser.add_argument("--crop-cells", type=int, default=RatioConfig.crop_cells, help="samples per side of the crop")
+    parser.add_argument("--crop-kind", choices=CROP_KINDS, default=RatioConfig.crop_kind,
+                        help="xy: the rotated crop of the top plane; gripper: psi on a 3-D grid in the gripper's frame")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--scenes-per-batch", type=int, default=RatioTrainConfig.scenes_per_batch)
     parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
@@ -164,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     planes_test = encode_scenes(occupancy, test["points_S"])
     members, runs = [], []
     model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim,
-                        crop_size_m=args.crop_size_m, crop_cells=args.crop_cells)
+                        crop_size_m=args.crop_size_m, crop_cells=args.crop_cells, crop_kind=args.crop_kind)
     for k in range(args.first_member, args.first_member + args.members):
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
                                      RatioTrainConfig(model=model, steps=args.steps, seed=k,
