@@ -53,24 +53,32 @@ def headline(report: dict) -> list[str]:
     return lines
 
 
+def _crop(row: dict) -> str:
+    """The ratio's local view: the rotated xy crop (side m / cells) or the gripper-frame grid (points per axis)."""
+    if row.get("crop_kind", "xy") == "gripper":
+        return "gripper grid " + " x ".join(str(n) for n in row.get("gripper_cells") or ())
+    return f"xy crop {row.get('crop_size_m', 0.1):.2f} m / {row.get('crop_cells', 8)}"
+
+
 def scaling(table: dict) -> list[str]:
     """The scaling study's rows (docs/benchmarks/scaling.json)."""
     lines = [f"Measured {table['date']} on {table['machine']}; first grasp of the MAP on packed scenes with seeds "
              f"{table['eval_seeds'][0]}-{table['eval_seeds'][1]} (development range); `full_robust`: the robust "
              "decision among the same posterior's candidates.", "",
-             "| run | training trials | hidden | crop (m / cells) | members | steps | test AUC | test ECE | "
+             "| run | training trials | hidden | local view | members | steps | test AUC | test ECE | "
              "first grasp, full % | first grasp, full_robust % |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in table["rows"]:
         robust = (_ci(r["robust_first_grasp_success"], r["robust_first_grasp_ci95"], 100.0)
                   if "robust_first_grasp_success" in r else "-")
         lines.append(f"| {r.get('run', '')} | {r['train_trials']:,} | {r['hidden_dim']} | "
-                     f"{r.get('crop_size_m', 0.1):.2f} / {r.get('crop_cells', 8)} | {r['members']} | {r['steps']} | "
+                     f"{_crop(r)} | {r['members']} | {r['steps']} | "
                      f"{r['test_auc']:.3f} | {r['test_ece']:.3f} | "
                      f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {robust} |")
     ref = table.get("reference_shipped_weights")
     if ref:
-        lines.append("| the shipped weights (model card) | | | | | | | | "
+        label = table.get("reference_label", "the shipped weights (model card)")
+        lines.append(f"| {label} | | | | | | | | "
                      f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | - |")
     return lines
 
@@ -106,6 +114,47 @@ def heldout(result: dict) -> list[str]:
     return lines
 
 
+def stability(table: dict) -> list[str]:
+    """The executed grasp under 1 mm quantisation and a fresh noise draw, before and after (docs/benchmarks/stability.json)."""
+    lines = [f"Measured on {table['machine']} (`docs/benchmarks/stability.json`): the same packed scenes per row, "
+             "each planned on frame A (noisy), Q (A rounded to whole millimetres) and B (a fresh noise draw), and all "
+             "three grasps executed from the same snapshot.", "",
+             "| row | date | weights | method | scenes | success on A % | Q: moved > 1 cm % | Q: outcome flips | "
+             "B: moved > 1 cm % | B: outcome flips |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for label, r in table["rows"].items():
+        q, b = r["quantised_1mm"], r["fresh_noise"]
+        lines.append(f"| {label} | {r['date']} | `{r['weights']}` | {r['method']} | {r['scenes']} | "
+                     f"{_ci(r['success_rate_A'], r['success_rate_A_ci95'], 100.0)} | "
+                     f"{100 * q['moved_over_1cm']:.0f} | {q['outcome_flips']} ({100 * (1 - q['outcome_agreement']):.0f} %) | "
+                     f"{100 * b['moved_over_1cm']:.0f} | {b['outcome_flips']} ({100 * (1 - b['outcome_agreement']):.0f} %) |")
+    return lines
+
+
+def planner_confusion(result: dict) -> list[str]:
+    """The arm planner's verdicts against the simulator's (docs/benchmarks/planner_confusion.json)."""
+    s = result["summary"]
+    lines = [f"Measured {s['date']} on {s['machine']}, weights `{s['weights']}`: {s['candidates']} ranked candidates "
+             f"({s['candidates_per_scene']} per scene) on {s['scenes']} packed scenes from seed {s['first_seed']} "
+             "(`docs/benchmarks/planner_confusion.json`). Rows: the planner; columns: the free hand's trial.", "",
+             "| planner \\ simulator | success | collision | other failure |", "|---|---|---|---|"]
+    for verdict, row in s["confusion"].items():
+        lines.append(f"| {verdict} | {row['success']} | {row['collision']} | {row['failure']} |")
+    precision, recall = s["planner_collision_precision"], s["planner_collision_recall"]
+    lines += ["", f"As a collision detector the planner has precision {_opt(precision)} and recall {_opt(recall)}; "
+              f"accepted candidates succeed {_opt(s['accepted_success_rate'])}, refused ones "
+              f"{_opt(s['refused_success_rate'])}. The MAP is the first-ranked candidate in "
+              f"{s.get('map_ranked_first', '?')} of {s['scenes']} scenes.", "", "| first grasp | success % | scenes without an accepted candidate |",
+              "|---|---|---|"]
+    for name, r in s["first_grasp"].items():
+        lines.append(f"| {name.replace('_', ' ')} | {_ci(r['success_rate'], r['ci95'], 100.0)} | "
+                     f"{r['no_accepted_candidate']} |")
+    return lines
+
+
+def _opt(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f} %"
+
+
 @dataclass(frozen=True)
 class Block:
     """One generated block: its markdown file, its JSON source and renderer (relative to the repository root)."""
@@ -123,6 +172,8 @@ BLOCKS = (
     Block("latency", "docs/benchmarks.md", "docs/benchmarks/latency.json", latency),
     Block("latency_readme", "README.md", "docs/benchmarks/latency.json", latency),
     Block("heldout", "docs/benchmarks.md", "docs/benchmarks/heldout.json", heldout),
+    Block("stability", "docs/benchmarks.md", "docs/benchmarks/stability.json", stability),
+    Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
 )
 
 

@@ -90,7 +90,7 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
         yaw_S = float(math.atan2(h[4], h[3]))
         world.restore_state(state)
         outcome = hand.execute(h[:3], yaw_S).outcome
-        record = {"rank": rank - 1, "h": h.tolist(), "sim": sim_verdict(outcome), "sim_outcome": outcome.value}
+        record = {"rank": rank - 1, "sim": sim_verdict(outcome), "sim_outcome": outcome.value}
         if row is not None:
             x_W = transform_points(T_WS, h[None, :3])[0]
             motion = plan_grasp_motion(np.array(PANDA_READY_Q), top_down_grasp_pose(x_W, yaw_S + yaw_WS), cloud_W,
@@ -99,7 +99,8 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
             record["planner_reason"] = None if motion.success else motion.reason
         records.append(record)
     hand.close()
-    return {"scene_seed": scene_seed, "map": records[0], "candidates": records[1:]}
+    return {"scene_seed": scene_seed, "map": records[0], "candidates": records[1:],
+            "map_ranked_first": bool(np.allclose(result.h_map, rows[0].h))}
 
 
 def _first_accepted(candidates: list[dict], limit: int | None) -> dict | None:
@@ -128,6 +129,7 @@ def summarize(scenes: list[dict], cell_candidates: int) -> dict:
     return {
         "scenes": n,
         "candidates": sum(len(s["candidates"]) for s in scenes),
+        "map_ranked_first": sum(bool(s.get("map_ranked_first")) for s in scenes),
         "confusion": matrix,
         "planner_collision_precision": refused_coll["collision"] / said_coll if said_coll else None,
         "planner_collision_recall": refused_coll["collision"] / sim_coll if sim_coll else None,
@@ -170,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     summary.update(date=datetime.date.today().isoformat(), machine=f"{platform.system()} {platform.machine()}",
                    weights=str(args.weights), first_seed=args.seed, candidates_per_scene=args.candidates)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"summary": summary, "scenes": scenes}, indent=2))
+    args.out.write_text(json.dumps({"summary": summary, "scenes": scenes}, indent=1))
     print(f"{summary['candidates']} candidates on {summary['scenes']} scenes; rows: planner, columns: simulator")
     print(f"{'':20s}" + "".join(f"{s:>11s}" for s in SIM_VERDICTS))
     for p in PLANNER_VERDICTS:

@@ -109,7 +109,9 @@ def _row(run: Path, label: str) -> dict:
     size = sum(p.stat().st_size for p in (run / "weights").glob("*.safetensors"))
     row = {"run": label, "train_scenes": metrics.get("train_scenes"), "train_trials": metrics["train_trials"],
            "hidden_dim": config["model"]["hidden_dim"], "crop_size_m": config["model"]["crop_size_m"],
-           "crop_cells": config["model"]["crop_cells"], "members": len(metrics["members"]), "steps": config["steps"],
+           "crop_cells": config["model"]["crop_cells"], "crop_kind": config["model"].get("crop_kind", "xy"),
+           "gripper_cells": config["model"].get("gripper_cells"), "members": len(metrics["members"]),
+           "steps": config["steps"],
            "test_auc": metrics["ensemble"]["auc"], "test_ece": metrics["ensemble"]["ece"], "weights_mb": size / 1e6,
            **_summary(run / "first_grasp")}
     robust = run / "first_grasp_robust"
@@ -138,7 +140,8 @@ def collect(args: argparse.Namespace) -> dict:
             "train": str(args.train), "test": str(args.test), "eval_seeds": [args.eval_seed, args.eval_seed + args.eval_rounds - 1],
             "occupancy": {k: occupancy.get(k) for k in ("iou_uniform_queries", "iou_all_queries", "accuracy", "steps",
                                                          "train_scenes", "params")},
-            "reference_shipped_weights": _summary(reference) if reference.exists() else None, "rows": rows}
+            "reference_shipped_weights": _summary(reference) if reference.exists() else None,
+            "reference_label": args.reference_label, "rows": rows}
 
 
 def plot(table: dict, path: Path) -> None:
@@ -165,7 +168,8 @@ def plot(table: dict, path: Path) -> None:
                      label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")
     ref = table.get("reference_shipped_weights")
     if ref:
-        ax1.axhline(100 * ref["first_grasp_success"], color="0.5", ls="--", label="shipped weights")
+        ax1.axhline(100 * ref["first_grasp_success"], color="0.5", ls="--",
+                    label=table.get("reference_label", "shipped weights"))
     for ax in (ax1, ax2):
         ax.set_xscale("log")
         ax.set_xlabel("training trials")
@@ -195,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-rounds", type=int, default=100)
     parser.add_argument("--eval-seed", type=int, default=3000)
     parser.add_argument("--reference", type=Path, default=DEFAULT_WEIGHTS_DIR, help="weights to compare with")
+    parser.add_argument("--reference-label", default="the shipped weights (model card)",
+                        help="what the reference row is called in the table and the plot")
     parser.add_argument("--json", type=Path, default=None, help="also write the table here")
     parser.add_argument("--png", type=Path, default=None, help="also write the plot here")
     parser.add_argument("--collect-only", action="store_true", help="tabulate what exists, run nothing")
@@ -216,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
               f"[{100 * r['first_grasp_ci95'][0]:.1f}, {100 * r['first_grasp_ci95'][1]:.1f}]")
     ref = table["reference_shipped_weights"]
     if ref:
-        print(f"shipped weights: first grasp {100 * ref['first_grasp_success']:.1f} % on the same scenes")
+        print(f"{table['reference_label']}: first grasp {100 * ref['first_grasp_success']:.1f} % on the same scenes")
     return 0
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels
 from sim_bridge.sim.geometry import camera_pose_on_sphere
@@ -31,7 +32,7 @@ from sim_bridge.sim.methods import UPPER_BOUNDS, METHODS, make_policy
 from sim_bridge.sim.policies import Grasp, Observation
 from sim_bridge.sim.world import SimWorld
 
-__all__ = ["measure_scene", "summarize", "main"]
+__all__ = ["measure_scene", "summarize", "merge_row", "main"]
 
 MOVED_M = 0.01
 """A MAP that moves more than this counts as moved."""
@@ -86,6 +87,15 @@ def summarize(records: list[dict]) -> dict:
     return out
 
 
+def merge_row(table: Path, label: str, summary: dict) -> None:
+    """Put one run's summary into the before/after table (a JSON of rows by label, with the machine)."""
+    data = json.loads(table.read_text()) if table.exists() else {"rows": {}}
+    data["machine"] = machine_description()
+    data["rows"][label] = summary
+    table.parent.mkdir(parents=True, exist_ok=True)
+    table.write_text(json.dumps(data, indent=2))
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -95,6 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", default="full", choices=[m for m in METHODS if m not in UPPER_BOUNDS],
                         help="whose executed grasp is measured (full: the MAP; full_robust: the robust decision)")
     parser.add_argument("--out", type=Path, default=Path("runs/stability.json"))
+    parser.add_argument("--table", type=Path, default=None,
+                        help="also merge the summary into this table as row --label (docs/benchmarks/stability.json)")
+    parser.add_argument("--label", default=None, help="row name in --table (default: the method)")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
@@ -111,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
                    method=args.method)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"summary": summary, "records": records}, indent=2))
+    if args.table is not None:
+        merge_row(args.table, args.label or args.method, summary)
     for name in ("quantised_1mm", "fresh_noise"):
         s = summary[name]
         print(f"{name}: MAP moved median {1000 * s['median_moved_m']:.1f} mm, > 1 cm in {100 * s['moved_over_1cm']:.0f} % "

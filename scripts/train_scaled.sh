@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The scaled-up recipe of issue 11 (CPU only; resumable: every step skips or resumes what exists):
+#   1. data: the data engine's training set, 5,000 packed scenes x 128 trials (train_v2: 1,600 scenes, seed 100000;
+#      train_v3: 3,400 scenes, seed 200000) of the training objects plus procedural shapes; the test set (test_v2:
+#      100 scenes of the test objects, seed 0);
+#   2. round 0: six ratio members with the gripper-frame grid (--crop-kind gripper) on train_v2, exported;
+#   3. round 1 (sequential, beyond the paper): fresh training scenes (seed 400000) whose trials are half drawn from
+#      the round-0 model's posterior (the data engine's posterior proposal);
+#   4. the final ensemble: six members on train_v2 + train_v3 + round 1, exported to $WEIGHTS with this script
+#      embedded in its model card.
+# The segmenter and the occupancy network are those of OCC_FROM / SEG_FROM (default: the shipped weights;
+# scripts/train_pipeline.sh reproduces them).
+#   scripts/train_scaled.sh                          # writes $WEIGHTS (default: runs/train_scaled/weights)
+#   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what shipped
+# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM.
+set -euo pipefail
+# shellcheck disable=SC1091
+source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
+DATA="${DATA:-data}"
+RUNS="${RUNS:-runs/train_scaled}"
+WEIGHTS="${WEIGHTS:-$RUNS/weights}"
+SHIPPED=bayesgrasp_core/src/bayesgrasp_core/weights/default
+WORKERS="${WORKERS:-$(nproc)}"
+RATIO_STEPS="${RATIO_STEPS:-2000}"
+ROUND_SCENES="${ROUND_SCENES:-120}"
+SEG_FROM="${SEG_FROM:-$SHIPPED}"
+OCC_FROM="${OCC_FROM:-$SHIPPED}"
+TRAIN=("$DATA/train_v2" "$DATA/train_v3" "$DATA/round1")
+
+# 1. data
+python -m sim_bridge.sim.datagen --out "$DATA/train_v2" --scenes 1600 --objects train+procedural --seed 100000 \
+  --workers "$WORKERS"
+python -m sim_bridge.sim.datagen --out "$DATA/train_v3" --scenes 3400 --objects train+procedural --seed 200000 \
+  --workers "$WORKERS"
+python -m sim_bridge.sim.datagen --out "$DATA/test_v2" --scenes 100 --objects test --seed 0 --workers "$WORKERS"
+
+# the occupancy network of OCC_FROM as a training checkpoint (the ratio trains on its frozen planes)
+occupancy_into() {
+  [[ -f "$1/occupancy.pt" ]] || python -c "
+import sys; from pathlib import Path
+from sim_bridge.sim.scaling import occupancy_checkpoint
+occupancy_checkpoint(Path(sys.argv[1]), Path(sys.argv[2]))" "$OCC_FROM" "$1"
+}
+# six gripper-grid members on the given data into $1, exported to $1/weights
+ensemble() {
+  local out="$1"; shift
+  mkdir -p "$out" && occupancy_into "$out"
+  python -m bayesgrasp_core.train.ratio --train "$@" --test "$DATA/test_v2" --out "$out" \
+    --occupancy "$out/occupancy.pt" --members 6 --steps "$RATIO_STEPS" --hidden-dim 64 --crop-kind gripper
+  [[ -f "$out/weights/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$out" --to "$out/weights" \
+    --members 6 --segmenter-from "$SEG_FROM" --train-data "$@" --test-data "$DATA/test_v2" --recipe "$0"
+}
+
+# 2. round 0
+ensemble "$RUNS/round0" "$DATA/train_v2"
+# 3. round 1: the round-0 model's own proposals on fresh scenes
+python -m sim_bridge.sim.datagen --out "$DATA/round1" --scenes "$ROUND_SCENES" --objects train+procedural \
+  --seed 400000 --workers "$WORKERS" --mix posterior=0.5,informed=0.3,near_surface=0.1,uniform=0.1 \
+  --posterior-weights "$RUNS/round0/weights"
+# 4. the final ensemble
+ensemble "$RUNS/final" "${TRAIN[@]}"
+rm -rf "$WEIGHTS" && mkdir -p "$(dirname "$WEIGHTS")" && cp -r "$RUNS/final/weights/." "$WEIGHTS/"
+echo "wrote $WEIGHTS"
