@@ -3,16 +3,20 @@
 #   1. data: the data engine's training set, 5,000 packed scenes x 128 trials (train_v2: 1,600 scenes, seed 100000;
 #      train_v3: 3,400 scenes, seed 200000) of the training objects plus procedural shapes; the test set (test_v2:
 #      100 scenes of the test objects, seed 0);
-#   2. round 0: six ratio members with the gripper-frame grid (--crop-kind gripper) on train_v2, exported;
+#   2. round 0: six ratio members with the gripper-frame grid (--crop-kind gripper) on train_v2 and the occupancy
+#      network of OCC_FROM, exported;
 #   3. round 1 (sequential, beyond the paper): fresh training scenes (seed 400000) whose trials are half drawn from
 #      the round-0 model's posterior (the data engine's posterior proposal);
 #   4. the final ensemble: six members on train_v2 + train_v3 + round 1, exported to $WEIGHTS with this script
 #      embedded in its model card.
-# The segmenter and the occupancy network are those of OCC_FROM / SEG_FROM (default: the shipped weights;
-# scripts/train_pipeline.sh reproduces them).
+# The segmenter and the occupancy network are SEG_FROM's and OCC_FROM's (default: the session-2 weights, which
+# scripts/train_pipeline.sh reproduces). An occupancy network retrained on train_v2 (`OCC_RETRAIN=1`: 12,000 steps,
+# same architecture) raised the test IoU and the ratio's AUC but lowered the MAP's first grasp (docs/training.md),
+# so it is not the default.
 #   scripts/train_scaled.sh                          # writes $WEIGHTS (default: runs/train_scaled/weights)
 #   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what shipped
-# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM.
+# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM, OCC_RETRAIN,
+# OCC_STEPS.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -22,6 +26,8 @@ WEIGHTS="${WEIGHTS:-$RUNS/weights}"
 SHIPPED=bayesgrasp_core/src/bayesgrasp_core/weights/default
 WORKERS="${WORKERS:-$(nproc)}"
 RATIO_STEPS="${RATIO_STEPS:-2000}"
+OCC_STEPS="${OCC_STEPS:-12000}"
+OCC_RETRAIN="${OCC_RETRAIN:-0}"
 ROUND_SCENES="${ROUND_SCENES:-120}"
 SEG_FROM="${SEG_FROM:-$SHIPPED}"
 OCC_FROM="${OCC_FROM:-$SHIPPED}"
@@ -34,17 +40,25 @@ python -m sim_bridge.sim.datagen --out "$DATA/train_v3" --scenes 3400 --objects 
   --workers "$WORKERS"
 python -m sim_bridge.sim.datagen --out "$DATA/test_v2" --scenes 100 --objects test --seed 0 --workers "$WORKERS"
 
-# the occupancy network of OCC_FROM as a training checkpoint (the ratio trains on its frozen planes)
+# the occupancy checkpoint $2 (a training run's occupancy.pt) into $1, or OCC_FROM's network when $2 is empty
 occupancy_into() {
-  [[ -f "$1/occupancy.pt" ]] || python -c "
+  mkdir -p "$1"
+  [[ -f "$1/occupancy.pt" ]] && return
+  if [[ -n "$2" ]]; then
+    cp "$2" "$1/occupancy.pt" && cp "${2%.pt}.config.json" "$1/occupancy.config.json"
+    cp "$(dirname "$2")/occupancy_metrics.json" "$1/"
+  else
+    python -c "
 import sys; from pathlib import Path
 from sim_bridge.sim.scaling import occupancy_checkpoint
 occupancy_checkpoint(Path(sys.argv[1]), Path(sys.argv[2]))" "$OCC_FROM" "$1"
+  fi
 }
-# six gripper-grid members on the given data into $1, exported to $1/weights
+# six gripper-grid members into $1 over occupancy $2 (see occupancy_into) on the data that follows, exported to
+# $1/weights
 ensemble() {
-  local out="$1"; shift
-  mkdir -p "$out" && occupancy_into "$out"
+  local out="$1" occ="$2"; shift 2
+  occupancy_into "$out" "$occ"
   python -m bayesgrasp_core.train.ratio --train "$@" --test "$DATA/test_v2" --out "$out" \
     --occupancy "$out/occupancy.pt" --members 6 --steps "$RATIO_STEPS" --hidden-dim 64 --crop-kind gripper
   [[ -f "$out/weights/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$out" --to "$out/weights" \
@@ -52,12 +66,18 @@ ensemble() {
 }
 
 # 2. round 0
-ensemble "$RUNS/round0" "$DATA/train_v2"
+ensemble "$RUNS/round0" "" "$DATA/train_v2"
 # 3. round 1: the round-0 model's own proposals on fresh scenes
 python -m sim_bridge.sim.datagen --out "$DATA/round1" --scenes "$ROUND_SCENES" --objects train+procedural \
   --seed 400000 --workers "$WORKERS" --mix posterior=0.5,informed=0.3,near_surface=0.1,uniform=0.1 \
   --posterior-weights "$RUNS/round0/weights"
-# 4. the final ensemble
-ensemble "$RUNS/final" "${TRAIN[@]}"
+# 4. the final ensemble (over a retrained occupancy network with OCC_RETRAIN=1)
+final_occ=""
+if [[ "$OCC_RETRAIN" == 1 ]]; then
+  python -m bayesgrasp_core.train.occupancy --train "$DATA/train_v2" --test "$DATA/test_v2" --out "$RUNS/occupancy" \
+    --steps "$OCC_STEPS"
+  final_occ="$RUNS/occupancy/occupancy.pt"
+fi
+ensemble "$RUNS/final" "$final_occ" "${TRAIN[@]}"
 rm -rf "$WEIGHTS" && mkdir -p "$(dirname "$WEIGHTS")" && cp -r "$RUNS/final/weights/." "$WEIGHTS/"
 echo "wrote $WEIGHTS"

@@ -162,6 +162,16 @@ def test_the_cell_refuses_a_bad_camera_file_before_starting_anything(tmp_path: P
 
 
 @pytest.mark.ros
+@pytest.mark.parametrize("flag,value", [("--max-candidates", "0"), ("--num-samples", "-1")])
+def test_the_cell_refuses_bad_request_settings_before_starting_anything(tmp_path: Path, ros_env: dict[str, str],
+                                                                        flag: str, value: str) -> None:
+    out = subprocess.run(["ros2", "run", "bayesgrasp_ros", "cell", "--rounds", "1", flag, value], env=ros_env,
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "--num-samples must be >= 0 and --max-candidates >= 1" in out.stderr, out.stderr
+    assert not (tmp_path / "cell_logs").exists()
+
+
+@pytest.mark.ros
 @pytest.mark.slow
 def test_one_cell_round_with_a_non_default_camera(tmp_path: Path, ros_env: dict[str, str]) -> None:
     out = subprocess.run(["ros2", "run", "bayesgrasp_ros", "cell", "--rounds", "1", "--seed", "1", "--camera",

@@ -3,6 +3,7 @@ unreachable candidates refused with the reason) and one clutter-removal round of
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -111,9 +112,14 @@ def test_trajectories_respect_limits_and_end_at_the_ik_solution(planner) -> None
 
 
 def test_one_cell_round_over_ros(tmp_path) -> None:  # noqa: ANN001
-    out = subprocess.run(["ros2", "run", "bayesgrasp_ros", "cell", "--rounds", "1", "--seed", "1"], env=ENV,
-                         cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = subprocess.run(["ros2", "run", "bayesgrasp_ros", "cell", "--rounds", "1", "--seed", "1", "--summary",
+                          str(tmp_path / "summary.json")], env=ENV, cwd=tmp_path, capture_output=True, text=True,
+                         timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["completed"] and summary["rounds_requested"] == 1 and summary["first_seed"] == 1
+    assert summary["num_samples"] == 320 and summary["max_candidates"] == 20  # posterior samples, not prior ones
+    assert 0 <= summary["successes"] <= summary["grasps"] and summary["success_rate_ci95"][0] <= summary["success_rate"]
     lines = out.stdout.splitlines()
     assert lines[0].startswith("round seed 1:")
     assert any(line.strip().startswith("grasp 1:") for line in lines)

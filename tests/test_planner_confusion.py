@@ -1,5 +1,6 @@
 """The planner-vs-simulator confusion measurement (issue 11, item 7): verdict mapping, the matrix and the three
-first-grasp rates on hand-made records, and the command end to end on one scene."""
+first-grasp rates on hand-made records, the command end to end on one scene; and the cell-vs-free-hand comparison's
+arithmetic."""
 
 from __future__ import annotations
 
@@ -59,3 +60,14 @@ def test_command_on_one_scene(tmp_path: Path) -> None:
     total = sum(sum(row.values()) for row in data["summary"]["confusion"].values())
     assert total == data["summary"]["candidates"] == sum(len(s["candidates"]) for s in data["scenes"]) >= 1
     assert "rows: planner" in out.stdout
+
+
+def test_cell_comparison_reports_the_difference_in_points() -> None:
+    from sim_bridge.sim.cell_comparison import compare
+
+    cell = {"success_rate": 0.5, "percent_cleared": 40.0}
+    free = {"success_rate": 0.6, "success_rate_ci95": [0.5, 0.7], "percent_cleared": 50.0,
+            "percent_cleared_ci95": [40.0, 60.0], "grasps": 10, "rounds": 2, "objects_placed": 10, "outcomes": {}}
+    out = compare(cell, free)
+    assert out["difference_points"] == pytest.approx({"success_rate": -10.0, "percent_cleared": -10.0})
+    assert out["cell"] is cell and out["free_hand"]["grasps"] == 10

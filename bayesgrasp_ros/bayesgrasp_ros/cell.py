@@ -29,6 +29,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.camera_config import CameraConfigError, load_camera_file
 from bayesgrasp_core.metrics import wilson_interval
 
@@ -239,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene-type", default="packed")
     parser.add_argument("--no-bringup", action="store_true", help="the nodes are already running (launch file)")
     parser.add_argument("--log", help="append one JSON line per round to this file")
+    parser.add_argument("--summary", type=Path, help="write the totals (and the settings) as JSON to this file")
     parser.add_argument("--num-samples", type=int, default=REQUEST_NUM_SAMPLES,
                         help="posterior samples per grasp request (0: the MAP and prior samples only)")
     parser.add_argument("--max-candidates", type=int, default=REQUEST_MAX_CANDIDATES,
@@ -288,6 +290,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"cell: {args.rounds} rounds, success rate {100 * sr:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] of "
           f"{totals['grasps']} grasps, cleared {100 * pc:.1f} % [{100 * clo:.1f}, {100 * chi:.1f}] of "
           f"{totals['placed']} objects", flush=True)
+    if args.summary is not None:
+        summary = {**totals, "rounds_requested": args.rounds, "first_seed": args.seed, "objects": args.objects,
+                   "num_objects": args.num_objects, "scene_type": args.scene_type, "num_samples": args.num_samples,
+                   "max_candidates": args.max_candidates, "completed": code == 0, "success_rate": sr,
+                   "success_rate_ci95": [lo, hi], "percent_cleared": 100 * pc,
+                   "percent_cleared_ci95": [100 * clo, 100 * chi], "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                   "machine": machine_description()}
+        args.summary.parent.mkdir(parents=True, exist_ok=True)
+        args.summary.write_text(json.dumps(summary, indent=2))
     return code
 
 

@@ -60,25 +60,32 @@ def _crop(row: dict) -> str:
     return f"xy crop {row.get('crop_size_m', 0.1):.2f} m / {row.get('crop_cells', 8)}"
 
 
+def _occupancy(row: dict) -> str:
+    """The occupancy network a row's ratio was trained over: its training scenes and steps (the session-2 network
+    where a row predates the column)."""
+    scenes, steps = row.get("occupancy_train_scenes") or 320, row.get("occupancy_steps") or 6000
+    return f"{scenes:,} / {steps:,}"
+
+
 def scaling(table: dict) -> list[str]:
     """The scaling study's rows (docs/benchmarks/scaling.json)."""
     lines = [f"Measured {table['date']} on {table['machine']}; first grasp of the MAP on packed scenes with seeds "
              f"{table['eval_seeds'][0]}-{table['eval_seeds'][1]} (development range); `full_robust`: the robust "
              "decision among the same posterior's candidates.", "",
-             "| run | training trials | hidden | local view | members | steps | test AUC | test ECE | "
-             "first grasp, full % | first grasp, full_robust % |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| run | training trials | hidden | local view | occupancy (scenes / steps) | members | steps | test AUC | "
+             "test ECE | first grasp, full % | first grasp, full_robust % |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table["rows"]:
         robust = (_ci(r["robust_first_grasp_success"], r["robust_first_grasp_ci95"], 100.0)
                   if "robust_first_grasp_success" in r else "-")
         lines.append(f"| {r.get('run', '')} | {r['train_trials']:,} | {r['hidden_dim']} | "
-                     f"{_crop(r)} | {r['members']} | {r['steps']} | "
+                     f"{_crop(r)} | {_occupancy(r)} | {r['members']} | {r['steps']} | "
                      f"{r['test_auc']:.3f} | {r['test_ece']:.3f} | "
                      f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {robust} |")
     ref = table.get("reference_shipped_weights")
     if ref:
         label = table.get("reference_label", "the shipped weights (model card)")
-        lines.append(f"| {label} | | | | | | | | "
+        lines.append(f"| {label} | | | | | | | | | "
                      f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | - |")
     return lines
 
@@ -151,6 +158,50 @@ def planner_confusion(result: dict) -> list[str]:
     return lines
 
 
+def plan_latency(result: dict) -> list[str]:
+    """plan()'s stages for the shipped weights and, where measured in the same run, a baseline
+    (docs/benchmarks/plan_latency.json)."""
+    base = result.get("comparison", {}).get("baseline_summary")
+    head = "| stage | p50 ms | p95 ms |" + (" baseline p50 ms | baseline p95 ms |" if base else "")
+    lines = [f"Measured {result['date']} on {result['machine']}: weights `{result['weights']}`, {result['repeats']} "
+             f"runs, {result['torch_threads']} torch threads, load average {result['load_average_1_5_15'][0]:.1f} "
+             "(`docs/benchmarks/plan_latency.json`)" + (f"; baseline `{result['comparison']['baseline']}` in the same "
+                                                        "run, repeat by repeat." if base else "."), "",
+             head, "|---|---|---|" + ("---|---|" if base else "")]
+    for stage, v in result["stages_ms"].items():
+        row = f"| {stage} | {v['p50']:.1f} | {v['p95']:.1f} |"
+        if base and stage in base["stages_ms"]:
+            row += f" {base['stages_ms'][stage]['p50']:.1f} | {base['stages_ms'][stage]['p95']:.1f} |"
+        lines.append(row)
+    total = result["total_ms"]
+    lines.append(f"| whole `plan()` | {total['p50']:.1f} | {total['p95']:.1f} |"
+                 + (f" {base['total_ms']['p50']:.1f} | {base['total_ms']['p95']:.1f} |" if base else ""))
+    lines += ["", f"Depth frame to MAP: **{result['stages_ms']['frame_to_map']['p50']:.0f} ms p50** (target <= 150 ms); "
+              f"peak resident memory {result['peak_rss_mb']:.0f} MB."]
+    if base:
+        c = result["comparison"]
+        lines[-1] += (f" Against the baseline: frame to MAP x{c['frame_to_map_p50_ratio']:.2f}, whole plan() "
+                      f"x{c['total_p50_ratio']:.2f}.")
+    return lines
+
+
+def cell(result: dict) -> list[str]:
+    """The arm cell over ROS against the free-hand benchmark on the same scenes (docs/benchmarks/cell.json)."""
+    c, f, d = result["cell"], result["free_hand"], result["difference_points"]
+    lines = [f"Measured {result['date']} on {result['machine']}: {c['rounds_requested']} {result['scene_type']} rounds of "
+             f"`{result['objects']}` objects, scene seeds {result['scene_seeds'][0]}-{result['scene_seeds'][1]} "
+             f"(`docs/benchmarks/cell.json`; the cell asked for {c['num_samples']} samples and {c['max_candidates']} "
+             "candidates per grasp).", "",
+             "| run | success % | cleared % | grasps |", "|---|---|---|---|",
+             f"| the main command's cell (arm, ROS, planner) | {_ci(c['success_rate'], c['success_rate_ci95'], 100.0)} | "
+             f"{_ci(c['percent_cleared'], c['percent_cleared_ci95'])} | {c['grasps']} |",
+             f"| the benchmark's `full` (free hand) | {_ci(f['success_rate'], f['success_rate_ci95'], 100.0)} | "
+             f"{_ci(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |", "",
+             f"Cell minus free hand: {d['success_rate']:+.1f} points of success, {d['percent_cleared']:+.1f} points "
+             "cleared."]
+    return lines
+
+
 def _opt(x: float | None) -> str:
     return "-" if x is None else f"{100 * x:.0f} %"
 
@@ -173,6 +224,8 @@ BLOCKS = (
     Block("latency_readme", "README.md", "docs/benchmarks/latency.json", latency),
     Block("heldout", "docs/benchmarks.md", "docs/benchmarks/heldout.json", heldout),
     Block("stability", "docs/benchmarks.md", "docs/benchmarks/stability.json", stability),
+    Block("plan_latency", "docs/benchmarks.md", "docs/benchmarks/plan_latency.json", plan_latency),
+    Block("cell", "docs/benchmarks.md", "docs/benchmarks/cell.json", cell),
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
 )
 

@@ -107,11 +107,14 @@ def _row(run: Path, label: str) -> dict:
     metrics = json.loads((run / "ratio_metrics.json").read_text())
     config = json.loads((run / "ratio_seed0.config.json").read_text())
     size = sum(p.stat().st_size for p in (run / "weights").glob("*.safetensors"))
+    occ_path = run / "occupancy_metrics.json"
+    occupancy = json.loads(occ_path.read_text()) if occ_path.exists() else {}
     row = {"run": label, "train_scenes": metrics.get("train_scenes"), "train_trials": metrics["train_trials"],
            "hidden_dim": config["model"]["hidden_dim"], "crop_size_m": config["model"]["crop_size_m"],
            "crop_cells": config["model"]["crop_cells"], "crop_kind": config["model"].get("crop_kind", "xy"),
            "gripper_cells": config["model"].get("gripper_cells"), "members": len(metrics["members"]),
-           "steps": config["steps"],
+           "steps": config["steps"], "occupancy_train_scenes": occupancy.get("train_scenes"),
+           "occupancy_steps": occupancy.get("steps"),
            "test_auc": metrics["ensemble"]["auc"], "test_ece": metrics["ensemble"]["ece"], "weights_mb": size / 1e6,
            **_summary(run / "first_grasp")}
     robust = run / "first_grasp_robust"

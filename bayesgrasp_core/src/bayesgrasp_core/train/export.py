@@ -74,7 +74,16 @@ def _data_line(name: str, directory: Path) -> str:
             f"{trials} trials ({positives}), scene seeds from {cfg.get('seed', '?')}, "
             f"labels `{cfg.get('labels', 'dynamic')}`, proposal mix {json.dumps(mix)}"
             + (f" (posterior of `{cfg['proposals']['posterior_weights']}`)" if mix.get("posterior") else "")
-            + f", schema {m.get('schema_version', '?')}.")
+            + f", schema {m.get('schema_version', '?')}" + _generation_time(m.get("this_run", {})) + ".")
+
+
+def _generation_time(run: dict) -> str:
+    """How long the data set's (last) datagen run took, from its manifest ("" where not recorded)."""
+    if "wall_s" not in run:
+        return ""
+    return (f"; generated in {run['wall_s'] / 60:.0f} min ({run.get('grasp_trials', '?')} trials by that run, "
+            f"{run.get('workers', '?')} workers, engine `{run.get('engine', '?')}`, "
+            f"{run.get('grasp_trials_per_s', 0):.0f} trials/s)")
 
 
 def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, notes: list[str] | None = None,
