@@ -7,12 +7,11 @@
 #      network of OCC_FROM, exported;
 #   3. round 1 (sequential, beyond the paper): fresh training scenes (seed 400000) whose trials are half drawn from
 #      the round-0 model's posterior (the data engine's posterior proposal);
-#   4. the final ensemble: six members on train_v2 + train_v3 + round 1, exported to $WEIGHTS with this script
-#      embedded in its model card.
-# The segmenter and the occupancy network are SEG_FROM's and OCC_FROM's (default: the session-2 weights, which
-# scripts/train_pipeline.sh reproduces). An occupancy network retrained on train_v2 (`OCC_RETRAIN=1`: 12,000 steps,
-# same architecture) raised the test IoU and the ratio's AUC but lowered the MAP's first grasp (docs/training.md),
-# so it is not the default.
+#   4. the occupancy network retrained on train_v2 (12,000 steps, the same architecture: R = 32, C = 16);
+#   5. the final ensemble: six members on train_v2 + train_v3 + round 1 over that occupancy network, exported to
+#      $WEIGHTS with this script embedded in its model card.
+# The segmenter is SEG_FROM's and round 0's occupancy network OCC_FROM's (default: the session-2 weights, which
+# scripts/train_pipeline.sh reproduces); OCC_RETRAIN=0 keeps OCC_FROM's network for the final ensemble too.
 #   scripts/train_scaled.sh                          # writes $WEIGHTS (default: runs/train_scaled/weights)
 #   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what shipped
 # Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM, OCC_RETRAIN,
@@ -27,7 +26,7 @@ SHIPPED=bayesgrasp_core/src/bayesgrasp_core/weights/default
 WORKERS="${WORKERS:-$(nproc)}"
 RATIO_STEPS="${RATIO_STEPS:-2000}"
 OCC_STEPS="${OCC_STEPS:-12000}"
-OCC_RETRAIN="${OCC_RETRAIN:-0}"
+OCC_RETRAIN="${OCC_RETRAIN:-1}"
 ROUND_SCENES="${ROUND_SCENES:-120}"
 SEG_FROM="${SEG_FROM:-$SHIPPED}"
 OCC_FROM="${OCC_FROM:-$SHIPPED}"
@@ -71,7 +70,7 @@ ensemble "$RUNS/round0" "" "$DATA/train_v2"
 python -m sim_bridge.sim.datagen --out "$DATA/round1" --scenes "$ROUND_SCENES" --objects train+procedural \
   --seed 400000 --workers "$WORKERS" --mix posterior=0.5,informed=0.3,near_surface=0.1,uniform=0.1 \
   --posterior-weights "$RUNS/round0/weights"
-# 4. the final ensemble (over a retrained occupancy network with OCC_RETRAIN=1)
+# 4. the occupancy network on the data engine's scenes (OCC_RETRAIN=1), 5. the final ensemble
 final_occ=""
 if [[ "$OCC_RETRAIN" == 1 ]]; then
   python -m bayesgrasp_core.train.occupancy --train "$DATA/train_v2" --test "$DATA/test_v2" --out "$RUNS/occupancy" \

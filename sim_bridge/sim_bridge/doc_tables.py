@@ -60,6 +60,12 @@ def _crop(row: dict) -> str:
     return f"xy crop {row.get('crop_size_m', 0.1):.2f} m / {row.get('crop_cells', 8)}"
 
 
+def _collisions(row: dict) -> str:
+    """First grasps that collided on the approach, of all first grasps ("-" where not recorded)."""
+    outcomes = row.get("first_grasp_outcomes")
+    return f"{outcomes.get('collision_on_approach', 0)} of {row['grasps']}" if outcomes else "-"
+
+
 def _occupancy(row: dict) -> str:
     """The occupancy network a row's ratio was trained over: its training scenes and steps (the session-2 network
     where a row predates the column)."""
@@ -73,20 +79,20 @@ def scaling(table: dict) -> list[str]:
              f"{table['eval_seeds'][0]}-{table['eval_seeds'][1]} (development range); `full_robust`: the robust "
              "decision among the same posterior's candidates.", "",
              "| run | training trials | hidden | local view | occupancy (scenes / steps) | members | steps | test AUC | "
-             "test ECE | first grasp, full % | first grasp, full_robust % |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "test ECE | first grasp, full % | of which collide on the approach | first grasp, full_robust % |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table["rows"]:
         robust = (_ci(r["robust_first_grasp_success"], r["robust_first_grasp_ci95"], 100.0)
                   if "robust_first_grasp_success" in r else "-")
         lines.append(f"| {r.get('run', '')} | {r['train_trials']:,} | {r['hidden_dim']} | "
                      f"{_crop(r)} | {_occupancy(r)} | {r['members']} | {r['steps']} | "
                      f"{r['test_auc']:.3f} | {r['test_ece']:.3f} | "
-                     f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {robust} |")
+                     f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {_collisions(r)} | {robust} |")
     ref = table.get("reference_shipped_weights")
     if ref:
         label = table.get("reference_label", "the shipped weights (model card)")
         lines.append(f"| {label} | | | | | | | | | "
-                     f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | - |")
+                     f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} | - |")
     return lines
 
 
@@ -202,6 +208,22 @@ def cell(result: dict) -> list[str]:
     return lines
 
 
+def first_grasp_readme(table: dict) -> list[str]:
+    """The shipped weights' first grasp against the previous weights' on the development scenes (scaling.json)."""
+    shipped = [r for r in table["rows"] if r["run"].startswith("shipped")]
+    ref = table.get("reference_shipped_weights")
+    lines = [f"First grasp of the MAP on 100 packed development scenes (seeds {table['eval_seeds'][0]}-"
+             f"{table['eval_seeds'][1]}; `docs/benchmarks/scaling.json`, measured {table['date']}):", "",
+             "| weights | first grasp, success % | of which collide on the approach |", "|---|---|---|"]
+    for r in shipped:
+        lines.append(f"| {r['run']} ({r['train_trials']:,} training trials, {_crop(r)}) | "
+                     f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {_collisions(r)} |")
+    if ref:
+        lines.append(f"| {table.get('reference_label', 'reference')} | "
+                     f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} |")
+    return lines
+
+
 def _opt(x: float | None) -> str:
     return "-" if x is None else f"{100 * x:.0f} %"
 
@@ -226,6 +248,8 @@ BLOCKS = (
     Block("stability", "docs/benchmarks.md", "docs/benchmarks/stability.json", stability),
     Block("plan_latency", "docs/benchmarks.md", "docs/benchmarks/plan_latency.json", plan_latency),
     Block("cell", "docs/benchmarks.md", "docs/benchmarks/cell.json", cell),
+    Block("cell_readme", "README.md", "docs/benchmarks/cell.json", cell),
+    Block("first_grasp_readme", "README.md", "docs/benchmarks/scaling.json", first_grasp_readme),
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
 )
 

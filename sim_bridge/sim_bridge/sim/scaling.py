@@ -98,7 +98,7 @@ def run_study(args: argparse.Namespace) -> None:
 def _summary(path: Path, method: str = "full") -> dict:
     s = json.loads((path / "packed" / method / "summary.json").read_text())
     return {"first_grasp_success": s["success_rate"], "first_grasp_ci95": s["success_rate_ci95"], "scenes": s["rounds"],
-            "grasps": s["grasps"]}
+            "grasps": s["grasps"], "first_grasp_outcomes": s.get("outcomes", {})}
 
 
 def _row(run: Path, label: str) -> dict:
@@ -133,9 +133,11 @@ def collect(args: argparse.Namespace) -> dict:
             run = out / f"scenes{scenes}_hidden{hidden}"
             if (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
                 rows.append({**_row(run, run.name), "train_scenes": scenes})
-    for run in args.extra:
+    for spec in args.extra:
+        path, _, label = str(spec).partition("=")
+        run = Path(path)
         if (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
-            rows.append(_row(run, run.name))
+            rows.append(_row(run, label or run.name))
     occupancy = json.loads((out / "occupancy" / "occupancy_metrics.json").read_text())
     reference = out / "reference" / "first_grasp"
     return {"date": datetime.date.today().isoformat(),
@@ -154,7 +156,8 @@ def plot(table: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    extra = sum(1 for r in table["rows"] if not r["run"].startswith("scenes"))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5 + 0.18 * extra))
     study = [r for r in table["rows"] if r["run"].startswith("scenes")]
     for hidden in sorted({r["hidden_dim"] for r in study}):
         rows = sorted((r for r in study if r["hidden_dim"] == hidden), key=lambda r: r["train_trials"])
@@ -165,10 +168,11 @@ def plot(table: dict, path: Path) -> None:
         ax1.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"hidden {hidden}")
         ax2.plot(x, [r["test_auc"] for r in rows], marker="o", label=f"hidden {hidden}")
     for r in (r for r in table["rows"] if not r["run"].startswith("scenes")):  # the extra runs: single points
-        ax1.errorbar([r["train_trials"]], [100 * r["first_grasp_success"]], marker="s", capsize=3, ls="none",
-                     yerr=[[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0])],
-                           [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"])]],
-                     label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")
+        line = ax1.errorbar([r["train_trials"]], [100 * r["first_grasp_success"]], marker="s", capsize=3, ls="none",
+                            yerr=[[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0])],
+                                  [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"])]],
+                            label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")
+        ax2.plot([r["train_trials"]], [r["test_auc"]], marker="s", ls="none", color=line[0].get_color())
     ref = table.get("reference_shipped_weights")
     if ref:
         ax1.axhline(100 * ref["first_grasp_success"], color="0.5", ls="--",
@@ -176,12 +180,13 @@ def plot(table: dict, path: Path) -> None:
     for ax in (ax1, ax2):
         ax.set_xscale("log")
         ax.set_xlabel("training trials")
-        ax.legend(fontsize=8)
+    handles, labels = ax1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
     ax1.set_ylabel("first-grasp success of the MAP, % (95 % CI)")
     ax2.set_ylabel("ratio ensemble test AUC")
     ax1.set_title("packed test scenes (development seeds)")
     ax2.set_title("test trials")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05 + 0.035 * extra, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -207,8 +212,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="also write the table here")
     parser.add_argument("--png", type=Path, default=None, help="also write the plot here")
     parser.add_argument("--collect-only", action="store_true", help="tabulate what exists, run nothing")
-    parser.add_argument("--extra", type=Path, nargs="*", default=[],
-                        help="more run directories to tabulate (ratio_metrics.json, weights/, first_grasp/ in each)")
+    parser.add_argument("--extra", nargs="*", default=[],
+                        help="more run directories to tabulate (ratio_metrics.json, weights/, first_grasp/ in each), "
+                             "each DIR or DIR=LABEL")
     args = parser.parse_args(argv)
     if not args.collect_only:
         run_study(args)

@@ -82,12 +82,19 @@ def sample_plane(plane: Tensor, uv: Tensor) -> Tensor:
 
 
 def plane_point_features(planes: Planes, x_S: Tensor, workspace_size_m: float) -> Tensor:
-    """psi(P, x): the sum of the three planes' bilinear features at queries x_S (B, M, 3) in S -> (B, M, C)."""
+    """psi(P, x): the sum of the three planes' bilinear features at queries x_S (B, M, 3) in S -> (B, M, C).
+
+    The three planes are sampled in one ``grid_sample`` call (stacked along the batch axis): the same arithmetic as
+    three calls, one kernel launch instead of three inside HMC (planes of different sizes take three calls).
+    """
     u = normalise_S(x_S, workspace_size_m)
-    out = 0.0
-    for plane, axes in zip(planes.as_tuple(), PLANE_AXES.values()):
-        out = out + sample_plane(plane, u[..., list(axes)])
-    return out
+    uvs = [u[..., list(axes)] for axes in PLANE_AXES.values()]
+    xy, xz, yz = planes.as_tuple()
+    if xy.shape == xz.shape == yz.shape:
+        b = xy.shape[0]
+        stacked = sample_plane(torch.cat([xy, xz, yz]), torch.cat(uvs))  # (3B, M, C)
+        return stacked[:b] + stacked[b:2 * b] + stacked[2 * b:]
+    return sample_plane(xy, uvs[0]) + sample_plane(xz, uvs[1]) + sample_plane(yz, uvs[2])
 
 
 class _ResBlock(nn.Module):
