@@ -22,7 +22,7 @@ from bayesgrasp_ros.camera_input import DepthCamera
 from bayesgrasp_ros.conversions import points_to_cloud_msg
 from bayesgrasp_ros.plan_cache import PlanCache
 from bayesgrasp_ros.visualisation import candidate_messages, markers
-from bayesgrasp_ros.candidates import CandidateConfig
+from bayesgrasp_core.candidates import CandidateConfig
 from helpers.msg_strategies import grasp_requests, messages, object_clouds
 
 FIXTURE_PATH = Path(__file__).parent / "fixtures" / "scene_test_seed0.npz"

@@ -12,7 +12,7 @@ import pytest
 pytestmark = pytest.mark.ros
 
 from bayesgrasp_core.posterior import PlanResult  # noqa: E402
-from bayesgrasp_ros.candidates import ranked_rows  # noqa: E402
+from bayesgrasp_core.candidates import ranked_rows  # noqa: E402
 from bayesgrasp_ros.params import ParameterError, coerce  # noqa: E402
 from bayesgrasp_ros.request_limits import RequestLimits, check_request  # noqa: E402
 

@@ -58,7 +58,7 @@ from bayesgrasp_core.visualisation import PlanImageWriter
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
-from bayesgrasp_ros.candidates import CandidateConfig
+from bayesgrasp_core.candidates import CandidateConfig
 from bayesgrasp_ros.conversions import duration_to_seconds
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
 from bayesgrasp_ros.params import ParameterError, declare, get

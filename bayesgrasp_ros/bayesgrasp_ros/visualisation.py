@@ -1,7 +1,7 @@
 """What infer_node publishes about a plan: the grasp, the ranked candidates, the samples and the markers.
 
 * :func:`candidate_messages`: a :class:`~bayesgrasp_core.posterior.PlanResult` -> (the MAP, the ranked unique
-  candidates) as GraspCandidate messages in the workspace frame (:mod:`bayesgrasp_ros.candidates`).
+  candidates) as GraspCandidate messages in the workspace frame (:mod:`bayesgrasp_core.candidates`).
 * :func:`markers`: the gripper at the MAP (finger lines) and the samples as arrows coloured red (low) to green (high).
 * :class:`ResultPublisher`: the four latched lifecycle publishers (``/bayesgrasp/grasp``, ``grasp_candidates``,
   ``posterior_samples``, ``markers``); the grasp and the candidates go out on the answer's path, the samples and the
@@ -26,7 +26,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from bayesgrasp_core.posterior import PlanResult
 from bayesgrasp_interfaces.msg import GraspCandidate, GraspCandidateArray
-from bayesgrasp_ros.candidates import CandidateConfig, ranked_rows
+from bayesgrasp_core.candidates import CandidateConfig, ranked_rows
 from bayesgrasp_ros.conversions import ScoredGrasp, grasp_to_pose, scored_grasp_to_msg
 from bayesgrasp_ros.qos import LATCHED
 

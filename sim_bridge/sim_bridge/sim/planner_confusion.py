@@ -4,7 +4,7 @@
 
 Per packed test scene (the benchmark's camera, noise and objects): one plan of the full method with posterior samples
 (as ``infer_node`` answers a RequestGrasp with ``num_samples`` = 320), the ranked unique candidates of that answer
-(``bayesgrasp_ros.candidates.ranked_rows``, what the cell hands to the ExecuteGrasp action), and for each candidate:
+(``bayesgrasp_core.candidates.ranked_rows``, what the cell hands to the ExecuteGrasp action), and for each candidate:
 
 * the **planner's verdict**: :func:`bayesgrasp_core.planning.plan_grasp_motion` from the ready pose with the object
   cloud in W as obstacles, exactly as ``planner_node`` runs it: ``accepted``, ``refused: collision`` (IK solutions in
@@ -36,7 +36,7 @@ from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.planning import PANDA_READY_Q, PlanningConfig, plan_grasp_motion, top_down_grasp_pose
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, plan
-from bayesgrasp_ros.candidates import ranked_rows
+from bayesgrasp_core.candidates import ranked_rows
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
 from sim_bridge.sim.harness import HarnessConfig
