@@ -63,7 +63,11 @@ def planner() -> Iterator[tuple[Node, object]]:
         node.destroy_node()
         rclpy.shutdown(context=context)
         proc.terminate()
-        proc.communicate(timeout=20)
+        try:
+            proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:  # the stop on a signal is tested per executable in the reliability corpus
+            proc.kill()  # (test_item7_...): here only no orphan may be left; seen once in CI (2026-12-16), not since
+            proc.communicate(timeout=20)
 
 
 def _call(client, candidates: list) -> ExecuteGrasp.Response:  # noqa: ANN001

@@ -118,7 +118,7 @@ def heldout(result: dict) -> list[str]:
     """The held-out shape set's figures (docs/benchmarks/heldout.json)."""
     lines = [f"Measured {result['date']} on {result['machine']}: {result['rows']['full']['rounds']} "
              f"{result['scene_type']} rounds per method, scene seeds {result['scene_seeds'][0]}-"
-             f"{result['scene_seeds'][1]}, {result['weights']} weights (`docs/benchmarks/heldout.json`).", "",
+             f"{result['scene_seeds'][1]}, weights: {result['weights']} (`docs/benchmarks/heldout.json`).", "",
              "| method | success % | cleared % | grasps |", "|---|---|---|---|"]
     for m, row in result["rows"].items():
         name = f"{m} (the cell's ceiling)" if m == "oracle" else m
