@@ -172,6 +172,13 @@ def test_the_cell_refuses_bad_request_settings_before_starting_anything(tmp_path
 
 
 @pytest.mark.ros
+def test_the_cell_refuses_push_through_without_its_own_bringup(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    out = subprocess.run(["ros2", "run", "bayesgrasp_ros", "cell", "--rounds", "1", "--push-through", "--no-bringup"],
+                         env=ros_env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "set its abort_on_contact parameter instead" in out.stderr, out.stderr
+
+
+@pytest.mark.ros
 @pytest.mark.slow
 def test_one_cell_round_with_a_non_default_camera(tmp_path: Path, ros_env: dict[str, str]) -> None:
     out = subprocess.run(["ros2", "run", "bayesgrasp_ros", "cell", "--rounds", "1", "--seed", "1", "--camera",

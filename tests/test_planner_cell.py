@@ -124,6 +124,7 @@ def test_one_cell_round_over_ros(tmp_path) -> None:  # noqa: ANN001
     assert summary["completed"] and summary["rounds_requested"] == 1 and summary["first_seed"] == 1
     assert summary["num_samples"] == 320 and summary["max_candidates"] == 20  # posterior samples, not prior ones
     assert 0 <= summary["successes"] <= summary["grasps"] and summary["success_rate_ci95"][0] <= summary["success_rate"]
+    assert summary["abort_on_contact"] and 0 <= summary["approach_failures"] <= summary["grasps"] - summary["successes"]
     lines = out.stdout.splitlines()
     assert lines[0].startswith("round seed 1:")
     assert any(line.strip().startswith("grasp 1:") for line in lines)

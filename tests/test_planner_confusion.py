@@ -71,3 +71,64 @@ def test_cell_comparison_reports_the_difference_in_points() -> None:
     out = compare(cell, free)
     assert out["difference_points"] == pytest.approx({"success_rate": -10.0, "percent_cleared": -10.0})
     assert out["cell"] is cell and out["free_hand"]["grasps"] == 10
+    assert "approach_failure_percent" not in out  # a cell summary from before the count
+
+    cell = {"success_rate": 0.5, "percent_cleared": 40.0, "grasps": 8, "approach_failures": 2}
+    free["outcomes"] = {"collision_on_approach": 3, "collision_pregrasp": 1, "success": 6}
+    out = compare(cell, free)
+    assert out["approach_failure_percent"] == pytest.approx({"cell": 25.0, "free_hand": 40.0})
+
+    pushed = {"success_rate": 0.7, "percent_cleared": 70.0, "grasps": 9}  # a summary from before the contact stop
+    out = compare(cell, free, [pushed])
+    (other,) = out["other_cells"]
+    assert other["abort_on_contact"] is False
+    assert other["difference_points"] == pytest.approx({"success_rate": 10.0, "percent_cleared": 20.0})
+
+
+def test_cell_comparison_refuses_summaries_it_cannot_compare(tmp_path, capsys) -> None:  # noqa: ANN001
+    from sim_bridge.sim.cell_comparison import main
+
+    good = {"rounds_requested": 2, "first_seed": 0, "objects": "test", "num_objects": 5, "scene_type": "packed",
+            "success_rate": 0.5, "percent_cleared": 50.0, "grasps": 4, "completed": True}
+    cases = {"list.json": ([1, 2], "not an object"), "partial.json": ({"grasps": 3}, "no rounds_requested"),
+             "unfinished.json": ({**good, "completed": False}, "did not complete"),
+             "other_scenes.json": ({**good, "first_seed": 7}, "not the same scenes")}
+    (tmp_path / "good.json").write_text(json.dumps(good))
+    for name, (content, reason) in cases.items():
+        (tmp_path / name).write_text(json.dumps(content))
+        if name == "other_scenes.json":
+            argv = ["--cell-summary", str(tmp_path / "good.json"), "--other-cell", str(tmp_path / name)]
+        else:
+            argv = ["--cell-summary", str(tmp_path / name)]
+        with pytest.raises(SystemExit) as err:
+            main([*argv, "--out", str(tmp_path / "out.json"), "--runs", str(tmp_path / "runs")])
+        assert err.value.code == 2 and reason in capsys.readouterr().err, name
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_candidate_coverage_counts_what_each_choice_would_have_executed() -> None:
+    from sim_bridge.sim.candidate_coverage import summarize
+
+    def cand(sim: str, occ: float, blocked: bool, lp: float) -> dict:
+        return {"sim": sim, "occupancy": occ, "cloud_blocked": blocked, "log_posterior": lp}
+
+    # scene 1: the MAP collides, the 2nd ranked candidate succeeds (free in cloud and occupancy)
+    one = {"map": cand("collision", 0.3, False, 2.0),
+           "candidates": [cand("collision", 0.3, False, 2.0), cand("success", 0.0, False, 1.0)]}
+    # scene 2: the MAP succeeds; the other candidate is blocked in the cloud and collides
+    two = {"map": cand("success", 0.0, False, 3.0),
+           "candidates": [cand("success", 0.0, False, 3.0), cand("collision", 0.5, True, 0.5)]}
+    s = summarize([one, two])
+    assert s["scenes"] == 2
+    assert s["coverage"]["top_1"]["success_rate"] == 0.5 and s["coverage"]["top_5"]["success_rate"] == 1.0
+    assert s["choices"]["map"]["success_rate"] == 0.5
+    assert s["choices"]["first_cloud_free"]["success_rate"] == 0.5  # scene 1's MAP passes the cloud check
+    assert s["choices"]["first_occupancy_at_most_0.1"]["success_rate"] == 1.0
+    # log p - 10 occ: scene 1's MAP 2.0 - 3.0 < the second's 1.0 - 0.0; scene 2 keeps its MAP
+    assert s["choices"]["best_log_posterior_minus_10_occupancy"]["success_rate"] == 1.0
+    assert s["choices"]["best_log_posterior_minus_1_occupancy"]["success_rate"] == 0.5  # 2.0 - 0.3 > 1.0
+    p = s["predictors"]
+    assert p["candidates"] == 4 and p["collision_fraction"] == 0.5
+    assert p["cloud_check"] == {"flagged_fraction": 0.25, "p_collision_if_flagged": 1.0,
+                                "p_collision_if_not": pytest.approx(1 / 3)}
+    assert p["occupancy_auc_for_collision"] == 1.0 and p["log_posterior_auc_for_success"] == 0.75

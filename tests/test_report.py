@@ -24,9 +24,10 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
     packed = report["simulation"]["clutter"]["packed"]
-    from sim_bridge.sim.benchmark import METHODS
+    from sim_bridge.sim.methods import CANDIDATE_METHODS, DEFAULT_METHODS
 
-    assert set(packed) == set(METHODS) and {"full", "full_checked", "full_robust", "oracle"} <= set(packed)
+    assert set(packed) == set(DEFAULT_METHODS) and {"full", "full_checked", "full_robust", "oracle"} <= set(packed)
+    assert not set(CANDIDATE_METHODS) & set(packed)  # runnable by name, not in the report until measured there
     for summary in packed.values():
         assert summary["rounds"] == 3 and summary["objects_placed"] > 0
         assert 0.0 <= summary["success_rate"] <= 1.0

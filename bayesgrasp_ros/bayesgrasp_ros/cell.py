@@ -10,6 +10,11 @@ no grasp is found or reachable, or 2 grasps fail in a row, as the VGN protocol. 
 success rate and percent cleared, and the totals with 95 % Wilson intervals. ``--camera FILE`` gives the simulated
 camera (a camera YAML, :mod:`bayesgrasp_core.camera_config`, docs/camera.md: resolution, K, encoding, near/far,
 noise, pose); it is checked here before anything starts and handed to sim_node as its ``camera_file``.
+
+The simulated arm stops at its first contact while approaching (sim_node's ``abort_on_contact``, the benchmark's
+abort on contact); such a grasp fails in its approach and is counted (``approach_failures``, beside the free hand's
+collisions on the approach in ``sim_bridge.sim.cell_comparison``). ``--push-through`` turns the stop off: the arm then
+pushes through what it meets (the cell's behaviour before 2026-12-16).
 """
 
 from __future__ import annotations
@@ -58,6 +63,8 @@ REQUEST_MAX_CANDIDATES = 20
 MASK_TOPIC = "/bayesgrasp/mask"
 """segmentation_node's output; infer_node plans on these masks in the cell (as launch/cell.launch.py sets it)."""
 WAIT_S = 120.0
+APPROACH_FAILURE = ": approach: "
+"""ExecuteGrasp's message for a grasp whose approach motion did not complete ("candidate K: approach: <why>")."""
 PHASE_NAMES = {ExecuteGrasp.Feedback.PHASE_PLANNING: "planning", ExecuteGrasp.Feedback.PHASE_READY: "ready",
                ExecuteGrasp.Feedback.PHASE_APPROACH: "approach", ExecuteGrasp.Feedback.PHASE_CLOSE: "close",
                ExecuteGrasp.Feedback.PHASE_LIFT: "lift", ExecuteGrasp.Feedback.PHASE_RETREAT: "retreat"}
@@ -181,6 +188,7 @@ class CellDriver:
         if not scene.success:
             raise RuntimeError(scene.message)
         placed, grasps, successes, failures, end = scene.num_objects, 0, 0, 0, ""
+        approach_failures = 0
         print(f"round seed {seed}: {placed} objects {list(scene.object_names)}", flush=True)
         while True:
             status = self.call(self.status, SceneStatus.Request())
@@ -212,6 +220,7 @@ class CellDriver:
             grasps += 1
             successes += held
             failures = 0 if held else failures + 1
+            approach_failures += APPROACH_FAILURE in motion.message
             g = msg_to_scored_grasp(answer.candidates[motion.chosen])
             print(f"  grasp {grasps}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
                   f"{math.degrees(g.yaw_rad):.0f} deg, log p {g.log_posterior:.2f} -> "
@@ -223,7 +232,7 @@ class CellDriver:
               flush=True)
         final = self.call(self.status, SceneStatus.Request())
         result = {"seed": seed, "placed": placed, "grasps": grasps, "successes": successes, "cleared": cleared,
-                  "end": end, "sim_grasps_attempted": final.grasps_attempted, "reconnects": self.reconnects}
+                  "approach_failures": approach_failures, "end": end, "sim_grasps_attempted": final.grasps_attempted, "reconnects": self.reconnects}
         if self.log_path is not None:
             with open(self.log_path, "a") as f:
                 f.write(json.dumps(result) + "\n")
@@ -246,10 +255,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-candidates", type=int, default=REQUEST_MAX_CANDIDATES,
                         help="ranked candidates the planner may try per grasp")
     parser.add_argument("--camera", type=Path, help="camera YAML for sim_node (docs/camera.md); default: its YAML's")
+    parser.add_argument("--push-through", action="store_true",
+                        help="the arm does not stop at a contact while approaching (sim_node abort_on_contact:=false)")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
     if args.num_samples < 0 or args.max_candidates < 1:
         parser.error("--num-samples must be >= 0 and --max-candidates >= 1")
     sim_args = []
+    if args.push_through:
+        if args.no_bringup:
+            parser.error("--push-through configures the sim_node this command starts; with --no-bringup set its "
+                         "abort_on_contact parameter instead")
+        sim_args += ["-p", "abort_on_contact:=false"]
     if args.camera is not None:
         if args.no_bringup:
             parser.error("--camera configures the sim_node this command starts; with --no-bringup give the launch "
@@ -258,11 +274,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"camera {args.camera}: {load_camera_file(args.camera)}", flush=True)
         except CameraConfigError as err:
             parser.error(str(err))
-        sim_args = ["-p", f"camera_file:={args.camera.resolve()}"]
+        sim_args += ["-p", f"camera_file:={args.camera.resolve()}"]
     procs = [] if args.no_bringup else bringup(sim_args)
     rclpy.init()
     driver = CellDriver(args.log, args.num_samples, args.max_candidates)
-    totals = {"placed": 0, "grasps": 0, "successes": 0, "cleared": 0}
+    totals = {"placed": 0, "grasps": 0, "successes": 0, "cleared": 0, "approach_failures": 0}
     code = 0
     try:
         for r in range(args.rounds):
@@ -289,11 +305,12 @@ def main(argv: list[str] | None = None) -> int:
     pc = totals["cleared"] / totals["placed"] if totals["placed"] else 0.0
     print(f"cell: {args.rounds} rounds, success rate {100 * sr:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] of "
           f"{totals['grasps']} grasps, cleared {100 * pc:.1f} % [{100 * clo:.1f}, {100 * chi:.1f}] of "
-          f"{totals['placed']} objects", flush=True)
+          f"{totals['placed']} objects; {totals['approach_failures']} failed in the approach", flush=True)
     if args.summary is not None:
         summary = {**totals, "rounds_requested": args.rounds, "first_seed": args.seed, "objects": args.objects,
                    "num_objects": args.num_objects, "scene_type": args.scene_type, "num_samples": args.num_samples,
-                   "max_candidates": args.max_candidates, "completed": code == 0, "success_rate": sr,
+                   "max_candidates": args.max_candidates, "abort_on_contact": not args.push_through,
+                   "completed": code == 0, "success_rate": sr,
                    "success_rate_ci95": [lo, hi], "percent_cleared": 100 * pc,
                    "percent_cleared_ci95": [100 * clo, 100 * chi], "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                    "machine": machine_description()}

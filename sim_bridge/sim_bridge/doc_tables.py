@@ -199,13 +199,26 @@ def cell(result: dict) -> list[str]:
              f"(`docs/benchmarks/cell.json`; the cell asked for {c['num_samples']} samples and {c['max_candidates']} "
              "candidates per grasp).", "",
              "| run | success % | cleared % | grasps |", "|---|---|---|---|",
-             f"| the main command's cell (arm, ROS, planner) | {_ci(c['success_rate'], c['success_rate_ci95'], 100.0)} | "
-             f"{_ci(c['percent_cleared'], c['percent_cleared_ci95'])} | {c['grasps']} |",
+             _cell_row(c), *(_cell_row(o) for o in result.get("other_cells", [])),
              f"| the benchmark's `full` (free hand) | {_ci(f['success_rate'], f['success_rate_ci95'], 100.0)} | "
              f"{_ci(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |", "",
              f"Cell minus free hand: {d['success_rate']:+.1f} points of success, {d['percent_cleared']:+.1f} points "
              "cleared."]
+    for o in result.get("other_cells", []):
+        od = o["difference_points"]
+        lines[-1] += (f" Without the contact stop: {od['success_rate']:+.1f} / {od['percent_cleared']:+.1f} points.")
+    if "approach_failure_percent" in result:
+        a = result["approach_failure_percent"]
+        lines[-1] += (f" Grasps that failed in the approach: {a['cell']:.1f} % in the cell, {a['free_hand']:.1f} % "
+                      "for the free hand (collisions on the approach).")
     return lines
+
+
+def _cell_row(c: dict) -> str:
+    stop = "contact stop" if c.get("abort_on_contact", False) else "no contact stop: the arm pushes through"
+    return (f"| the main command's cell (arm, ROS, planner; {stop}) | "
+            f"{_ci(c['success_rate'], c['success_rate_ci95'], 100.0)} | "
+            f"{_ci(c['percent_cleared'], c['percent_cleared_ci95'])} | {c['grasps']} |")
 
 
 def first_grasp_readme(table: dict) -> list[str]:
@@ -221,6 +234,40 @@ def first_grasp_readme(table: dict) -> list[str]:
     if ref:
         lines.append(f"| {table.get('reference_label', 'reference')} | "
                      f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} |")
+    return lines
+
+
+COVERAGE_ROWS = {"top_1": "at least one of the first 1 ranked candidates succeeds",
+                 "top_5": "... of the first 5", "top_10": "... of the first 10", "all": "... of all (and the MAP)"}
+
+
+def candidate_coverage(result: dict) -> list[str]:
+    """What the posterior's candidates hold against what each choice executes (candidate_coverage.json)."""
+    s = result["summary"]
+    lines = [f"Measured {s['date']} on {s['machine']}: {s['scenes']} packed development scenes (seeds "
+             f"{s['scene_seeds'][0]}-{s['scene_seeds'][1]}), the MAP and up to {s['candidates_per_scene']} ranked "
+             "candidates each, every one executed free-hand from the same snapshot "
+             "(`docs/benchmarks/candidate_coverage.json`).", "",
+             "| the posterior's candidates: scenes where ... | % |", "|---|---|"]
+    lines += [f"| {COVERAGE_ROWS[k]} | {_ci(r['success_rate'], r['ci95'], 100.0)} |"
+              for k, r in s["coverage"].items()]
+    lines += ["", "| first grasp executed | success % |", "|---|---|"]
+    lines += [f"| {name.replace('_', ' ')} | {_ci(r['success_rate'], r['ci95'], 100.0)} |"
+              for name, r in s["choices"].items()]
+    p = s["predictors"]
+    flags = [("the observed-cloud check", p["cloud_check"])] + [
+        (f"occupancy > {k.rsplit('_', 1)[1]}", v) for k, v in p.items() if k.startswith("occupancy_above_")]
+    lines += ["", f"Over all {p['candidates']} candidates ({_opt(p['collision_fraction'])} collide on the approach):",
+              "", "| flag | candidates flagged | P(collision \\| flagged) | P(collision \\| not) |", "|---|---|---|---|"]
+    lines += [f"| {name} | {_opt(v['flagged_fraction'])} | {_opt(v['p_collision_if_flagged'])} | "
+              f"{_opt(v['p_collision_if_not'])} |" for name, v in flags]
+    lines += ["", f"AUC of the log posterior for success: {p['log_posterior_auc_for_success']:.3f}; of the swept "
+              f"occupancy for a collision: {p['occupancy_auc_for_collision']:.3f}."]
+    for name, part in s.get("slices", {}).items():
+        c = part["choices"]
+        lines += ["", f"Seeds {name} ({part['scenes']} scenes): the MAP {100 * c['map']['success_rate']:.1f} %, "
+                     + ", ".join(f"{k.replace('_', ' ')} {100 * v['success_rate']:.1f} %" for k, v in c.items()
+                                 if k.startswith("best_log_posterior_minus")) + "."]
     return lines
 
 
@@ -251,6 +298,7 @@ BLOCKS = (
     Block("cell_readme", "README.md", "docs/benchmarks/cell.json", cell),
     Block("first_grasp_readme", "README.md", "docs/benchmarks/scaling.json", first_grasp_readme),
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
+    Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
 )
 
 

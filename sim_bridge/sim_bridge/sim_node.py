@@ -89,7 +89,7 @@ class SimNode(Node):
         if p["camera_file"]:
             self.get_logger().info(f"camera from {p['camera_file']}: {camera}")
         self.scene = SceneConfig(scene_type=p["scene_type"], num_objects=p["num_objects"], object_set=p["object_set"])
-        cfg = CellConfig(scene=self.scene, **sim_camera, T_WC=T_WC)
+        cfg = CellConfig(scene=self.scene, **sim_camera, T_WC=T_WC, abort_on_contact=p["abort_on_contact"])
         self.params = p
         self.cell = SimCell(cfg, seed=p["seed"])
         self.scenes = SceneServices(self, self.cell, self.scene, first_seed=p["seed"])

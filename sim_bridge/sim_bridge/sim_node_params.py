@@ -15,6 +15,7 @@ from rclpy.node import Node
 from bayesgrasp_ros.params import declare
 from sim_bridge.controllers import ControllerConfig
 from sim_bridge.conversions import DEPTH_ENCODINGS
+from sim_bridge.sim.cell import CellConfig
 from sim_bridge.trajectory_runner import TrajectoryLimits
 
 __all__ = ["EYE_IN_HAND_POSE", "SIM_NODE_DEFAULTS", "declare_sim_parameters"]
@@ -43,6 +44,7 @@ SIM_NODE_DEFAULTS: dict[str, object] = {
     "feedback_period_s": ControllerConfig.feedback_period_s,
     "gripper_allow_stalling": ControllerConfig.gripper_allow_stalling,
     "camera_mount": "fixed", "camera_hand_link": "panda_hand", "camera_pose_hand": EYE_IN_HAND_POSE,
+    "abort_on_contact": CellConfig.abort_on_contact,
 }
 """Every sim_node parameter and its default, in declaration order (``camera_pose_W``: no default, a float list)."""
 

@@ -2,8 +2,8 @@
 runs (as a ros2_control JointTrajectoryController does), and a new trajectory preempts the running one.
 
 Each call of :meth:`TrajectoryRunner.step` (sim_node's timer) simulates the next ``chunk_s`` of the active trajectory
-with the simulator's own tracking (:meth:`PandaArm.follow_trajectory` on the slice; the last slice through
-:meth:`SimCell.execute_arm`, which settles the grasp bookkeeping). A slice starts at the reference of the whole
+with the simulator's own tracking (:meth:`SimCell.execute_arm` on the slice, which arms the cell's contact stop and,
+after the last slice, settles the grasp bookkeeping; a contact stop ends the trajectory with its reason). A slice starts at the reference of the whole
 trajectory at its start time (cubic Hermite with velocities, linear without, the same interpolation the arm uses),
 so the reference is continuous across slices. A trajectory longer than ``max_duration_s`` or with more than
 ``max_points`` points is refused with the limit named. :mod:`sim_bridge.controllers` serves the FollowJointTrajectory
@@ -86,6 +86,7 @@ class TrajectoryRunner:
                 velocities = np.vstack([np.zeros(positions.shape[1]), velocities])
         if self._traj is not None:
             self.log(f"arm trajectory preempted at {self._t:.2f} s of {self._traj[0][-1]:.2f} s")
+        self.cell.begin_arm_motion()
         self._traj, self._t, self._max_error = (times, positions, velocities), 0.0, 0.0
         self.generation += 1
         self.last_report = None
@@ -146,7 +147,7 @@ class TrajectoryRunner:
             sub_t = sub_t + arm.config.dt_s  # the arm lags the reference (blocked?): start from where it is
         last = t1 >= times[-1]
         try:
-            report = (self.cell.execute_arm if last else arm.follow_trajectory)(sub_t, sub_q, sub_v)
+            report = self.cell.execute_arm(sub_t, sub_q, sub_v, final=last)
         except ValueError as err:
             self.cancel(str(err))
             raise

@@ -30,9 +30,10 @@ from sim_bridge.sim.arm_config import (
 )
 from sim_bridge.sim.arm_gripper import PandaGripper
 from sim_bridge.sim.arm_model import check_finite
-from sim_bridge.sim.arm_trajectory import TrackingReport, TrajectoryFollower
+from sim_bridge.sim.arm_trajectory import ContactStop, TrackingReport, TrajectoryFollower
 
 __all__ = [
+    "ContactStop",
     "ARM_JOINT_NAMES",
     "FINGER_JOINT_NAMES",
     "GRASPTARGET_MINUS_PINOCCHIO_TCP_Z_M",

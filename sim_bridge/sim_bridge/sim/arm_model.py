@@ -166,6 +166,13 @@ class PandaModel:
         """pybullet link indices of the two fingers (a link's index is its parent joint's)."""
         return list(self._finger_idx)
 
+    def contacts(self) -> list[tuple[str, int]]:
+        """(robot link name, other body's unique id) of every contact point of the robot with another body, as of
+        the last physics step's collision detection (one entry per contact point; ``panda_link0`` for the base)."""
+        names = {index: name for name, index in self._link_index.items()}
+        points = pybullet.getContactPoints(bodyA=self._body, physicsClientId=self._client)
+        return [(names.get(p[3], "panda_link0"), int(p[2])) for p in points if p[2] != self._body]
+
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower (7,), upper (7,)) arm joint position limits from the loaded URDF, rad (copies)."""

@@ -39,11 +39,16 @@ After each step the tracking error ``e_{k+1} = q(t_{k+1}) - q_ref(t_{k+1})`` (7,
 sample the final waypoint is held for ``settle_time_s`` (default 0). :class:`TrackingReport` gives ``max |e|`` and
 ``RMS(e)`` over the trajectory steps and joints, the error at ``times_s[-1]`` and after settling, and
 ``reached = max_j |final error_j| <= reached_tolerance_rad``.
+
+An optional ``stop_check`` is called after every trajectory step; a reason it returns stops the arm at once (its
+measured position held) and raises :class:`ContactStop`: the simulated Panda's contact reflex that
+:class:`~sim_bridge.sim.cell.SimCell` arms for the approach (``CellConfig.abort_on_contact``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,9 +57,15 @@ import pybullet
 from sim_bridge.sim.arm_config import ARM_JOINT_NAMES, NUM_ARM_JOINTS
 from sim_bridge.sim.arm_model import PandaModel, check_finite
 
-__all__ = ["TrackingReport", "TrajectoryFollower", "interpolate", "parse_waypoints"]
+__all__ = ["ContactStop", "TrackingReport", "TrajectoryFollower", "interpolate", "parse_waypoints"]
 
 _STEP_ROUNDING = 1e-9  # a duration within this many steps of a whole number of steps is that number
+
+
+class ContactStop(ValueError):
+    """A trajectory stopped before its end because its ``stop_check`` named a reason (a contact stop): the arm
+    holds where it stopped. A ``ValueError`` so that every caller that aborts a goal on a bad trajectory aborts it on
+    this too; unlike a bad input, the simulation has moved."""
 
 
 @dataclass(frozen=True)
@@ -150,7 +161,8 @@ class TrajectoryFollower(PandaModel):
             pybullet.stepSimulation(physicsClientId=self._client)
 
     def follow_trajectory(self, times_s: np.ndarray, positions: np.ndarray,
-                          velocities: np.ndarray | None = None) -> TrackingReport:
+                          velocities: np.ndarray | None = None,
+                          stop_check: Callable[[], str | None] | None = None) -> TrackingReport:
         """Track a joint trajectory at the control rate and report the tracking error (see the module docstring).
 
         Args:
@@ -159,6 +171,9 @@ class TrajectoryFollower(PandaModel):
             positions: (T, 7) arm joint positions at the waypoints, rad.
             velocities: optional (T, 7) arm joint velocities at the waypoints, rad/s: cubic Hermite
                 interpolation when given, linear otherwise.
+            stop_check: optional, called after every physics step of the trajectory (not of the settling); a
+                returned reason stops the arm where it is (held at its measured position) and raises
+                :class:`ContactStop` with that reason.
 
         Returns:
             The :class:`TrackingReport`.
@@ -166,6 +181,7 @@ class TrajectoryFollower(PandaModel):
         Raises:
             ValueError: on wrong shapes, non-finite values, non-monotonic or negative times, a first waypoint at
                 t = 0 away from the current configuration, or a reference outside the position or velocity limits.
+            ContactStop: when ``stop_check`` stopped the motion.
         """
         cfg = self._config
         times, pos, vel = parse_waypoints(times_s, positions, velocities)
@@ -200,6 +216,10 @@ class TrajectoryFollower(PandaModel):
             self._command_arm(q_ref[k], qd_ref[k])
             pybullet.stepSimulation(physicsClientId=self._client)
             errors[k] = self.arm_positions() - q_ref[k + 1]
+            reason = stop_check() if stop_check is not None else None
+            if reason is not None:
+                self._command_arm(self.arm_positions(), np.zeros(NUM_ARM_JOINTS))
+                raise ContactStop(f"{reason} at {(k + 1) * dt:.3f} s")
         q_final = pos[-1]
         end_error = float(np.max(np.abs(self.arm_positions() - q_final)))
         settle_steps = int(round(cfg.settle_time_s / dt))

@@ -48,7 +48,7 @@ from sim_bridge.sim.harness import (
     read_jsonl,
     run_benchmark,
 )
-from sim_bridge.sim.methods import METHODS, UPPER_BOUNDS, PosteriorPolicy, make_policy
+from sim_bridge.sim.methods import DEFAULT_METHODS, METHODS, UPPER_BOUNDS, PosteriorPolicy, make_policy
 from sim_bridge.sim.policies import Policy
 from sim_bridge.sim.world import SceneConfig, SimWorld
 
@@ -315,7 +315,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     :func:`sim_bridge.sim.harness.camera_from_args`."""
     parser.add_argument("--rounds", type=int, default=200, help="clutter-removal rounds on packed scenes")
     parser.add_argument("--pile-rounds", type=int, default=100, help="rounds on pile scenes (0: none)")
-    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="packed scenes")
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(DEFAULT_METHODS),
+                        help="packed scenes (default: all but the candidate methods, sim_bridge.sim.methods)")
     parser.add_argument("--pile-methods", nargs="+", choices=METHODS,
                         default=["full", "full_checked", "full_robust", "random", "heuristic", "oracle"])
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')

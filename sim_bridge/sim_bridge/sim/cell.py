@@ -8,6 +8,13 @@ Grasp bookkeeping, as an operator would see it: closing the gripper counts a gra
 (the lift) decides whether it held: both fingers touch the same object with the opening above 10 % of the
 maximum at the end of the motion. With ``remove_held_after_motion`` the held object is then taken out of the
 scene (the robot "places it in a bin") and the gripper opens.
+
+Contact stop (``abort_on_contact``, on by default): the benchmark's protocol aborts the free hand's approach at its
+first contact (:mod:`sim_bridge.sim.gripper`); the cell does the same for the arm. While no grasp is pending (the
+gripper has not closed since the last lift), an arm motion stops at the first physics step in which any robot link
+touches a body (an object, the table) that the robot did not touch when the motion began, and the trajectory goal
+aborts with the link and the body. Bodies already touched at the start (an arm backing out of a contact) are not a
+new contact. Off, the arm pushes through whatever it meets, as a robot with its collision reflexes set high would.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from sim_bridge.sim.arm import PandaArm, PandaArmConfig, TrackingReport
+from sim_bridge.sim.arm import ContactStop, PandaArm, PandaArmConfig, TrackingReport
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
 from sim_bridge.sim.world import DepthFrame, NoiseConfig, SceneConfig, SimWorld
 
@@ -44,6 +51,8 @@ class CellConfig:
     """Simulated time given to a gripper command."""
     success_opening_fraction: float = 0.1
     remove_held_after_motion: bool = True
+    abort_on_contact: bool = True
+    """Stop an arm motion at a new contact while no grasp is pending (see the module docstring)."""
 
 
 class SimCell:
@@ -60,6 +69,9 @@ class SimCell:
         self.last_grasp_held = False
         self.last_grasp_object = ""
         self._grasp_pending = False
+        self._touching_at_start: set[int] | None = None
+        self.contact_stops = 0
+        """Arm motions stopped by the contact stop since the last new scene."""
 
     def close(self) -> None:
         """Disconnect the simulator."""
@@ -74,6 +86,8 @@ class SimCell:
         self.last_grasp_held = False
         self.last_grasp_object = ""
         self._grasp_pending = False
+        self._touching_at_start = None
+        self.contact_stops = 0
         return self.remaining_objects()
 
     def remaining_objects(self) -> list[str]:
@@ -89,9 +103,32 @@ class SimCell:
         """Positions (9,), velocities (9,) and names of the 7 arm and 2 finger joints."""
         return self.arm.joint_state()
 
-    def execute_arm(self, times_s: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None) -> TrackingReport:
-        """Follow an arm trajectory (raises ValueError on bad input), then settle the grasp bookkeeping."""
-        report = self.arm.follow_trajectory(times_s, positions, velocities)
+    def begin_arm_motion(self) -> None:
+        """A new arm motion starts: the bodies the robot touches now are not a new contact for the contact stop."""
+        self._touching_at_start = {body for _, body in self.arm.contacts()}
+
+    def execute_arm(self, times_s: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None,
+                    final: bool = True) -> TrackingReport:
+        """Follow an arm trajectory, or one slice of it (``final=False``: the motion goes on with the next call),
+        then, after the final slice, settle the grasp bookkeeping.
+
+        Raises:
+            ValueError: on bad input (nothing moved).
+            ContactStop: when the contact stop ended the motion (the arm holds there).
+        """
+        if self._touching_at_start is None:
+            self.begin_arm_motion()
+        stop = self._new_contact if self.config.abort_on_contact and not self._grasp_pending else None
+        try:
+            report = self.arm.follow_trajectory(times_s, positions, velocities, stop_check=stop)
+        except ContactStop:
+            self._touching_at_start = None
+            self.contact_stops += 1
+            self.world.remove_outside_workspace()
+            raise
+        if not final:
+            return report
+        self._touching_at_start = None
         if self._grasp_pending:
             held = self.holding()
             self._grasp_pending = False
@@ -102,6 +139,19 @@ class SimCell:
                 self.command_gripper(self.config.arm.gripper_max_width_m)
         self.world.remove_outside_workspace()
         return report
+
+    def _new_contact(self) -> str | None:
+        """'contact stop: <link> touched <body>' for the first contact with a body not touched at the motion's start."""
+        for link, body in self.arm.contacts():
+            if body not in self._touching_at_start:
+                return f"contact stop: {link} touched {self._body_name(body)}"
+        return None
+
+    def _body_name(self, body: int) -> str:
+        if body == self.world.table_id:
+            return "the table"
+        obj = self.world.objects.get(body)
+        return f"object {Path(obj.urdf).stem}" if obj is not None else f"body {body}"
 
     def command_gripper(self, width_m: float) -> None:
         """Move the fingers to a total opening (m) and give them the close time; closing counts a grasp."""

@@ -7,6 +7,9 @@ ROS) writes the cell's totals; then
 
 runs the benchmark's ``full`` method (the free hand, no arm, no ROS) on the same scene seeds, objects and scene type,
 and writes both side by side with the difference in success rate and percent cleared (percentage points).
+``--other-cell SUMMARY`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``, the arm
+without its contact stop) as rows of their own. A summary without ``abort_on_contact`` comes from a cell that had no
+contact stop (before 2026-12-16) and is recorded with ``abort_on_contact: false``.
 """
 
 from __future__ import annotations
@@ -25,11 +28,47 @@ __all__ = ["compare", "main"]
 KEYS = ("success_rate", "success_rate_ci95", "percent_cleared", "percent_cleared_ci95", "grasps")
 
 
-def compare(cell: dict, free_hand: dict) -> dict:
-    """Both sets of figures and the cell's difference from the free hand (points)."""
-    return {"cell": cell, "free_hand": {k: free_hand[k] for k in (*KEYS, "rounds", "objects_placed", "outcomes")},
-            "difference_points": {"success_rate": 100 * (cell["success_rate"] - free_hand["success_rate"]),
-                                  "percent_cleared": cell["percent_cleared"] - free_hand["percent_cleared"]}}
+SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type", "success_rate",
+                "percent_cleared", "grasps")
+"""What a cell summary (``cell --summary``) must hold to be compared."""
+APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
+"""The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
+
+
+def _difference(cell: dict, free_hand: dict) -> dict:
+    return {"success_rate": 100 * (cell["success_rate"] - free_hand["success_rate"]),
+            "percent_cleared": cell["percent_cleared"] - free_hand["percent_cleared"]}
+
+
+def compare(cell: dict, free_hand: dict, others: list[dict] | None = None) -> dict:
+    """Both sets of figures, the cell's difference from the free hand (points) and, when the cell counted them, the
+    share of grasps that failed in the approach on each side (%); ``others`` (cell summaries of other settings on the
+    same scenes) each with their own difference."""
+    out = {"cell": cell, "free_hand": {k: free_hand[k] for k in (*KEYS, "rounds", "objects_placed", "outcomes")},
+           "difference_points": _difference(cell, free_hand)}
+    if "approach_failures" in cell and cell["grasps"] and free_hand["grasps"]:
+        hand = sum(free_hand["outcomes"].get(k, 0) for k in APPROACH_OUTCOMES)
+        out["approach_failure_percent"] = {"cell": 100 * cell["approach_failures"] / cell["grasps"],
+                                           "free_hand": 100 * hand / free_hand["grasps"]}
+    if others:
+        out["other_cells"] = [{**{"abort_on_contact": False}, **o, "difference_points": _difference(o, free_hand)}
+                              for o in others]
+    return out
+
+
+def _read_summary(parser: argparse.ArgumentParser, path: Path) -> dict:
+    try:
+        cell = json.loads(path.read_text())
+        if not isinstance(cell, dict):
+            raise TypeError(f"a JSON {type(cell).__name__}, not an object")
+        missing = [k for k in SUMMARY_KEYS if k not in cell]
+    except (OSError, ValueError, TypeError) as err:
+        parser.error(f"{path}: not a cell summary ({err})")
+    if missing:
+        parser.error(f"{path}: not a cell summary (no {', '.join(missing)})")
+    if not cell.get("completed", False):
+        parser.error(f"{path}: the cell run did not complete; compare a complete run")
+    return cell
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,15 +77,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cell-summary", type=Path, required=True, help="the cell's --summary JSON")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/cell.json"))
     parser.add_argument("--runs", type=Path, default=Path("runs/cell_comparison"), help="the benchmark's run files")
+    parser.add_argument("--other-cell", type=Path, action="append", default=[],
+                        help="a cell summary of another setting on the same scenes (repeatable)")
     args = parser.parse_args(argv)
-    try:
-        cell = json.loads(args.cell_summary.read_text())
-        rounds, seed = int(cell["rounds_requested"]), int(cell["first_seed"])
-        objects, num_objects, scene_type = str(cell["objects"]), int(cell["num_objects"]), str(cell["scene_type"])
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        parser.error(f"{args.cell_summary}: not a cell summary ({err})")
-    if not cell.get("completed", False):
-        parser.error(f"{args.cell_summary}: the cell run did not complete; compare a complete run")
+    cell = _read_summary(parser, args.cell_summary)
+    scenes = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type")
+    others = [_read_summary(parser, path) for path in args.other_cell]
+    for path, other in zip(args.other_cell, others):
+        if any(other[k] != cell[k] for k in scenes):
+            parser.error(f"{path}: not the same scenes as {args.cell_summary} ({', '.join(scenes)})")
+    rounds, seed = int(cell["rounds_requested"]), int(cell["first_seed"])
+    objects, num_objects, scene_type = str(cell["objects"]), int(cell["num_objects"]), str(cell["scene_type"])
     bench = argparse.ArgumentParser()
     add_arguments(bench)
     counts = ["--rounds", str(rounds), "--pile-rounds", "0"] if scene_type == "packed" else \
@@ -55,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                                    "--objects", objects, "--num-objects", str(num_objects)])
     results = run_simulation(bench_args, args.runs)
     free_hand = results["clutter"][scene_type]["full"]
-    out = {**compare(cell, free_hand), "date": datetime.date.today().isoformat(), "machine": machine_description(),
+    out = {**compare(cell, free_hand, others), "date": datetime.date.today().isoformat(), "machine": machine_description(),
            "scene_seeds": [seed, seed + rounds - 1], "scene_type": scene_type, "objects": objects}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2))
@@ -63,6 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"cell {100 * cell['success_rate']:.1f} % success / {cell['percent_cleared']:.1f} % cleared; free hand "
           f"{100 * free_hand['success_rate']:.1f} % / {free_hand['percent_cleared']:.1f} %; difference "
           f"{d['success_rate']:+.1f} / {d['percent_cleared']:+.1f} points; written {args.out}")
+    if "approach_failure_percent" in out:
+        a = out["approach_failure_percent"]
+        print(f"failed in the approach: cell {a['cell']:.1f} % of grasps, free hand {a['free_hand']:.1f} %")
     return 0
 
 

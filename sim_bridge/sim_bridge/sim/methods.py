@@ -13,6 +13,10 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
   top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
   the ROS cell's planner does with the arm, not part of the paper's method;
+* ``full_occupancy``: the full method's candidates (the MAP and the gHMC samples), the one of highest log posterior
+  minus ``OCCUPANCY_WEIGHT`` x the occupancy network's maximum in the hand's swept volume
+  (:mod:`bayesgrasp_core.approach_occupancy`; the weight chosen on development seeds 3000-3059, checked on
+  3060-3099, ``sim_bridge.sim.candidate_coverage``): not part of the paper's method;
 * ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
 * ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
   simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
@@ -27,17 +31,25 @@ from dataclasses import replace
 import numpy as np
 
 from bayesgrasp_core.approach import HandGeometry, approach_blocked
+from bayesgrasp_core.approach_occupancy import approach_occupancy
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
-from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, plan
+from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, PlanResult, plan
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
-__all__ = ["METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
+__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "uniform_prior", "prior_only", "one_ratio",
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio",
            "best_sample", "random", "heuristic", "oracle")
+CANDIDATE_METHODS = ("full_occupancy",)
+"""Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
+of the report's default list until a report has measured them."""
+DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
+"""The report's and the benchmark's default packed methods."""
+OCCUPANCY_WEIGHT = 10.0
+"""lambda of ``full_occupancy`` (nats per unit of occupancy probability in the swept volume)."""
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
@@ -46,7 +58,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
     grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust")
+    PICKS = ("map", "best_sample", "checked", "robust", "occupancy")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None) -> None:
@@ -71,17 +83,35 @@ class PosteriorPolicy:
             h = self._first_free(observation, np.vstack([result.h_map[None], result.samples]))
         elif self.pick == "robust":
             h = self._most_robust(observation, np.vstack([result.h_map[None], result.samples]))
+        elif self.pick == "occupancy":
+            h = self._least_occupied(observation, result)
         else:
             h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
 
     def _most_robust(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
         """The candidate (C, 5) of highest robust score (bayesgrasp_core.decision) on the same object cloud."""
+        best, _ = robust_choice(GraspPosterior(self.models, self._object_cloud_S(observation), self.config),
+                                candidates)
+        return candidates[best]
+
+    def _least_occupied(self, observation: Observation, result: PlanResult) -> np.ndarray:
+        """The candidate (MAP first, then the samples) of highest log p^ - OCCUPANCY_WEIGHT x swept occupancy."""
+        candidates = np.vstack([result.h_map[None], result.samples])
+        log_post = np.concatenate([[result.log_posterior_map], result.sample_log_posterior])
+        points_S = self._object_cloud_S(observation)
+        planes = GraspPosterior(self.models, points_S, self.config).planes
+        occupancy = approach_occupancy(self.models.occupancy, planes, candidates[:, :3],
+                                       np.arctan2(candidates[:, 4], candidates[:, 3]),
+                                       observation.workspace.table_height_S_m, self.hand)
+        return candidates[int(np.argmax(log_post - OCCUPANCY_WEIGHT * occupancy))]
+
+    def _object_cloud_S(self, observation: Observation) -> np.ndarray:
+        """The object cloud (N, 3) in S that plan() encoded (same segmenter, same cloud settings)."""
         mask = self.models.segmenter.mask(observation.depth_m)
         points_S, _ = depth_to_cloud_S(observation.depth_m, mask, observation.K, observation.T_WC,
                                        observation.workspace.T_WS, self.config.cloud)
-        best, _ = robust_choice(GraspPosterior(self.models, points_S, self.config), candidates)
-        return candidates[best]
+        return points_S
 
     def _first_free(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
         """The first candidate (C, 5) whose approach is free in the observed points; the first when none is."""
@@ -110,6 +140,8 @@ def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
         return PosteriorPolicy(models, PlanConfig(seed=seed), pick="checked")
     if method == "full_robust":
         return PosteriorPolicy(models, PlanConfig(seed=seed), pick="robust")
+    if method == "full_occupancy":
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="occupancy")
     if method == "random":
         return RandomPolicy(seed)
     if method == "heuristic":

@@ -31,11 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bayesgrasp_core.frames import transform_points
+from bayesgrasp_core.approach import approach_blocked
+from bayesgrasp_core.approach_occupancy import approach_occupancy
+from bayesgrasp_core.frames import back_project, invert_transform, transform_points
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.planning import PANDA_READY_Q, PlanningConfig, plan_grasp_motion, top_down_grasp_pose
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, plan
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, plan
 from bayesgrasp_core.candidates import ranked_rows
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
@@ -64,9 +66,12 @@ def sim_verdict(outcome: GraspOutcome) -> str:
     return "failure"
 
 
-def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, planning: PlanningConfig,
+def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, planning: PlanningConfig | None,
                   scene_seed: int, candidates: int) -> dict | None:
-    """Every ranked candidate of one scene with both verdicts (None when the camera sees no object)."""
+    """Every ranked candidate of one scene with the simulator's verdict, its log posterior, the observed-cloud check
+    (``cloud_blocked``, :mod:`bayesgrasp_core.approach`) and the swept volume's occupancy (``occupancy``,
+    :mod:`bayesgrasp_core.approach_occupancy`) and, unless ``planning`` is None, the planner's verdict (None when the
+    camera sees no object)."""
     world.new_scene(cfg.scene, seed=scene_seed)
     T_WC = camera_pose_on_sphere(world.workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
     frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
@@ -80,6 +85,13 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
         return None
     cloud_W = transform_points(T_WS, np.asarray(points_S, dtype=float))
     _, rows = ranked_rows(result, candidates)
+    h_all = np.vstack([result.h_map[None], *(np.asarray(row.h, dtype=float)[None] for row in rows)])
+    yaw_all = np.arctan2(h_all[:, 4], h_all[:, 3])
+    table_z = world.workspace.table_height_S_m
+    scene_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(frame.depth_m, frame.K))
+    blocked = approach_blocked(scene_S, h_all[:, :3], yaw_all, table_z)
+    occupancy = approach_occupancy(models.occupancy, GraspPosterior(models, points_S, plan_cfg).planes,
+                                   h_all[:, :3], yaw_all, table_z)
     yaw_WS = math.atan2(T_WS[1, 0], T_WS[0, 0])
     hand = FrankaHand(world, cfg.gripper)
     hand.park()
@@ -90,8 +102,10 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
         yaw_S = float(math.atan2(h[4], h[3]))
         world.restore_state(state)
         outcome = hand.execute(h[:3], yaw_S).outcome
-        record = {"rank": rank - 1, "sim": sim_verdict(outcome), "sim_outcome": outcome.value}
-        if row is not None:
+        record = {"rank": rank - 1, "sim": sim_verdict(outcome), "sim_outcome": outcome.value,
+                  "log_posterior": float(result.log_posterior_map if row is None else row.log_posterior),
+                  "cloud_blocked": bool(blocked[rank]), "occupancy": float(occupancy[rank])}
+        if row is not None and planning is not None:
             x_W = transform_points(T_WS, h[None, :3])[0]
             motion = plan_grasp_motion(np.array(PANDA_READY_Q), top_down_grasp_pose(x_W, yaw_S + yaw_WS), cloud_W,
                                        planning)

@@ -1,0 +1,104 @@
+"""The approach check over the occupancy network (bayesgrasp_core.approach_occupancy): the swept-volume grid in the
+TCP frame, its mapping to S (R_ST = Rz(theta) Rx(pi)), and the maximum occupancy read through a stand-in network
+whose occupancy is a known box, so that the verdicts can be checked by hand."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from bayesgrasp_core.approach import HandGeometry
+from bayesgrasp_core.approach_occupancy import OccupancyCheckConfig, approach_occupancy, swept_points_T
+
+TABLE_Z_S_M = 0.05
+
+
+class BoxOccupancy(torch.nn.Module):
+    """p(o = 1 | x) = sigmoid(+20) inside an axis-aligned box in S, sigmoid(-20) outside."""
+
+    def __init__(self, lo: tuple[float, float, float], hi: tuple[float, float, float]) -> None:
+        super().__init__()
+        self.lo, self.hi = torch.tensor(lo, dtype=torch.float64), torch.tensor(hi, dtype=torch.float64)
+        self.scale = torch.nn.Parameter(torch.ones((), dtype=torch.float64))
+        self.config = SimpleNamespace(workspace_size_m=0.3)
+
+    def decode(self, planes: object, x_S: torch.Tensor) -> torch.Tensor:
+        inside = ((x_S >= self.lo) & (x_S <= self.hi)).all(dim=-1)
+        return self.scale * torch.where(inside, 20.0, -20.0).to(torch.float64)
+
+
+def test_the_grid_fills_the_three_boxes_of_the_swept_volume() -> None:
+    g, cfg = HandGeometry(), OccupancyCheckConfig()
+    p_T = swept_points_T(g, cfg)
+    assert p_T.shape == (2 * math.prod(cfg.finger_points) + math.prod(cfg.palm_points), 3)
+    fingers = p_T[: 2 * math.prod(cfg.finger_points)]
+    assert np.all(np.abs(fingers[:, 1]) >= g.opening_m / 2) and np.all(np.abs(fingers[:, 0]) <= g.finger_width_m / 2)
+    assert fingers[:, 2].min() == pytest.approx(-(g.finger_length_m + g.pregrasp_offset_m))
+    assert fingers[:, 2].max() == pytest.approx(g.tip_margin_m)
+    palm = p_T[2 * math.prod(cfg.finger_points):]
+    assert palm[:, 2].max() == pytest.approx(-g.finger_length_m)
+    with pytest.raises(ValueError, match="threshold"):
+        OccupancyCheckConfig(threshold=1.0)
+
+
+def test_a_box_under_one_finger_blocks_the_grasp_until_it_is_turned_away() -> None:
+    g = HandGeometry()
+    x = np.array([[0.15, 0.15, 0.08]])
+    # yaw 0: the fingers close along TCP y = -y_S, so the fingers sit at y_S = 0.15 -+ (o/2 .. o/2 + t)
+    y_in, y_out = 0.15 + g.opening_m / 2, 0.15 + g.opening_m / 2 + g.finger_thickness_m
+    net = BoxOccupancy((0.145, y_in - 0.002, 0.06), (0.155, y_out + 0.002, 0.10))  # below the palm's sweep
+    assert approach_occupancy(net, None, x, np.array([0.0]), TABLE_Z_S_M, g)[0] > 0.99
+    # turned by 90 degrees the fingers close along x_S: the box lies beside the hand, outside every box
+    assert approach_occupancy(net, None, x, np.array([math.pi / 2]), TABLE_Z_S_M, g)[0] < 0.01
+    # between the fingers (where the object goes) nothing is read
+    between = BoxOccupancy((0.14, 0.14, 0.06), (0.16, 0.16, 0.10))
+    assert approach_occupancy(between, None, x, np.array([0.0]), TABLE_Z_S_M, g)[0] < 0.01
+
+
+def test_points_below_the_table_or_outside_the_workspace_are_not_read() -> None:
+    everywhere = BoxOccupancy((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
+    low = np.array([[0.15, 0.15, TABLE_Z_S_M - 0.2]])  # the whole swept volume under the table
+    assert approach_occupancy(everywhere, None, low, np.array([0.3]), TABLE_Z_S_M)[0] == 0.0
+    several = np.array([[0.15, 0.15, 0.08], [0.15, 0.15, TABLE_Z_S_M - 0.2]])
+    occ = approach_occupancy(everywhere, None, several, np.array([0.0, 1.0]), TABLE_Z_S_M)
+    assert occ.shape == (2,) and occ[0] > 0.99 and occ[1] == 0.0
+
+
+def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world, monkeypatch) -> None:  # noqa: ANN001
+    """On a seeded packed scene with the shipped weights: the executed grasp is one of plan()'s candidates (the MAP
+    or a gHMC sample), the one of highest log posterior minus OCCUPANCY_WEIGHT x swept occupancy; with the weight
+    at 0 it is the candidate of highest log posterior."""
+    pytest.importorskip("pybullet")
+    from bayesgrasp_core.perception import depth_to_cloud_S
+    from bayesgrasp_core.posterior import GraspModels, GraspPosterior, plan
+    from sim_bridge.sim import methods
+    from sim_bridge.sim.harness import HarnessConfig, camera_pose_W, observe
+    from sim_bridge.sim.policies import Observation
+
+    cfg = HarnessConfig()
+    world.new_scene(cfg.scene, seed=3000)
+    T_WC = camera_pose_W(cfg, world.workspace)
+    frame = observe(world, cfg, T_WC)
+    obs = Observation(frame.depth_m, frame.K, T_WC, world.workspace)
+    models = GraspModels.load()
+    policy = methods.make_policy("full_occupancy", models, seed=0)
+    result = plan(obs.depth_m, obs.K, obs.T_WC, obs.workspace.T_WS, models, policy.config)
+    candidates = np.vstack([result.h_map[None], result.samples])
+    log_post = np.concatenate([[result.log_posterior_map], result.sample_log_posterior])
+    points_S, _ = depth_to_cloud_S(obs.depth_m, models.segmenter.mask(obs.depth_m), obs.K, T_WC,
+                                   obs.workspace.T_WS, policy.config.cloud)
+    occupancy = approach_occupancy(models.occupancy, GraspPosterior(models, points_S, policy.config).planes,
+                                   candidates[:, :3], np.arctan2(candidates[:, 4], candidates[:, 3]),
+                                   obs.workspace.table_height_S_m)
+    assert occupancy.shape == (len(candidates),) and np.all((occupancy >= 0.0) & (occupancy <= 1.0))
+    for weight in (methods.OCCUPANCY_WEIGHT, 0.0):
+        monkeypatch.setattr(methods, "OCCUPANCY_WEIGHT", weight)
+        grasp = policy(obs)
+        k = int(np.argmin(np.linalg.norm(candidates[:, :3] - grasp.x_S, axis=1)))
+        assert np.allclose(candidates[k, :3], grasp.x_S)
+        score = log_post - weight * occupancy
+        assert score[k] == pytest.approx(score.max())
