@@ -19,7 +19,7 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     out = tmp_path / "report"
     reliability = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "reliability.json"
     proc = subprocess.run(["ros2", "run", "sim_bridge", "report", "--quick", "--out", str(out), "--reliability",
-                           str(reliability)], env=ros_env,
+                           str(reliability), "--heldout", str(reliability.parent / "heldout.json")], env=ros_env,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
@@ -49,7 +49,26 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     assert ros["exited_early"] == []
     text = (out / "report.md").read_text()
     for heading in ("## 1. Clutter removal", "### Pile scenes", "### Published numbers", "## 2. Sample efficiency",
-                    "## 3. Latency and cost through ROS 2", "## 4. Load and soak", "## 5. Reliability"):
+                    "## 3. Latency and cost through ROS 2", "## 4. Load and soak", "## 5. Reliability",
+                    "## 6. Held-out shapes"):
         assert heading in text
     for png in ("clutter_packed.png", "clutter_pile.png", "sample_efficiency.png", "latency.png"):
         assert (out / png).read_bytes()[:8] == PNG_MAGIC, png
+
+
+def test_included_sections_replace_their_marked_part_and_leave_the_rest(tmp_path: Path) -> None:
+    from sim_bridge.report import add_included
+
+    docs = Path(__file__).resolve().parents[1] / "docs" / "benchmarks"
+    reliability = json.loads((docs / "reliability.json").read_text())
+    heldout = json.loads((docs / "heldout.json").read_text())
+    (tmp_path / "report.json").write_text(json.dumps({"meta": {"seed": 1}}))
+    (tmp_path / "report.md").write_text("# report\n\nmeasured text\n")
+    add_included(tmp_path, {"reliability": reliability})
+    add_included(tmp_path, {"heldout": heldout, "reliability": reliability})  # replaces, appends the new one
+    text = (tmp_path / "report.md").read_text()
+    assert text.startswith("# report\n\nmeasured text\n")
+    assert text.count("## 5. Reliability") == 1 and text.count("## 6. Held-out shapes") == 1
+    assert f"| full | {100 * heldout['rows']['full']['success_rate']:.1f} [" in text
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["meta"] == {"seed": 1} and report["heldout"] == heldout and report["reliability"] == reliability

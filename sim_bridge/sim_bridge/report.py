@@ -12,6 +12,8 @@ uses both.
 3. Latency and cost through ROS 2 (:mod:`bayesgrasp_ros.bench_ros`): service round trip p50 / p95 with the per-stage
    breakdown, frame-to-grasp on the topic path, CPU time and peak memory per node.
 4. Load and soak: consecutive requests and concurrent clients (lost / duplicated answers, memory growth).
+5. and 6., included from the JSON of their own commands: reliability (``--reliability``) and the held-out shapes
+   (``--heldout``); ``--render-only`` puts them into an existing report.
 
 Writes ``<out>/report.md``, ``<out>/report.json`` and PNGs beside them; the simulation results are kept under
 ``<out>/sim`` and resumed by a second run with the same settings. ``--quick`` is the CI size (a few rounds and
@@ -27,12 +29,14 @@ import argparse
 import datetime
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_ros.bench_ros import RosBenchConfig, run_ros_benchmark
+from sim_bridge.doc_tables import heldout
 from sim_bridge.sim.benchmark import PUBLISHED, PUBLISHED_DIFFERENCES, add_arguments, run_simulation
 from sim_bridge.sim.harness import camera_from_args
 
@@ -200,22 +204,40 @@ def _reliability_section(rel: dict) -> list[str]:
             f"| resident memory growth over the soak after warm-up | {rel['soak_memory_growth_pct']:.2f} % |", ""]
 
 
-RELIABILITY_BEGIN, RELIABILITY_END = "<!-- reliability:begin -->", "<!-- reliability:end -->"
+def _heldout_section(held: dict) -> list[str]:
+    """The held-out shape set (``docs/benchmarks/heldout.json``, measured by its own benchmark command)."""
+    return ["## 6. Held-out shapes (never trained or tuned on)", "", f"Measured by `{held['command']}`.", "",
+            *heldout(held), ""]
 
 
-def add_reliability(out: Path, reliability: dict) -> None:
-    """Put the reliability figures into an existing report (out/report.json and the marked section of report.md,
-    appended when absent), leaving its measured sections as they were."""
+INCLUDED_SECTIONS: dict[str, Callable[[dict], list[str]]] = {"reliability": _reliability_section,
+                                                             "heldout": _heldout_section}
+"""Sections measured by their own commands and included from their JSON (``--reliability``, ``--heldout``)."""
+
+
+def _markers(key: str) -> tuple[str, str]:
+    return f"<!-- {key}:begin -->", f"<!-- {key}:end -->"
+
+
+def _included_section(key: str, data: dict) -> str:
+    begin, end = _markers(key)
+    return "\n".join([begin, *INCLUDED_SECTIONS[key](data), end])
+
+
+def add_included(out: Path, included: dict[str, dict]) -> None:
+    """Put included sections (key -> its JSON, keys of INCLUDED_SECTIONS) into an existing report (out/report.json
+    and the marked sections of report.md, appended when absent), leaving its measured sections as they were."""
     report = json.loads((out / "report.json").read_text())
-    report["reliability"] = reliability
-    (out / "report.json").write_text(json.dumps(report, indent=2, default=str))
     text = (out / "report.md").read_text()
-    section = "\n".join([RELIABILITY_BEGIN, *_reliability_section(reliability), RELIABILITY_END])
-    if RELIABILITY_BEGIN in text:
-        head, _, rest = text.partition(RELIABILITY_BEGIN)
-        text = head + section + rest.partition(RELIABILITY_END)[2]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    for key, data in included.items():
+        report[key] = data
+        begin, end = _markers(key)
+        if begin in text:
+            head, _, rest = text.partition(begin)
+            text = head + _included_section(key, data) + rest.partition(end)[2]
+        else:
+            text = text.rstrip("\n") + "\n\n" + _included_section(key, data) + "\n"
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=str))
     (out / "report.md").write_text(text)
 
 
@@ -267,9 +289,10 @@ def render_markdown(report: dict) -> str:
         lines += ["", "![sample efficiency](sample_efficiency.png)", ""]
     if "ros" in report:
         lines += _ros_sections(report["ros"]) + ["", "![latency](latency.png)", ""]
-    if "reliability" in report:
-        lines += [RELIABILITY_BEGIN, *_reliability_section(report["reliability"]), RELIABILITY_END]
-    return "\n".join(lines) + "\n"
+    for key in INCLUDED_SECTIONS:
+        if key in report:
+            lines += [_included_section(key, report[key]), ""]
+    return "\n".join(lines).rstrip("\n") + "\n"
 
 
 def plot_latency(ros: dict, path: Path) -> None:
@@ -320,19 +343,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("runs/report"))
     parser.add_argument("--reliability", type=Path, default=None,
                         help="reliability_bench's JSON to include (docs/benchmarks/reliability.json)")
+    parser.add_argument("--heldout", type=Path, default=None,
+                        help="the held-out shapes' JSON to include (docs/benchmarks/heldout.json)")
     parser.add_argument("--render-only", action="store_true",
-                        help="re-render <out>/report.md from <out>/report.json (+ --reliability), measure nothing")
+                        help="put --reliability / --heldout into <out>/report.json and report.md, measure nothing")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else ["report", *argv])[1:])
     if args.quick:
         for key, value in QUICK.items():
             setattr(args, key, value)
     camera = camera_from_args(parser, args)
-    reliability = json.loads(args.reliability.read_text()) if args.reliability is not None else None
+    included = {key: json.loads(path.read_text()) for key, path in (("reliability", args.reliability),
+                                                                    ("heldout", args.heldout)) if path is not None}
     if args.render_only:
-        if reliability is None:
-            parser.error("--render-only needs --reliability FILE")
-        add_reliability(args.out, reliability)
-        print(f"report: the reliability section of {args.out / 'report.md'} rendered from {args.reliability}")
+        if not included:
+            parser.error("--render-only needs --reliability FILE and/or --heldout FILE")
+        add_included(args.out, included)
+        print(f"report: the {' and '.join(included)} sections of {args.out / 'report.md'} rendered")
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
     report: dict = {"meta": {
@@ -356,8 +382,7 @@ def main(argv: list[str] | None = None) -> int:
                              requests_per_client=args.requests_per_client, camera_rate_hz=args.camera_rate)
         report["ros"] = run_ros_benchmark(cfg, args.out / "ros")
         plot_latency(report["ros"], args.out / "latency.png")
-    if reliability is not None:
-        report["reliability"] = reliability
+    report.update(included)
     (args.out / "report.json").write_text(json.dumps(report, indent=2, default=str))
     (args.out / "report.md").write_text(render_markdown(report))
     print(f"report: {args.out / 'report.md'} (+ report.json, PNGs)")
