@@ -232,7 +232,8 @@ class CellDriver:
               flush=True)
         final = self.call(self.status, SceneStatus.Request())
         result = {"seed": seed, "placed": placed, "grasps": grasps, "successes": successes, "cleared": cleared,
-                  "approach_failures": approach_failures, "end": end, "sim_grasps_attempted": final.grasps_attempted, "reconnects": self.reconnects}
+                  "approach_failures": approach_failures, "end": end, "sim_grasps_attempted": final.grasps_attempted,
+                  "reconnects": self.reconnects}
         if self.log_path is not None:
             with open(self.log_path, "a") as f:
                 f.write(json.dumps(result) + "\n")
