@@ -75,6 +75,7 @@ def _colour_pixels(path: Path, rgb: tuple[int, int, int], tol: int = 40) -> int:
 def test_the_png_shows_the_map_and_candidates(tmp_path: Path) -> None:
     path = plot_plan(tmp_path / "sub" / "plan.png", DEPTH, K, T_WC, T_WS, _result(), FIXTURE["mask"])
     assert path.read_bytes()[:8] == PNG_MAGIC
+    assert [f.name for f in path.parent.iterdir()] == ["plan.png"]  # written whole, then renamed: no partial left
     assert _colour_pixels(path, (0xE4, 0x00, 0x2B)) > 50  # the MAP outline (red)
     assert _colour_pixels(path, (0xFF, 0x9F, 0x1C)) > 50  # the candidates (orange)
     bare = plot_plan(tmp_path / "map_only.png", DEPTH, K, T_WC, T_WS, _result(0))

@@ -20,6 +20,7 @@ y axis; T_WC, T_WS are (4, 4) in W; K is (3, 3) in pixels.
 from __future__ import annotations
 
 import argparse
+import os
 import queue
 import sys
 import threading
@@ -129,8 +130,13 @@ def plot_plan(path: str | Path, depth_m: np.ndarray, K: np.ndarray, T_WC: np.nda
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    partial = path.with_name(f".{path.name}.part")  # written whole, then renamed: a watcher never reads half a PNG
+    try:
+        fig.savefig(partial, format=path.suffix.lstrip(".") or "png")
+        os.replace(partial, path)
+    finally:
+        plt.close(fig)
+        partial.unlink(missing_ok=True)
     return path
 
 
