@@ -80,20 +80,21 @@ def _flag_stats(flag: np.ndarray, collided: np.ndarray) -> dict:
 
 def summarize(scenes: list[dict]) -> dict:
     """Coverage, choices and predictors (see the module docstring) of measured scenes."""
-    n, success = len(scenes), _success
+    n = len(scenes)
     ranked = [s["candidates"] if s["candidates"] else [s["map"]] for s in scenes]
-    coverage = {f"top_{k}": _rate(sum(any(success(c) for c in r[:k]) for r in ranked), n) for k in COVERAGE_K}
-    coverage["all"] = _rate(sum(any(success(c) for c in [s["map"], *r]) for s, r in zip(scenes, ranked)), n)
-    choices = {"map": _rate(sum(success(s["map"]) for s in scenes), n),
-               "best_ranked": _rate(sum(success(r[0]) for r in ranked), n),
-               "first_cloud_free": _rate(sum(success(_first([s["map"], *r], lambda c: not c["cloud_blocked"]))
+    coverage = {f"top_{k}": _rate(sum(any(_success(c) for c in r[:k]) for r in ranked), n) for k in COVERAGE_K}
+    coverage["all"] = _rate(sum(any(_success(c) for c in [s["map"], *r]) for s, r in zip(scenes, ranked)), n)
+    choices = {"map": _rate(sum(_success(s["map"]) for s in scenes), n),
+               "best_ranked": _rate(sum(_success(r[0]) for r in ranked), n),
+               "first_cloud_free": _rate(sum(_success(_first([s["map"], *r], lambda c: not c["cloud_blocked"]))
                                              for s, r in zip(scenes, ranked)), n)}
     for t in OCCUPANCY_THRESHOLDS:
         choices[f"first_occupancy_at_most_{t}"] = _rate(
-            sum(success(_first([s["map"], *r], lambda c, t=t: c["occupancy"] <= t)) for s, r in zip(scenes, ranked)), n)
+            sum(_success(_first([s["map"], *r], lambda c, t=t: c["occupancy"] <= t))
+                for s, r in zip(scenes, ranked)), n)
     for lam in OCCUPANCY_WEIGHTS:
         choices[f"best_log_posterior_minus_{lam:g}_occupancy"] = _rate(
-            sum(success(max([s["map"], *r], key=lambda c, lam=lam: c["log_posterior"] - lam * c["occupancy"]))
+            sum(_success(max([s["map"], *r], key=lambda c, lam=lam: c["log_posterior"] - lam * c["occupancy"]))
                 for s, r in zip(scenes, ranked)), n)
     cands = [c for s in scenes for c in s["candidates"]]
     collided = np.array([c["sim"] == "collision" for c in cands], dtype=bool)
@@ -104,7 +105,7 @@ def summarize(scenes: list[dict]) -> dict:
     for t in OCCUPANCY_THRESHOLDS:
         predictors[f"occupancy_above_{t}"] = _flag_stats(occupancy > t, collided)
     predictors["log_posterior_auc_for_success"] = _auc(np.array([c["log_posterior"] for c in cands]),
-                                                       np.array([success(c) for c in cands], dtype=bool))
+                                                       np.array([_success(c) for c in cands], dtype=bool))
     predictors["occupancy_auc_for_collision"] = _auc(occupancy, collided)
     return {"scenes": n, "coverage": coverage, "choices": choices, "predictors": predictors}
 

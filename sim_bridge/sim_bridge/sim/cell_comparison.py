@@ -51,7 +51,7 @@ def compare(cell: dict, free_hand: dict, others: list[dict] | None = None) -> di
         out["approach_failure_percent"] = {"cell": 100 * cell["approach_failures"] / cell["grasps"],
                                            "free_hand": 100 * hand / free_hand["grasps"]}
     if others:
-        out["other_cells"] = [{**{"abort_on_contact": False}, **o, "difference_points": _difference(o, free_hand)}
+        out["other_cells"] = [{"abort_on_contact": False, **o, "difference_points": _difference(o, free_hand)}
                               for o in others]
     return out
 

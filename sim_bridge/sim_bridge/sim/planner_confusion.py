@@ -33,7 +33,7 @@ import numpy as np
 
 from bayesgrasp_core.approach import approach_blocked
 from bayesgrasp_core.approach_occupancy import approach_occupancy
-from bayesgrasp_core.frames import back_project, invert_transform, transform_points
+from bayesgrasp_core.frames import transform_points
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.planning import PANDA_READY_Q, PlanningConfig, plan_grasp_motion, top_down_grasp_pose
@@ -42,6 +42,7 @@ from bayesgrasp_core.candidates import ranked_rows
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
 from sim_bridge.sim.harness import HarnessConfig
+from sim_bridge.sim.policies import Observation, observation_cloud_S
 from sim_bridge.sim.world import SimWorld
 
 __all__ = ["planner_verdict", "sim_verdict", "measure_scene", "summarize", "main"]
@@ -88,7 +89,7 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
     h_all = np.vstack([result.h_map[None], *(np.asarray(row.h, dtype=float)[None] for row in rows)])
     yaw_all = np.arctan2(h_all[:, 4], h_all[:, 3])
     table_z = world.workspace.table_height_S_m
-    scene_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(frame.depth_m, frame.K))
+    scene_S = observation_cloud_S(Observation(frame.depth_m, frame.K, T_WC, world.workspace))
     blocked = approach_blocked(scene_S, h_all[:, :3], yaw_all, table_z)
     occupancy = approach_occupancy(models.occupancy, GraspPosterior(models, points_S, plan_cfg).planes,
                                    h_all[:, :3], yaw_all, table_z)
