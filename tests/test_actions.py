@@ -28,6 +28,8 @@ from helpers.nodes import NodeProcess, Probe, wait_until  # noqa: E402
 ARM = [f"panda_joint{i}" for i in range(1, 8)]
 Q_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 WAIT_S = 60.0
+MOVED_RAD = 0.01
+"""a joint this far (radians) from Q_READY: the arm has moved"""
 SIM_ARGS = ["-p", "camera_rate_hz:=1.0", "-p", "width:=160", "-p", "height:=120", "-p", "fx:=135.0", "-p",
             "fy:=135.0", "-p", "cx:=80.0", "-p", "cy:=60.0", "-p", "noise:=false", "-p", "feedback_period_s:=0.02"]
 
@@ -178,7 +180,9 @@ def test_execute_grasp_action_feedback_and_cancel_mid_approach(probe: ActionProb
         approach_motion = lambda: any(  # noqa: E731
             f.feedback.phase == ExecuteGrasp.Feedback.PHASE_APPROACH and "tracking error" in f.feedback.status
             for f in feedback)
-        assert wait_until(approach_motion, 120.0), planner.output()[-3000:]
+        # cancel once the arm is visibly on its way (the first tracking-error feedback may come before it has moved)
+        moved = lambda: np.abs(probe.q() - Q_READY).max() > 2 * MOVED_RAD  # noqa: E731
+        assert wait_until(lambda: approach_motion() and moved(), 120.0), planner.output()[-3000:]
         assert ExecuteGrasp.Feedback.PHASE_PLANNING in phases()
         assert all(f.feedback.candidate in (-1, 0) for f in feedback)
         event = threading.Event()
@@ -192,7 +196,7 @@ def test_execute_grasp_action_feedback_and_cancel_mid_approach(probe: ActionProb
         q_stop = probe.q()
         time.sleep(1.0)
         np.testing.assert_allclose(probe.q(), q_stop, atol=1e-4)  # stopped, and not sent home
-        assert np.abs(q_stop - Q_READY).max() > 0.01
+        assert np.abs(q_stop - Q_READY).max() > MOVED_RAD
         assert ExecuteGrasp.Feedback.PHASE_CLOSE not in phases()
     finally:
         planner.stop()

@@ -17,29 +17,36 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["load_scenes", "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
+__all__ = ["load_scenes", "SOURCE_KEY", "scene_probabilities", "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
 
 
+SOURCE_KEY = "source_index"
+"""Key :func:`load_scenes` adds: the index (into the given directories) of the directory each scene came from."""
+
+
 def load_scenes(directory: Path | str | Sequence[Path | str], keys: list[str],
                 max_scenes: int | None = None) -> dict[str, np.ndarray]:
     """Concatenate the given keys of every shard in directory (or in each of several directories, in order: a data
-    set and its sequential rounds) along the scene axis; the first max_scenes scenes only when given."""
+    set and its sequential rounds) along the scene axis; the first max_scenes scenes only when given.
+
+    The result also holds ``SOURCE_KEY``: (S,) int64, the directory index of each scene."""
     directories = [directory] if isinstance(directory, (str, Path)) else list(directory)
-    paths = [p for d in directories for p in sorted(Path(d).glob("shard_*.npz"))]
+    paths = [(i, p) for i, d in enumerate(directories) for p in sorted(Path(d).glob("shard_*.npz"))]
     if not paths:
         raise FileNotFoundError(f"no shard_*.npz in {', '.join(map(str, directories))}: generate data first "
                                 "(python -m sim_bridge.sim.datagen)")
-    out: dict[str, list[np.ndarray]] = {k: [] for k in keys}
+    out: dict[str, list[np.ndarray]] = {k: [] for k in [*keys, SOURCE_KEY]}
     count = 0
-    for path in paths:
+    for source, path in paths:
         with np.load(path) as data:
             if int(data["schema_version"]) not in SCHEMA_VERSIONS:
                 raise ValueError(f"{path}: schema {int(data['schema_version'])}, this code reads {SCHEMA_VERSIONS}")
             for k in keys:
                 out[k].append(data[k])
+            out[SOURCE_KEY].append(np.full(len(data[keys[0]]), source, dtype=np.int64))
             count += len(data[keys[0]])
         if max_scenes is not None and count >= max_scenes:
             break
@@ -47,6 +54,23 @@ def load_scenes(directory: Path | str | Sequence[Path | str], keys: list[str],
     if max_scenes is not None:
         arrays = {k: v[:max_scenes] for k, v in arrays.items()}
     return arrays
+
+
+def scene_probabilities(source_index: np.ndarray, shares: Sequence[float] | None) -> np.ndarray | None:
+    """Per-scene sampling probabilities (S,) that give directory i the share shares[i] of the drawn scenes (uniform
+    within a directory); None (draw scenes uniformly, so a directory's share is its scene count) without shares.
+
+    Raises ValueError for a share per directory missing, a negative share, or all shares zero."""
+    if shares is None:
+        return None
+    shares_arr = np.asarray(shares, dtype=np.float64)
+    counts = np.bincount(source_index, minlength=len(shares_arr))
+    if len(counts) != len(shares_arr):
+        raise ValueError(f"{len(shares_arr)} shares for {len(counts)} training directories")
+    if np.any(shares_arr < 0) or not np.any(shares_arr[counts > 0] > 0):
+        raise ValueError(f"shares must be >= 0 with one > 0 on a non-empty directory, got {list(shares_arr)}")
+    per_scene = np.where(counts > 0, shares_arr / np.maximum(counts, 1), 0.0)[source_index]
+    return per_scene / per_scene.sum()
 
 
 def save_json(path: Path, payload: Any) -> None:

@@ -27,7 +27,8 @@ import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes
 from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
-from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json
+from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
+                                          scene_probabilities, SOURCE_KEY)
 
 __all__ = ["RatioTrainConfig", "encode_scenes", "train_ratio_member", "evaluate_ratios", "main"]
 
@@ -41,6 +42,8 @@ class RatioTrainConfig:
     weight_decay: float = 1e-4
     seed: int = 0
     checkpoint_every: int = 250
+    directory_shares: tuple[float, ...] | None = None
+    """share of the drawn scenes per training directory (--train order); None: uniform over all scenes"""
 
 
 def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8) -> Planes:
@@ -64,13 +67,22 @@ def _subset(planes: Planes, idx: np.ndarray) -> Planes:
 
 
 def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray, success: np.ndarray, out: Path,
-                       cfg: RatioTrainConfig, show_progress: bool = True) -> tuple[RatioNet, dict]:
+                       cfg: RatioTrainConfig, show_progress: bool = True,
+                       source_index: np.ndarray | None = None) -> tuple[RatioNet, dict]:
+    """Train one member on scenes (S, ...) with trials grasp_h (S, M, 4) and success (S, M); source_index (S,) is
+    each scene's training directory, needed with ``cfg.directory_shares``."""
     torch.manual_seed(cfg.seed)
     member = RatioNet(cfg.model)
     opt = torch.optim.AdamW(member.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+    if cfg.directory_shares is not None and source_index is None:
+        raise ValueError("directory_shares needs the scenes' source_index")
+    probability = scene_probabilities(source_index, cfg.directory_shares) if source_index is not None else None
 
     def loss_fn(rng: np.random.Generator) -> torch.Tensor:
-        idx = rng.integers(0, len(grasp_h), cfg.scenes_per_batch)
+        if probability is None:
+            idx = rng.integers(0, len(grasp_h), cfg.scenes_per_batch)
+        else:
+            idx = rng.choice(len(grasp_h), cfg.scenes_per_batch, p=probability)
         h = torch.from_numpy(grasp_h[idx])
         return nre_loss_within_scene(_logits(member, occupancy, _subset(planes, idx), h), torch.from_numpy(success[idx]))
 
@@ -150,8 +162,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--crop-cells", type=int, default=RatioConfig.crop_cells, help="samples per side of the crop")
     parser.add_argument("--crop-kind", choices=CROP_KINDS, default=RatioConfig.crop_kind,
                         help="xy: the rotated crop of the top plane; gripper: psi on a 3-D grid in the gripper's frame")
+    parser.add_argument("--gripper-cells", type=int, nargs=3, default=RatioConfig.gripper_cells,
+                        help="gripper grid points along the closing axis, across the fingers, in height")
+    parser.add_argument("--gripper-half-span-m", type=float, nargs=2, default=RatioConfig.gripper_half_span_m,
+                        help="half extent of the gripper grid along the closing axis and across the fingers (m)")
+    parser.add_argument("--gripper-height-range-m", type=float, nargs=2, default=RatioConfig.gripper_height_range_m,
+                        help="lowest and highest grid height above the TCP (m)")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--scenes-per-batch", type=int, default=RatioTrainConfig.scenes_per_batch)
+    parser.add_argument("--train-shares", type=float, nargs="+", default=None,
+                        help="share of the drawn scenes per --train directory, in its order (e.g. 1 1 2 to give a "
+                             "round as many scenes as two other sets); default: uniform over all scenes")
     parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
     args = parser.parse_args(argv)
     if args.threads is not None:
@@ -164,13 +185,20 @@ def main(argv: list[str] | None = None) -> int:
     test = load_scenes(args.test, keys)
     planes_train = encode_scenes(occupancy, train["points_S"])
     planes_test = encode_scenes(occupancy, test["points_S"])
+    shares = tuple(args.train_shares) if args.train_shares is not None else None
+    if shares is not None:
+        scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
     members, runs = [], []
     model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim,
-                        crop_size_m=args.crop_size_m, crop_cells=args.crop_cells, crop_kind=args.crop_kind)
+                        crop_size_m=args.crop_size_m, crop_cells=args.crop_cells, crop_kind=args.crop_kind,
+                        gripper_cells=tuple(args.gripper_cells), gripper_half_span_m=tuple(args.gripper_half_span_m),
+                        gripper_height_range_m=tuple(args.gripper_height_range_m))
     for k in range(args.first_member, args.first_member + args.members):
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
                                      RatioTrainConfig(model=model, steps=args.steps, seed=k,
-                                                      scenes_per_batch=args.scenes_per_batch))
+                                                      scenes_per_batch=args.scenes_per_batch,
+                                                      directory_shares=shares),
+                                     source_index=train[SOURCE_KEY])
         members.append(m)
         runs.append(info)
     # p(S=1 | P) for the calibration, Laplace-smoothed so that a tiny data set without successes stays finite
