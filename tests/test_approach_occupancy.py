@@ -68,11 +68,13 @@ def test_points_below_the_table_or_outside_the_workspace_are_not_read() -> None:
     assert occ.shape == (2,) and occ[0] > 0.99 and occ[1] == 0.0
 
 
-def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world, monkeypatch) -> None:  # noqa: ANN001
+def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world) -> None:  # noqa: ANN001
     """On a seeded packed scene with the shipped weights: the executed grasp is one of plan()'s candidates (the MAP
-    or a gHMC sample), the one of highest log posterior minus OCCUPANCY_WEIGHT x swept occupancy; with the weight
-    at 0 it is the candidate of highest log posterior."""
+    or a gHMC sample), the one of highest log posterior minus approach_weight x swept occupancy, the occupancy plan()
+    reports being the swept volume's on its own planes; with the weight at 0 it is the MAP."""
     pytest.importorskip("pybullet")
+    from dataclasses import replace
+
     from bayesgrasp_core.perception import depth_to_cloud_S
     from bayesgrasp_core.posterior import GraspModels, GraspPosterior, plan
     from sim_bridge.sim import methods
@@ -86,6 +88,7 @@ def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world, mo
     obs = Observation(frame.depth_m, frame.K, T_WC, world.workspace)
     models = GraspModels.load()
     policy = methods.make_policy("full_occupancy", models, seed=0)
+    assert policy.config.approach_weight > 0.0
     result = plan(obs.depth_m, obs.K, obs.T_WC, obs.workspace.T_WS, models, policy.config)
     candidates = np.vstack([result.h_map[None], result.samples])
     log_post = np.concatenate([[result.log_posterior_map], result.sample_log_posterior])
@@ -95,10 +98,15 @@ def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world, mo
                                    candidates[:, :3], np.arctan2(candidates[:, 4], candidates[:, 3]),
                                    obs.workspace.table_height_S_m)
     assert occupancy.shape == (len(candidates),) and np.all((occupancy >= 0.0) & (occupancy <= 1.0))
-    for weight in (methods.OCCUPANCY_WEIGHT, 0.0):
-        monkeypatch.setattr(methods, "OCCUPANCY_WEIGHT", weight)
+    reported = np.concatenate([[result.approach_occupancy_map], result.sample_approach_occupancy])
+    np.testing.assert_allclose(reported, occupancy, atol=1e-6)
+    for weight in (policy.config.approach_weight, 0.0):
+        policy.config = replace(policy.config, approach_weight=weight)
         grasp = policy(obs)
         k = int(np.argmin(np.linalg.norm(candidates[:, :3] - grasp.x_S, axis=1)))
         assert np.allclose(candidates[k, :3], grasp.x_S)
-        score = log_post - weight * occupancy
-        assert score[k] == pytest.approx(score.max())
+        if weight > 0.0:
+            score = log_post - weight * occupancy
+            assert score[k] == pytest.approx(score.max())
+        else:
+            assert k == 0  # the MAP

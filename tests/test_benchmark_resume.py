@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sim_bridge.sim.benchmark import _check_run_config
+from sim_bridge.sim.benchmark import check_run_config
 from sim_bridge.sim.harness import HarnessConfig, RoundLog, run_benchmark
 
 
@@ -28,10 +28,10 @@ def test_resume_reuses_rounds_and_drops_an_incomplete_line(tmp_path: Path) -> No
 
 
 def test_a_directory_made_with_other_settings_is_refused(tmp_path: Path) -> None:
-    _check_run_config(tmp_path, {"rounds": 1, "objects": "test"})
-    _check_run_config(tmp_path, {"rounds": 1, "objects": "test"})  # the same: fine
+    check_run_config(tmp_path, {"rounds": 1, "objects": "test"})
+    check_run_config(tmp_path, {"rounds": 1, "objects": "test"})  # the same: fine
     with pytest.raises(ValueError, match="other settings"):
-        _check_run_config(tmp_path, {"rounds": 1, "objects": "train"})
+        check_run_config(tmp_path, {"rounds": 1, "objects": "train"})
 
 
 @pytest.mark.slow

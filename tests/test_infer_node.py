@@ -26,6 +26,7 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 from builtin_interfaces.msg import Duration  # noqa: E402
 from bayesgrasp_core.frames import matrix_to_quat_xyzw  # noqa: E402
 from bayesgrasp_core.perception import depth_to_cloud_S  # noqa: E402
+from bayesgrasp_core.plan_types import PlanConfig  # noqa: E402
 from bayesgrasp_interfaces.srv import RequestGrasp  # noqa: E402
 from bayesgrasp_ros.conversions import (  # noqa: E402
     depth_to_image,
@@ -148,8 +149,11 @@ def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
     assert resp.success, resp.message
     assert resp.message.startswith("ok:")
     assert 1 <= len(resp.candidates) <= 5 and resp.best == resp.candidates[0]
-    scores = [c.log_posterior for c in resp.candidates]
-    assert scores == sorted(scores, reverse=True)
+    scores = [c.score for c in resp.candidates]
+    assert scores == sorted(scores, reverse=True)  # ranked by log posterior - approach_weight x approach occupancy
+    for c in resp.candidates:
+        assert 0.0 <= c.approach_occupancy <= 1.0
+        assert c.score == pytest.approx(c.log_posterior - PlanConfig().approach_weight * c.approach_occupancy, abs=1e-6)
     best = msg_to_scored_grasp(resp.best)
     assert resp.best.pose.header.frame_id == "workspace"
     truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])

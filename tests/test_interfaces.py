@@ -36,7 +36,7 @@ def _candidate(k: int) -> GraspCandidate:
 
 def test_fields_are_as_documented() -> None:
     assert set(GraspCandidate.get_fields_and_field_types()) == {
-        "pose", "yaw", "width", "log_posterior", "log_ratio", "log_prior"}
+        "pose", "yaw", "width", "log_posterior", "log_ratio", "log_prior", "approach_occupancy", "score"}
     assert GraspCandidate.get_fields_and_field_types()["pose"] == "geometry_msgs/PoseStamped"
     assert set(RequestGrasp.Request.get_fields_and_field_types()) == {"num_samples", "timeout", "max_candidates",
                                                                       "map_only", "max_frame_age"}
@@ -77,10 +77,11 @@ def test_grasp_pose_round_trip_and_convention(yaw: float) -> None:
 
 
 def test_candidate_round_trip_and_bad_poses() -> None:
-    grasp = ScoredGrasp((0.1, 0.2, 0.03), 1.2, 0.07, -3.0, -2.0, -1.0)
+    grasp = ScoredGrasp((0.1, 0.2, 0.03), 1.2, 0.07, -3.0, -2.0, -1.0, 0.25, -5.5)
     back = msg_to_scored_grasp(scored_grasp_to_msg(grasp, Header(frame_id="workspace")))
     assert back.x_S == pytest.approx(grasp.x_S) and back.yaw_rad == pytest.approx(grasp.yaw_rad)
     assert (back.width_m, back.log_posterior, back.log_ratio, back.log_prior) == (0.07, -3.0, -2.0, -1.0)
+    assert (back.approach_occupancy, back.score) == (0.25, -5.5)
     tilted = Pose()
     tilted.orientation.w = 1.0  # identity: the approach points up, not a top-down grasp
     with pytest.raises(ValueError, match="top-down"):

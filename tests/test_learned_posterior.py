@@ -250,7 +250,17 @@ def test_plan_on_a_fixture_scene_returns_a_grasp_on_an_object() -> None:
     again = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3))
     assert np.allclose(again.h_map, result.h_map)  # seeded
     assert set(result.timings_ms) == {"segmentation", "cloud", "encoding", "prior_sampling", "map", "frame_to_map",
-                                      "posterior_sampling"}
+                                      "posterior_sampling", "approach_check"}
+    # the approach check: an occupancy in [0, 1] for the MAP, every sample and every prior sample
+    assert result.approach_weight == PlanConfig().approach_weight > 0.0
+    assert result.sample_approach_occupancy.shape == (len(result.samples),)
+    assert result.prior_approach_occupancy.shape == (len(result.prior_samples),)
+    occupancies = np.concatenate([[result.approach_occupancy_map], result.sample_approach_occupancy,
+                                  result.prior_approach_occupancy])
+    assert np.all((occupancies >= 0.0) & (occupancies <= 1.0)) and occupancies.max() > 0.0
+    paper = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3, approach_weight=0.0))
+    assert np.allclose(paper.h_map, result.h_map)  # the weight ranks the candidates, it does not move the MAP
+    assert paper.approach_weight == 0.0 and not paper.sample_approach_occupancy.any()
 
 
 def test_plan_on_an_empty_workspace_says_so() -> None:

@@ -61,6 +61,8 @@ class ScoredGrasp:
         log_posterior: log p^(h | S=1, o=1, P) up to a constant.
         log_ratio: log r(S=1 | h, o, P).
         log_prior: log p(h | o, P) up to a constant.
+        approach_occupancy: the occupancy of the hand's swept volume, [0, 1] (0: not checked).
+        score: the ranking score, log_posterior - approach_weight x approach_occupancy.
     """
 
     x_S: tuple[float, float, float]
@@ -69,6 +71,8 @@ class ScoredGrasp:
     log_posterior: float
     log_ratio: float
     log_prior: float
+    approach_occupancy: float = 0.0
+    score: float = 0.0
 
 
 def grasp_to_pose(x_S: tuple[float, float, float], yaw_rad: float) -> Pose:
@@ -97,6 +101,8 @@ def scored_grasp_to_msg(grasp: ScoredGrasp, header: Header) -> GraspCandidate:
         log_posterior=float(grasp.log_posterior),
         log_ratio=float(grasp.log_ratio),
         log_prior=float(grasp.log_prior),
+        approach_occupancy=float(grasp.approach_occupancy),
+        score=float(grasp.score),
     )
 
 
@@ -110,6 +116,8 @@ def msg_to_scored_grasp(msg: GraspCandidate) -> ScoredGrasp:
         log_posterior=msg.log_posterior,
         log_ratio=msg.log_ratio,
         log_prior=msg.log_prior,
+        approach_occupancy=msg.approach_occupancy,
+        score=msg.score,
     )
 
 

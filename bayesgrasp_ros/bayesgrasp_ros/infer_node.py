@@ -22,8 +22,10 @@
 * **Shared plans**: requests answerable from the same frame with the same settings (num_samples / map_only) share one
   plan (:mod:`bayesgrasp_ros.plan_cache`, ``shared_plan = true`` in the answers that reused it).
 * It runs :func:`bayesgrasp_core.posterior.plan` (:func:`~bayesgrasp_core.posterior.plan_points` on a cloud) and
-  answers the ranked candidates (the MAP and the best posterior samples, each grasp once; ``best`` is the MAP,
-  which a sample may outrank) with their log posterior, log ratio and log prior, and the per-stage times
+  answers the ranked candidates (the MAP and the best posterior samples, each grasp once, by descending score: the
+  log posterior minus ``approach_weight`` x the occupancy of the hand's swept volume, :mod:`bayesgrasp_core.plan_types`;
+  ``best`` is the first, or the MAP with ``approach_weight`` 0, the paper's choice, which a sample may then outrank)
+  with their log posterior, log ratio, log prior, approach occupancy and score, and the per-stage times
   (``stage_names`` / ``stage_ms``). ``map_only`` skips the posterior sampling. Requests beyond ``max_num_samples``,
   ``max_candidates_limit`` or ``max_timeout_s`` (or with a negative timeout or frame age) are answered at once with
   the limit; images beyond ``max_image_pixels`` and clouds beyond ``max_cloud_points`` are dropped
@@ -108,6 +110,9 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
             ("max_image_pixels", DEFAULT_MAX_IMAGE_PIXELS, "larger images: dropped"),
             ("max_cloud_points", DEFAULT_MAX_CLOUD_POINTS, "larger object clouds: dropped"),
             ("dedup_position_m", candidates.dedup_position_m, ""), ("dedup_yaw_rad", candidates.dedup_yaw_rad, ""),
+            ("approach_weight", PlanConfig.approach_weight,
+             "lambda of the candidates' ranking: log posterior - lambda x the occupancy of the hand's swept volume "
+             "(bayesgrasp_core.plan_types); 0: by log posterior, the MAP is the best grasp (the paper's)"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),
@@ -146,7 +151,7 @@ class FramePlanner:
         models, results = node.models, node.results
         if models is None or results is None:
             return "the node is not configured"
-        cfg = PlanConfig(seed=int(node.p("seed")))
+        cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight)
         cfg.posterior_chains = math.ceil(num_samples / max(1, cfg.posterior_hmc.num_transitions -
                                                            cfg.posterior_hmc.burn_in))
         T_WC, points_S = None, frame.points_S
@@ -189,6 +194,7 @@ class InferNode(LifecycleNode):
         self._camera_pose_W = declare(self, "camera_pose_W", None, "[x, y, z, qx, qy, qz, qw] of the optical frame "
                                       "in world; unset: topic", float_array=True)
         self.models: GraspModels | None = None
+        self.approach_weight: float = PlanConfig.approach_weight
         self.camera_pose: CameraPose | None = None
         self.results: ResultPublisher | None = None
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
@@ -222,6 +228,7 @@ class InferNode(LifecycleNode):
                                         float(self.p("max_timeout_s")))
             self.candidate_config = CandidateConfig(float(self.p("dedup_position_m")), float(self.p("dedup_yaw_rad")))
             self.planner = FramePlanner(self, int(self.p("plan_cache_size")))
+            self.approach_weight = PlanConfig(approach_weight=float(self.p("approach_weight"))).approach_weight
             if not self.p("timeout_s") > 0 or not self.p("max_frame_age_s") >= 0:
                 raise ValueError("timeout_s must be > 0 and max_frame_age_s >= 0")
         except (WeightsError, ValueError, OSError, ParameterError) as err:

@@ -1,8 +1,9 @@
 """What infer_node publishes about a plan: the grasp, the ranked candidates, the samples and the markers.
 
-* :func:`candidate_messages`: a :class:`~bayesgrasp_core.posterior.PlanResult` -> (the MAP, the ranked unique
+* :func:`candidate_messages`: a :class:`~bayesgrasp_core.posterior.PlanResult` -> (the best grasp, the ranked unique
   candidates) as GraspCandidate messages in the workspace frame (:mod:`bayesgrasp_core.candidates`).
-* :func:`markers`: the gripper at the MAP (finger lines) and the samples as arrows coloured red (low) to green (high).
+* :func:`markers`: the gripper at the published grasp (finger lines) and the samples as arrows coloured red (low) to
+  green (high).
 * :class:`ResultPublisher`: the four latched lifecycle publishers (``/bayesgrasp/grasp``, ``grasp_candidates``,
   ``posterior_samples``, ``markers``); the grasp and the candidates go out on the answer's path, the samples and the
   markers on a background thread (building a few hundred Python messages takes longer than a MAP-only plan: measured
@@ -19,7 +20,7 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
-from geometry_msgs.msg import Point, PoseArray, PoseStamped, Vector3
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Vector3
 from rclpy.lifecycle import LifecycleNode
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
@@ -60,13 +61,13 @@ def shown_samples(result: PlanResult) -> tuple[np.ndarray, np.ndarray]:
 
 def candidate_messages(result: PlanResult, header: Header, max_candidates: int,
                        config: CandidateConfig) -> tuple[GraspCandidate, list[GraspCandidate]]:
-    """(the MAP, the ranked unique candidates, at most max_candidates) as GraspCandidate messages with header (the
-    workspace frame, the frame's stamp)."""
+    """(the best grasp, the ranked unique candidates, at most max_candidates) as GraspCandidate messages with header
+    (the workspace frame, the frame's stamp): :func:`bayesgrasp_core.candidates.ranked_rows`."""
     best, rows = ranked_rows(result, max_candidates, config)
 
     def to_msg(r) -> GraspCandidate:  # noqa: ANN001 - a candidates row
         return scored_grasp_to_msg(ScoredGrasp(tuple(r.h[:3]), r.yaw, GRIPPER_OPENING_M, r.log_posterior,
-                                               r.log_ratio, r.log_prior), header)
+                                               r.log_ratio, r.log_prior, r.approach_occupancy, r.score), header)
 
     return to_msg(best), [to_msg(r) for r in rows]
 
@@ -75,13 +76,16 @@ def _pose(h: np.ndarray):  # noqa: ANN202 - geometry_msgs/Pose
     return grasp_to_pose(tuple(float(v) for v in h[:3]), math.atan2(float(h[4]), float(h[3])))
 
 
-def markers(result: PlanResult, header: Header, max_markers: int, style: MarkerStyle | None = None) -> MarkerArray:
-    """The gripper at the MAP (finger lines in the TCP frame) and the best max_markers samples as arrows."""
+def markers(result: PlanResult, header: Header, max_markers: int, style: MarkerStyle | None = None,
+            best_pose: Pose | None = None) -> MarkerArray:
+    """The gripper at the published grasp (best_pose; the MAP when None), finger lines in the TCP frame, and the best
+    max_markers samples as arrows."""
     st = style if style is not None else MarkerStyle()
     delete_all = Marker(header=header, action=Marker.DELETEALL)
     r, g, b, a = st.gripper_rgba
     gripper = Marker(header=header, ns="map_gripper", id=0, type=Marker.LINE_LIST, action=Marker.ADD,
-                     pose=_pose(result.h_map), scale=Vector3(x=st.line_width_m), color=ColorRGBA(r=r, g=g, b=b, a=a))
+                     pose=best_pose if best_pose is not None else _pose(result.h_map),
+                     scale=Vector3(x=st.line_width_m), color=ColorRGBA(r=r, g=g, b=b, a=a))
     half, depth = 0.5 * GRIPPER_OPENING_M, st.finger_depth_m
     for p, q in (((-half, 0.0), (-half, -depth)), ((half, 0.0), (half, -depth)), ((-half, -depth), (half, -depth)),
                  ((0.0, -depth), (0.0, -depth - st.wrist_length_m))):
@@ -123,18 +127,18 @@ class ResultPublisher:
             self._queue.get_nowait()
         except queue.Empty:
             pass
-        self._queue.put_nowait((result, header))
+        self._queue.put_nowait((result, header, best.pose.pose))
 
     def _worker(self) -> None:
         while not self._closed:
             item = self._queue.get()
             if item is None:
                 return
-            result, header = item
+            result, header, best_pose = item
             try:
                 samples, _ = shown_samples(result)
                 self.samples_pub.publish(PoseArray(header=header, poses=[_pose(h) for h in samples]))
-                self.markers_pub.publish(markers(result, header, self.max_markers))
+                self.markers_pub.publish(markers(result, header, self.max_markers, best_pose=best_pose))
             except Exception as err:  # noqa: BLE001 - a visualisation error must not stop the thread
                 self.node.get_logger().warn(f"visualisation not published: {err}", throttle_duration_sec=5.0)
 

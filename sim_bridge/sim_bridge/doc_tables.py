@@ -24,7 +24,7 @@ __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 ROOT = Path(__file__).resolve().parents[1].parent
 """The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
 
-METHOD_ORDER = ("full", "full_checked", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
+METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
                 "heuristic", "oracle")
 
 
@@ -271,6 +271,32 @@ def candidate_coverage(result: dict) -> list[str]:
     return lines
 
 
+def approach_ranking(result: dict) -> list[str]:
+    """First-grasp success of the paper's MAP and of the approach-aware ranking per lambda (approach_ranking.json)."""
+    first, last = result["scene_seeds"]
+    lines = [f"Measured {result['date']} on {result['machine']}: {last - first + 1} packed development scenes (seeds "
+             f"{first}-{last}), one grasp each, free hand (`docs/benchmarks/approach_ranking.json`; 95 % Wilson "
+             "intervals; the sign test is paired on the scenes).", "",
+             "| first grasp of | success % | scenes only it succeeds on / only `full` | sign test p |",
+             "|---|---|---|---|"]
+    for name, r in result["rows"].items():
+        label = "`full` (the MAP, the paper's ranking)" if name == "full" else \
+            f"the first ranked, lambda = {r['approach_weight']:g}"
+        pair = "-" if name == "full" else f"{r['only_this_succeeds']} / {r['only_full_succeeds']}"
+        p = "-" if name == "full" else f"{r['sign_test_p']:.1g}"
+        lines.append(f"| {label} | {_ci(r['success_rate'], r['ci95'], 100.0)} | {pair} | {p} |")
+    full = result["rows"]["full"]
+    failures = {k: v for k, v in full["outcomes"].items() if k != "success"}
+    lines += ["", "The failures of `full`'s first grasp: " + ", ".join(
+        f"{v} {k.replace('_', ' ')}" for k, v in sorted(failures.items(), key=lambda kv: -kv[1])) + ".",
+        "What the hand met first on those collisions (the replayed approach's contacts; the target is the object "
+        "nearest the grasp point): " + ", ".join(f"{k} {v}" for k, v in full.get("approach_contacts", {}).items())
+        + ".", "",
+        f"infer_node serves lambda = {result['serving_approach_weight']:g} (`PlanConfig.approach_weight`, the "
+        "`approach_weight` parameter)."]
+    return lines
+
+
 def _opt(x: float | None) -> str:
     return "-" if x is None else f"{100 * x:.0f} %"
 
@@ -299,6 +325,7 @@ BLOCKS = (
     Block("first_grasp_readme", "README.md", "docs/benchmarks/scaling.json", first_grasp_readme),
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
+    Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
 )
 
 

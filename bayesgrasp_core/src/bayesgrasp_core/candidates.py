@@ -1,6 +1,8 @@
-"""The candidates of a RequestGrasp answer: ``best`` is the MAP (Riemannian gradient ascent's optimum, as the
-service documents), ``candidates`` the MAP and the best samples ranked by log posterior (a posterior sample can
-score higher than the MAP: the ascent is local), without duplicates: two grasps whose positions agree within
+"""The candidates of a RequestGrasp answer: ``candidates`` the MAP and the best samples ranked by their score, without
+duplicates, and ``best`` the first of them. The score (:mod:`bayesgrasp_core.plan_types`) is
+s(h) = log p^(h) - lambda x (the occupancy of the hand's swept volume) with the lambda the plan was made with; with
+lambda = 0 it is the log posterior and ``best`` is the MAP (Riemannian gradient ascent's optimum, the paper's grasp;
+a posterior sample can then score higher than the MAP and rank above it: the ascent is local). Duplicates: two grasps whose positions agree within
 ``dedup_position_m`` per axis and yaws within ``dedup_yaw_rad`` are one (the MAP ascent starts from the best samples,
 and a sample already at an optimum comes back as the MAP)."""
 
@@ -24,12 +26,15 @@ class CandidateConfig:
 
 @dataclass(frozen=True)
 class Row:
-    """One candidate: h = (x, y, z, cos, sin) and its scores."""
+    """One candidate: h = (x, y, z, cos, sin), its posterior terms, the occupancy of its approach and its ranking
+    score log_posterior - approach_weight x approach_occupancy."""
 
     h: tuple[float, ...]
     log_posterior: float
     log_ratio: float
     log_prior: float
+    approach_occupancy: float = 0.0
+    score: float = 0.0
 
     @property
     def yaw(self) -> float:
@@ -42,21 +47,31 @@ def _same(a: Row, b: Row, cfg: CandidateConfig) -> bool:
 
 
 def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = CandidateConfig()) -> tuple[Row, list[Row]]:
-    """(the MAP, the ranked unique candidates with the MAP among them, at most max_candidates >= 1)."""
+    """(the best grasp, the ranked unique candidates with the MAP among them, at most max_candidates >= 1): the
+    samples of highest score fill the list; best is its first row, or the MAP when the plan's weight is 0."""
+    weight = float(result.approach_weight)
     best = Row(tuple(float(v) for v in result.h_map), float(result.log_posterior_map), float(result.log_ratio_map),
-               float(result.log_prior_map))
+               float(result.log_prior_map), float(result.approach_occupancy_map),
+               float(result.log_posterior_map) - weight * float(result.approach_occupancy_map))
     if len(result.samples):  # the posterior samples
-        h, lp, lr = result.samples, result.sample_log_posterior, result.sample_log_ratio
+        h, lp, lr, occ = result.samples, result.sample_log_posterior, result.sample_log_ratio, \
+            result.sample_approach_occupancy
     else:  # no posterior sampling: the prior samples
-        h, lp, lr = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio
-    order = np.argsort(-np.asarray(lp, dtype=float), kind="stable")
+        h, lp, lr, occ = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio, \
+            result.prior_approach_occupancy
+    lp = np.asarray(lp, dtype=float)
+    occ = np.asarray(occ, dtype=float) if len(occ) == len(lp) else np.zeros(len(lp))
+    score = lp - weight * occ
+    order = np.argsort(-score, kind="stable")
     kept = [best]
     for i in order:
         if len(kept) >= max(1, max_candidates):
             break
-        row = Row(tuple(float(v) for v in h[i]), float(lp[i]), float(lr[i]), float(lp[i] - lr[i]))
-        if not all(math.isfinite(v) for v in (*row.h, row.log_posterior)):
+        row = Row(tuple(float(v) for v in h[i]), float(lp[i]), float(lr[i]), float(lp[i] - lr[i]), float(occ[i]),
+                  float(score[i]))
+        if not all(math.isfinite(v) for v in (*row.h, row.log_posterior, row.score)):
             continue
         if not any(_same(row, k, cfg) for k in kept):
             kept.append(row)
-    return best, sorted(kept, key=lambda r: r.log_posterior, reverse=True)
+    ranked = sorted(kept, key=lambda r: r.score, reverse=True)
+    return (ranked[0] if weight > 0.0 else best), ranked

@@ -20,6 +20,10 @@ The occupancy planes are computed once per observation and reused by every evalu
 run fused (:mod:`bayesgrasp_core.fused_ensemble`), and log r and log p(o=1) share one pass where both are needed.
 :func:`plan_points` is :func:`plan` from an object cloud already in S (segmentation_node's).
 
+Candidates (the MAP, the gHMC samples, the prior samples) carry the occupancy of the hand's swept volume, which ranks
+them beyond the paper when ``PlanConfig.approach_weight`` > 0 (:mod:`bayesgrasp_core.plan_types`,
+:mod:`bayesgrasp_core.candidates`).
+
 Ablations (``PlanConfig.prior = "uniform"``, ``PlanConfig.use_ratio = False``) replace a term by a constant and keep
 everything else, so the benchmark compares like with like; ``posterior_chains = 0`` skips the gHMC samples.
 """
@@ -29,7 +33,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,18 +41,20 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from bayesgrasp_core.approach_occupancy import approach_occupancy
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
 from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
 from bayesgrasp_core.models.unet import UNet2d
-from bayesgrasp_core.optim import MAPConfig, riemannian_gradient_ascent
-from bayesgrasp_core.perception import CloudConfig, EmptyMaskError, depth_to_cloud_S
-from bayesgrasp_core.samplers import GHMCConfig, geodesic_hmc, hmc_box
+from bayesgrasp_core.optim import riemannian_gradient_ascent
+from bayesgrasp_core.perception import EmptyMaskError, depth_to_cloud_S
+from bayesgrasp_core.plan_types import PlanConfig, PlanResult, PRIORS
+from bayesgrasp_core.samplers import geodesic_hmc, hmc_box
 
 __all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan",
            "plan_points", "chain_starts",
-           "WeightsError", "DEFAULT_WEIGHTS_DIR", "PRIORS"]
+           "WeightsError", "DEFAULT_WEIGHTS_DIR", "PRIORS"]  # PlanConfig, PlanResult, PRIORS: from plan_types
 
 DEFAULT_WEIGHTS_DIR = Path(__file__).parent / "weights" / "default"
 
@@ -168,68 +174,6 @@ class GraspModels:
                 raise
             raise WeightsError(f"weights in {directory} do not match their configs: {err}") from err
         return cls(seg, occ, RatioEnsemble(members))
-
-
-@dataclass
-class PlanConfig:
-    """Inference settings (defaults serve the cell on a 2-core CPU)."""
-
-    cloud: CloudConfig = field(default_factory=CloudConfig)
-    prior_chains: int = 32
-    """Chains of the box HMC on the occupancy (their final states are the prior samples)."""
-    prior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.004, num_steps=5,
-                                                                     num_transitions=10, burn_in=9, thin=1))
-    """10 transitions; 5 (burn-in 4) save ~40 ms here but the packed benchmark's ``full`` dropped from 49 % to 43 %
-    grasp success with 15 MAP iterations (intervals overlapping; docs/latency.md), so the default stays."""
-    posterior_chains: int = 32
-    """gHMC chains, started from prior samples; 0 skips the posterior sampling (the MAP needs none)."""
-    posterior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.1, num_steps=5,
-                                                                         num_transitions=20, burn_in=10, thin=1,
-                                                                         prior_in_kicks=True))
-    map_starts: int = 8
-    """Starts of the MAP ascent: the prior samples of highest posterior density."""
-    map: MAPConfig = field(default_factory=lambda: MAPConfig(max_iters=20, initial_step=1e-2))
-    position_scale_m: float = 0.02
-    """gHMC and the MAP ascent run on h' = (x / scale, q): the metric on R^3 x S^1 that makes a unit step move the
-    TCP by `scale` metres and the yaw by one radian (Algorithm 1 uses one step size and identity mass for both)."""
-    table_height_m: float = 0.05
-    min_height_above_table_m: float = 0.005
-    """The position box of h starts this far above the table (the TCP never goes into it)."""
-    prior: str = "occupancy"
-    """"occupancy": p(x | o=1, P) as the paper; "uniform": p(x) uniform on the box (an ablation: the prior's samples
-    are then uniform in the box and log p(o=1 | x, P) leaves the posterior)."""
-    use_ratio: bool = True
-    """False drops the ratio from the posterior (an ablation: "prior only")."""
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.prior not in PRIORS:
-            raise ValueError(f"prior must be one of {PRIORS}, got {self.prior!r}")
-
-
-PRIORS = ("occupancy", "uniform")
-
-
-@dataclass
-class PlanResult:
-    """The outcome of plan(): the MAP grasp h* (5,) = (x, y, z, cos, sin) in S, its scores, posterior samples
-    (N, 5) best first with their log posteriors (N,) and log ratios (N,) (N = 0 without posterior sampling), the prior
-    samples (P, 5) with their log posteriors and log ratios (P,), and per-stage wall times (ms; ``frame_to_map`` is the
-    sum of the stages up to the MAP)."""
-
-    h_map: np.ndarray
-    log_posterior_map: float
-    log_ratio_map: float
-    log_prior_map: float
-    samples: np.ndarray
-    sample_log_posterior: np.ndarray
-    sample_log_ratio: np.ndarray
-    prior_samples: np.ndarray
-    prior_log_posterior: np.ndarray
-    prior_log_ratio: np.ndarray
-    num_object_points: int
-    timings_ms: dict[str, float]
-    acceptance_rate: float
 
 
 class GraspPosterior:
@@ -412,10 +356,28 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     with torch.no_grad():  # the MAP's terms and the samples' ratios in one batch
         log_r, log_p = post.log_terms(torch.cat([h_map[None], samples]))
     lr_map, lpr_map, sample_log_ratio = float(log_r[0]), float(log_p[0]), log_r[1:]
+    occ_map, occ_samples, occ_prior = _approach_occupancies(post, h_map, samples, h_prior)
+    lap("approach_check")
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
         log_prior_map=lpr_map, samples=samples.numpy(), sample_log_posterior=log_post[order].numpy(),
         sample_log_ratio=sample_log_ratio.numpy(),
         prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(),
         prior_log_ratio=prior_log_ratio.numpy(), num_object_points=n_valid, timings_ms=timings,
-        acceptance_rate=acceptance)
+        acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=occ_map,
+        sample_approach_occupancy=occ_samples, prior_approach_occupancy=occ_prior)
+
+
+def _approach_occupancies(post: GraspPosterior, h_map: Tensor, samples: Tensor,
+                          h_prior: Tensor) -> tuple[float, np.ndarray, np.ndarray]:
+    """The swept volume's maximum occupancy (:mod:`bayesgrasp_core.plan_types`) of the MAP (5,), the samples (N, 5)
+    and the prior samples (P, 5) on the posterior's planes; zeros when the config's approach_weight is 0."""
+    cfg = post.config
+    h = torch.cat([h_map[None], samples, h_prior]).detach().numpy().astype(np.float64)
+    if cfg.approach_weight == 0.0:
+        occ = np.zeros(len(h))
+    else:
+        occ = approach_occupancy(post.models.occupancy, post.planes, h[:, :3], np.arctan2(h[:, 4], h[:, 3]),
+                                 cfg.table_height_m, config=cfg.approach_check)
+    n = len(samples)
+    return float(occ[0]), occ[1:1 + n], occ[1 + n:]

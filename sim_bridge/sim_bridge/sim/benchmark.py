@@ -53,7 +53,7 @@ from sim_bridge.sim.policies import Policy
 from sim_bridge.sim.world import SceneConfig, SimWorld
 
 __all__ = ["METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
-           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES"]
+           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES", "check_run_config", "run_record"]
 
 PUBLISHED = {
     # success rate %, percent cleared %: packed scenes, single side view, as reported
@@ -84,7 +84,7 @@ def _run_method(method: str, models: GraspModels | Path, cfg: HarnessConfig, rou
     if isinstance(models, Path):
         torch.set_num_threads(1)
         models = GraspModels.load(models)
-    _check_run_config(out / method, {"harness": run_record(cfg), "method": method})
+    check_run_config(out / method, {"harness": run_record(cfg), "method": method})
     policies: list[Policy] = []
 
     def factory() -> Policy:
@@ -127,7 +127,7 @@ def run_record(cfg: HarnessConfig) -> dict:
     return record
 
 
-def _check_run_config(directory: Path, config: dict) -> None:
+def check_run_config(directory: Path, config: dict) -> None:
     """Resuming is only sound with the same settings: record them, refuse a directory made with others."""
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / "run_config.json"
@@ -235,7 +235,7 @@ def run_sample_efficiency(models: GraspModels, cfg: SampleEfficiencyConfig, out:
     out/sample_efficiency/summary.json)."""
     from tqdm.auto import tqdm
 
-    _check_run_config(out / "sample_efficiency", {**asdict(cfg), "harness": run_record(cfg.harness)})
+    check_run_config(out / "sample_efficiency", {**asdict(cfg), "harness": run_record(cfg.harness)})
     path = out / "sample_efficiency" / "scenes.jsonl"
     records = read_jsonl(path) if path.exists() else []
     path.write_text("".join(json.dumps(r) + "\n" for r in records))  # without an incomplete last line
@@ -318,7 +318,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(DEFAULT_METHODS),
                         help="packed scenes (default: all but the candidate methods, sim_bridge.sim.methods)")
     parser.add_argument("--pile-methods", nargs="+", choices=METHODS,
-                        default=["full", "full_checked", "full_robust", "random", "heuristic", "oracle"])
+                        default=["full", "full_checked", "full_robust", "full_occupancy", "random", "heuristic",
+                                 "oracle"])
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))

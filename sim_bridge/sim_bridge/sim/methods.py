@@ -3,7 +3,8 @@ thing changed), the baselines and the cell's ceiling, by name (:func:`make_polic
 
 Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one thing changed):
 
-* ``full``: occupancy prior + ensemble of 6 ratios + MAP by Riemannian ascent (the paper's method);
+* ``full``: occupancy prior + ensemble of 6 ratios + MAP by Riemannian ascent (the paper's method; like every
+  method but ``full_occupancy``, with ``approach_weight = 0``: the paper's ranking);
 * ``uniform_prior``: p(x) uniform on the box instead of p(x | o=1, P) (samples uniform, no occupancy term);
 * ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
 * ``one_ratio``: the first ensemble member instead of the six;
@@ -13,10 +14,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
   top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
   the ROS cell's planner does with the arm, not part of the paper's method;
-* ``full_occupancy``: the full method's candidates (the MAP and the gHMC samples), the one of highest log posterior
-  minus ``OCCUPANCY_WEIGHT`` x the occupancy network's maximum in the hand's swept volume
-  (:mod:`bayesgrasp_core.approach_occupancy`; the weight chosen on development seeds 3000-3059, checked on
-  3060-3099, ``sim_bridge.sim.candidate_coverage``): not part of the paper's method;
+* ``full_occupancy``: what infer_node serves: the full method's candidates (the MAP and the gHMC samples) ranked by
+  log posterior minus ``PlanConfig.approach_weight`` x the occupancy network's maximum in the hand's swept volume
+  (:mod:`bayesgrasp_core.plan_types`), the first of them; not part of the paper's method;
 * ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
 * ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
   simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
@@ -31,7 +31,7 @@ from dataclasses import replace
 import numpy as np
 
 from bayesgrasp_core.approach import HandGeometry, approach_blocked
-from bayesgrasp_core.approach_occupancy import approach_occupancy
+from bayesgrasp_core.candidates import ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
@@ -43,13 +43,11 @@ __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "UPPER_BOUNDS", "P
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio",
            "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS = ("full_occupancy",)
+CANDIDATE_METHODS: tuple[str, ...] = ()
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
 """The report's and the benchmark's default packed methods."""
-OCCUPANCY_WEIGHT = 10.0
-"""lambda of ``full_occupancy`` (nats per unit of occupancy probability in the swept volume)."""
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
@@ -58,7 +56,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
     grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "occupancy")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None) -> None:
@@ -83,8 +81,8 @@ class PosteriorPolicy:
             h = self._first_free(observation, np.vstack([result.h_map[None], result.samples]))
         elif self.pick == "robust":
             h = self._most_robust(observation, np.vstack([result.h_map[None], result.samples]))
-        elif self.pick == "occupancy":
-            h = self._least_occupied(observation, result)
+        elif self.pick == "ranked":
+            h = self._top_ranked(result)
         else:
             h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
@@ -95,16 +93,12 @@ class PosteriorPolicy:
                                 candidates)
         return candidates[best]
 
-    def _least_occupied(self, observation: Observation, result: PlanResult) -> np.ndarray:
-        """The candidate (MAP first, then the samples) of highest log p^ - OCCUPANCY_WEIGHT x swept occupancy."""
-        candidates = np.vstack([result.h_map[None], result.samples])
-        log_post = np.concatenate([[result.log_posterior_map], result.sample_log_posterior])
-        points_S = self._object_cloud_S(observation)
-        planes = GraspPosterior(self.models, points_S, self.config).planes
-        occupancy = approach_occupancy(self.models.occupancy, planes, candidates[:, :3],
-                                       np.arctan2(candidates[:, 4], candidates[:, 3]),
-                                       observation.workspace.table_height_S_m, self.hand)
-        return candidates[int(np.argmax(log_post - OCCUPANCY_WEIGHT * occupancy))]
+    @staticmethod
+    def _top_ranked(result: PlanResult) -> np.ndarray:
+        """The first of the ranked candidates (:func:`bayesgrasp_core.candidates.ranked_rows`: by log p^ minus the
+        plan's approach_weight x the swept volume's occupancy)."""
+        best, _ = ranked_rows(result, 2)  # the MAP and the sample of highest score: the best is one of them
+        return np.asarray(best.h, dtype=np.float64)
 
     def _object_cloud_S(self, observation: Observation) -> np.ndarray:
         """The object cloud (N, 3) in S that plan() encoded (same segmenter, same cloud settings)."""
@@ -124,7 +118,8 @@ class PosteriorPolicy:
 
 def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
     """The policy of a method name (see the module docstring)."""
-    map_only = PlanConfig(posterior_chains=0, seed=seed)  # the MAP needs no gHMC samples
+    paper = PlanConfig(approach_weight=0.0, seed=seed)  # the paper's ranking: by log posterior, the MAP first
+    map_only = replace(paper, posterior_chains=0)  # the MAP needs no gHMC samples
     if method == "full":
         return PosteriorPolicy(models, map_only)
     if method == "uniform_prior":
@@ -135,13 +130,13 @@ def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
         one = GraspModels(models.segmenter, models.occupancy, RatioEnsemble([models.ratio.members[0]]))
         return PosteriorPolicy(one, map_only)
     if method == "best_sample":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="best_sample")
+        return PosteriorPolicy(models, paper, pick="best_sample")
     if method == "full_checked":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="checked")
+        return PosteriorPolicy(models, paper, pick="checked")
     if method == "full_robust":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="robust")
+        return PosteriorPolicy(models, paper, pick="robust")
     if method == "full_occupancy":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="occupancy")
+        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="ranked")
     if method == "random":
         return RandomPolicy(seed)
     if method == "heuristic":

@@ -77,7 +77,7 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
     T_WC = camera_pose_on_sphere(world.workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
     frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
     T_WS = world.workspace.T_WS
-    plan_cfg = PlanConfig(seed=scene_seed)
+    plan_cfg = PlanConfig(seed=scene_seed, approach_weight=0.0)  # the paper's ranking; occupancy read below
     try:
         result = plan(frame.depth_m, frame.K, T_WC, T_WS, models, plan_cfg)
         mask = models.segmenter.mask(frame.depth_m)

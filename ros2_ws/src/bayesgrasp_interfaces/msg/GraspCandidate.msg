@@ -18,3 +18,9 @@ float64 log_posterior
 float64 log_ratio
 # log p(h | o, P): the occupancy prior's log density (up to a constant).
 float64 log_prior
+# The occupancy network's maximum in the hand's swept volume, from the pre-grasp down to the grasp, in [0, 1]
+# (bayesgrasp_core.approach_occupancy; 0 when the plan was made with approach_weight 0).
+float64 approach_occupancy
+# The ranking score log_posterior - approach_weight * approach_occupancy (infer_node's approach_weight parameter,
+# bayesgrasp_core.plan_types); infer_node lists candidates by descending score.
+float64 score

@@ -1,0 +1,112 @@
+r"""The settings and the result of :func:`bayesgrasp_core.posterior.plan`: :class:`PlanConfig`, :class:`PlanResult`.
+
+The ranking of the candidates (beyond the paper). The paper takes the MAP of
+
+.. math:: \log \hat p(h \mid S{=}1, o{=}1, P) = \log r(S{=}1 \mid h, P) + \log p(o{=}1 \mid x, P)
+
+as the grasp. Here every candidate (the MAP, the gHMC samples, the prior samples) is also scored by
+
+.. math:: s(h) = \log \hat p(h \mid S{=}1, o{=}1, P) - \lambda \max_{p \in V(h)} p(o{=}1 \mid p, P),
+
+where :math:`V(h)` is the hand's swept volume from the pre-grasp down to the grasp (two fingers and the palm,
+:mod:`bayesgrasp_core.approach_occupancy`) and :math:`p(o{=}1 \mid p, P)` the occupancy network of the paper's
+position prior (Sec. III, "Priors") on the same feature planes. The ratio sees the scene through a small grid around
+the jaws; most failures of the MAP on packed scenes are fingers or the palm coming down on the target or a
+neighbour, which the occupancy over the whole swept volume sees better (docs/benchmarks.md, "Ranking the
+candidates by their approach"). With :math:`\lambda = 0` the ranking is the paper's and the best grasp is the MAP;
+with :math:`\lambda > 0` the best grasp is the candidate of highest :math:`s(h)`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bayesgrasp_core.approach_occupancy import OccupancyCheckConfig
+from bayesgrasp_core.optim import MAPConfig
+from bayesgrasp_core.perception import CloudConfig
+from bayesgrasp_core.samplers import GHMCConfig
+
+__all__ = ["APPROACH_WEIGHT", "PRIORS", "PlanConfig", "PlanResult"]
+
+PRIORS = ("occupancy", "uniform")
+APPROACH_WEIGHT = 100.0
+"""The serving lambda, chosen on development scenes (docs/benchmarks.md, "Ranking the candidates by their
+approach")."""
+
+
+@dataclass
+class PlanConfig:
+    """Inference settings (defaults serve the cell on a 2-core CPU)."""
+
+    cloud: CloudConfig = field(default_factory=CloudConfig)
+    prior_chains: int = 32
+    """Chains of the box HMC on the occupancy (their final states are the prior samples)."""
+    prior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.004, num_steps=5,
+                                                                     num_transitions=10, burn_in=9, thin=1))
+    """10 transitions; 5 (burn-in 4) save ~40 ms here but the packed benchmark's ``full`` dropped from 49 % to 43 %
+    grasp success with 15 MAP iterations (intervals overlapping; docs/latency.md), so the default stays."""
+    posterior_chains: int = 32
+    """gHMC chains, started from prior samples; 0 skips the posterior sampling (the MAP needs none)."""
+    posterior_hmc: GHMCConfig = field(default_factory=lambda: GHMCConfig(step_size=0.1, num_steps=5,
+                                                                         num_transitions=20, burn_in=10, thin=1,
+                                                                         prior_in_kicks=True))
+    map_starts: int = 8
+    """Starts of the MAP ascent: the prior samples of highest posterior density."""
+    map: MAPConfig = field(default_factory=lambda: MAPConfig(max_iters=20, initial_step=1e-2))
+    position_scale_m: float = 0.02
+    """gHMC and the MAP ascent run on h' = (x / scale, q): the metric on R^3 x S^1 that makes a unit step move the
+    TCP by `scale` metres and the yaw by one radian (Algorithm 1 uses one step size and identity mass for both)."""
+    table_height_m: float = 0.05
+    min_height_above_table_m: float = 0.005
+    """The position box of h starts this far above the table (the TCP never goes into it)."""
+    prior: str = "occupancy"
+    """"occupancy": p(x | o=1, P) as the paper; "uniform": p(x) uniform on the box (an ablation: the prior's samples
+    are then uniform in the box and log p(o=1 | x, P) leaves the posterior)."""
+    use_ratio: bool = True
+    """False drops the ratio from the posterior (an ablation: "prior only")."""
+    approach_weight: float = APPROACH_WEIGHT
+    """lambda of the candidates' ranking score log p^ - lambda x (the swept volume's occupancy), nats per unit of
+    probability (see the module docstring); 0 ranks by log p^ alone and keeps the MAP as the best grasp, as the paper
+    does."""
+    approach_check: OccupancyCheckConfig = field(default_factory=OccupancyCheckConfig)
+    """The grid of the swept volume the ranking reads."""
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.prior not in PRIORS:
+            raise ValueError(f"prior must be one of {PRIORS}, got {self.prior!r}")
+        if not (math.isfinite(self.approach_weight) and self.approach_weight >= 0.0):
+            raise ValueError(f"approach_weight must be finite and >= 0, got {self.approach_weight}")
+
+
+@dataclass
+class PlanResult:
+    """The outcome of plan(): the MAP grasp h* (5,) = (x, y, z, cos, sin) in S, its scores, posterior samples
+    (N, 5) best first with their log posteriors (N,) and log ratios (N,) (N = 0 without posterior sampling), the prior
+    samples (P, 5) with their log posteriors and log ratios (P,), and per-stage wall times (ms; ``frame_to_map`` is the
+    sum of the stages up to the MAP).
+
+    The approach check (``approach_weight`` > 0 in the config, see the module docstring): the maximum occupancy in
+    the hand's swept volume of the MAP, of every posterior sample (N,) and of every prior sample (P,), and the weight
+    the candidates are ranked with. Without the check the occupancies are zeros and the weight is 0."""
+
+    h_map: np.ndarray
+    log_posterior_map: float
+    log_ratio_map: float
+    log_prior_map: float
+    samples: np.ndarray
+    sample_log_posterior: np.ndarray
+    sample_log_ratio: np.ndarray
+    prior_samples: np.ndarray
+    prior_log_posterior: np.ndarray
+    prior_log_ratio: np.ndarray
+    num_object_points: int
+    timings_ms: dict[str, float]
+    acceptance_rate: float
+    approach_weight: float = 0.0
+    approach_occupancy_map: float = 0.0
+    sample_approach_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    prior_approach_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))

@@ -1,0 +1,57 @@
+"""The candidates' ranking (bayesgrasp_core.candidates): by log posterior minus approach_weight x the swept volume's
+occupancy; the best grasp is the first of them, or the MAP when the weight is 0 (the paper's choice)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bayesgrasp_core.candidates import ranked_rows
+from bayesgrasp_core.posterior import PlanConfig, PlanResult
+
+
+def _h(x: float, yaw: float) -> list[float]:
+    return [x, 0.15, 0.08, math.cos(yaw), math.sin(yaw)]
+
+
+def _result(weight: float) -> PlanResult:
+    """The MAP (log p^ 3, approach occupied 0.9) and three samples: 2.5 / 0.0, 2.9 / 0.5, 1.0 / 0.0."""
+    samples = np.array([_h(0.10, 0.0), _h(0.12, 1.0), _h(0.14, 2.0)])
+    log_post = np.array([2.5, 2.9, 1.0])
+    return PlanResult(h_map=np.array(_h(0.15, 0.3)), log_posterior_map=3.0, log_ratio_map=1.0, log_prior_map=2.0,
+                      samples=samples, sample_log_posterior=log_post, sample_log_ratio=log_post - 1.0,
+                      prior_samples=np.zeros((0, 5)), prior_log_posterior=np.zeros(0), prior_log_ratio=np.zeros(0),
+                      num_object_points=100, timings_ms={}, acceptance_rate=0.5, approach_weight=weight,
+                      approach_occupancy_map=0.9, sample_approach_occupancy=np.array([0.0, 0.5, 0.0]),
+                      prior_approach_occupancy=np.zeros(0))
+
+
+def test_the_weight_moves_an_occupied_approach_down_the_list() -> None:
+    best, rows = ranked_rows(_result(10.0), 10)
+    assert [round(r.h[0], 2) for r in rows] == [0.10, 0.14, 0.12, 0.15]  # scores 2.5, 1.0, -2.1, -6.0
+    assert best == rows[0] and best.score == pytest.approx(2.5) and best.approach_occupancy == 0.0
+    assert rows[-1].score == pytest.approx(3.0 - 10.0 * 0.9)
+    best_two, rows_two = ranked_rows(_result(10.0), 2)  # the MAP and the best sample
+    assert best_two == best and len(rows_two) == 2
+
+
+def test_without_the_weight_the_ranking_is_the_papers() -> None:
+    best, rows = ranked_rows(_result(0.0), 10)
+    assert best.h[0] == pytest.approx(0.15)  # the MAP
+    assert [r.log_posterior for r in rows] == [3.0, 2.9, 2.5, 1.0]
+    assert all(r.score == r.log_posterior for r in rows)
+
+
+def test_a_result_without_occupancies_ranks_by_log_posterior() -> None:
+    result = _result(10.0)
+    result.sample_approach_occupancy = np.zeros(0)  # an older PlanResult, built without the check
+    _, rows = ranked_rows(result, 10)
+    assert [r.log_posterior for r in rows][:2] == [2.9, 2.5]
+
+
+@pytest.mark.parametrize("weight", [-1.0, math.inf, math.nan])
+def test_a_bad_weight_is_refused_with_a_reason(weight: float) -> None:
+    with pytest.raises(ValueError, match="approach_weight"):
+        PlanConfig(approach_weight=weight)
