@@ -32,8 +32,8 @@ def test_paired_counts_the_scenes_only_one_succeeds_on() -> None:
 @pytest.mark.slow
 def test_the_command_measures_and_resumes(tmp_path: Path) -> None:
     pytest.importorskip("pybullet")
-    args = ["--rounds", "2", "--seed", "30000", "--weights", "100", "--runs", str(tmp_path / "runs"),
-            "--out", str(tmp_path / "out.json")]
+    args = ["--rounds", "2", "--seed", "30000", "--weights", "100", "--map-only-weights", "--runs",
+            str(tmp_path / "runs"), "--out", str(tmp_path / "out.json")]
     assert main(args) == 0
     result = json.loads((tmp_path / "out.json").read_text())
     assert set(result["rows"]) == {"full", "lambda_100"} and result["scene_seeds"] == [30000, 30001]

@@ -199,8 +199,11 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     assert not resp.success and "no object in the workspace" in resp.message, resp.message
 
 
-def test_missing_weights_fail_configure_with_the_reason() -> None:
-    proc = _start(["-p", "weights_dir:=/no/such/weights", "-p", "service:=/bayesgrasp/unconfigured"])
+@pytest.mark.parametrize("params, reason", [
+    (["-p", "weights_dir:=/no/such/weights"], "configure failed: no /no/such/weights/configs.json"),
+    (["-p", "approach_weight:=-1.0"], "configure failed: approach_weight must be finite and >= 0, got -1.0")])
+def test_bad_parameters_fail_configure_with_the_reason(params: list[str], reason: str) -> None:
+    proc = _start([*params, "-p", "service:=/bayesgrasp/unconfigured"])
     try:
         deadline = time.monotonic() + WAIT_S
         lines = []
@@ -209,7 +212,7 @@ def test_missing_weights_fail_configure_with_the_reason() -> None:
             lines.append(line)
             if "configure failed" in line:
                 break
-        assert any("configure failed: no /no/such/weights/configs.json" in x for x in lines), lines
+        assert any(reason in x for x in lines), lines
     finally:
         _stop(proc)
 

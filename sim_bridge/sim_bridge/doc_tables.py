@@ -200,10 +200,11 @@ def cell(result: dict) -> list[str]:
              "candidates per grasp).", "",
              "| run | success % | cleared % | grasps |", "|---|---|---|---|",
              _cell_row(c), *(_cell_row(o) for o in result.get("other_cells", [])),
-             f"| the benchmark's `full` (free hand) | {_ci(f['success_rate'], f['success_rate_ci95'], 100.0)} | "
-             f"{_ci(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |", "",
-             f"Cell minus free hand: {d['success_rate']:+.1f} points of success, {d['percent_cleared']:+.1f} points "
-             "cleared."]
+             _hand_row(result.get("free_hand_method", "full"), f),
+             *([_hand_row("full", result["free_hand_full"])] if "free_hand_full" in result and
+               result.get("free_hand_method") != "full" else []), "",
+             f"Cell minus free hand (`{result.get('free_hand_method', 'full')}`): {d['success_rate']:+.1f} points of "
+             f"success, {d['percent_cleared']:+.1f} points cleared."]
     for o in result.get("other_cells", []):
         od = o["difference_points"]
         lines[-1] += (f" Without the contact stop: {od['success_rate']:+.1f} / {od['percent_cleared']:+.1f} points.")
@@ -212,6 +213,11 @@ def cell(result: dict) -> list[str]:
         lines[-1] += (f" Grasps that failed in the approach: {a['cell']:.1f} % in the cell, {a['free_hand']:.1f} % "
                       "for the free hand (collisions on the approach).")
     return lines
+
+
+def _hand_row(method: str, f: dict) -> str:
+    return (f"| the benchmark's `{method}` (free hand) | {_ci(f['success_rate'], f['success_rate_ci95'], 100.0)} | "
+            f"{_ci(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |")
 
 
 def _cell_row(c: dict) -> str:
@@ -281,7 +287,8 @@ def approach_ranking(result: dict) -> list[str]:
              "|---|---|---|---|"]
     for name, r in result["rows"].items():
         label = "`full` (the MAP, the paper's ranking)" if name == "full" else \
-            f"the first ranked, lambda = {r['approach_weight']:g}"
+            f"the first ranked, lambda = {r['approach_weight']:g}" + \
+            (" (map_only: the MAP and the prior samples)" if r.get("map_only") else "")
         pair = "-" if name == "full" else f"{r['only_this_succeeds']} / {r['only_full_succeeds']}"
         p = "-" if name == "full" else f"{r['sign_test_p']:.1g}"
         lines.append(f"| {label} | {_ci(r['success_rate'], r['ci95'], 100.0)} | {pair} | {p} |")

@@ -8,7 +8,8 @@ it executes free-hand
 * the paper's ``full`` (the MAP, ranking by log posterior: :mod:`sim_bridge.sim.methods`), and
 * for each lambda, the first of the ranked candidates (the MAP and the gHMC samples by
   :math:`s(h) = \log \hat p(h) - \lambda \max_{V(h)} p(o{=}1)`, :mod:`bayesgrasp_core.plan_types`): the
-  ``full_occupancy`` method at that weight,
+  ``full_occupancy`` method at that weight, and for each ``--map-only-weights`` lambda the same without posterior
+  sampling (what a ``map_only`` request answers: the MAP and the prior samples ranked),
 
 and reports the first-grasp success with 95 % Wilson intervals, the outcomes (the failures by cause) and, paired on
 the scenes, the scenes only one of the two succeeds on with the exact two-sided sign test's p-value; for ``full``'s
@@ -101,11 +102,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=400, help="packed scenes, one grasp each")
     parser.add_argument("--seed", type=int, default=30000, help="scene r uses seed + r (development seeds)")
     parser.add_argument("--weights", type=float, nargs="+", default=list(DEFAULT_WEIGHTS), help="lambdas to measure")
+    parser.add_argument("--map-only-weights", type=float, nargs="*", default=[100.0],
+                        help="lambdas to measure without posterior sampling (a map_only request: the MAP and the "
+                             "prior samples are the candidates)")
     parser.add_argument("--model", type=Path, default=DEFAULT_WEIGHTS_DIR, help="the weights directory")
     parser.add_argument("--runs", type=Path, default=Path("runs/approach_ranking"))
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/approach_ranking.json"))
     args = parser.parse_args(argv)
-    if args.rounds < 1 or any(not (math.isfinite(w) and w > 0) for w in args.weights):
+    if args.rounds < 1 or any(not (math.isfinite(w) and w > 0) for w in [*args.weights, *args.map_only_weights]):
         parser.error("--rounds must be >= 1 and every --weights value finite and > 0")
     models = GraspModels.load(args.model)
     cfg = HarnessConfig(scene=SceneConfig(object_set="test"), seed=args.seed, max_attempts_per_round=1)
@@ -121,6 +125,12 @@ def main(argv: list[str] | None = None) -> int:
         result = _run(f"lambda_{weight:g}", lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"), cfg,
                       args.rounds, args.runs, {"method": "full_occupancy", "approach_weight": weight})
         rows[f"lambda_{weight:g}"] = {"approach_weight": weight, **paired(full, result)}
+    for weight in args.map_only_weights:
+        plan_cfg = PlanConfig(seed=cfg.seed, approach_weight=weight, posterior_chains=0)
+        result = _run(f"map_only_lambda_{weight:g}", lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"),
+                      cfg, args.rounds, args.runs, {"method": "full_occupancy", "approach_weight": weight,
+                                                    "posterior_chains": 0})
+        rows[f"map_only_lambda_{weight:g}"] = {"approach_weight": weight, "map_only": True, **paired(full, result)}
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
                "scene_seeds": [args.seed, args.seed + args.rounds - 1], "scene_type": "packed", "objects": "test",
                "weights_dir": str(args.model), "serving_approach_weight": APPROACH_WEIGHT, "rows": rows}

@@ -5,8 +5,10 @@ ROS) writes the cell's totals; then
 
 ``python -m sim_bridge.sim.cell_comparison --cell-summary runs/cell/summary.json --out docs/benchmarks/cell.json``
 
-runs the benchmark's ``full`` method (the free hand, no arm, no ROS) on the same scene seeds, objects and scene type,
-and writes both side by side with the difference in success rate and percent cleared (percentage points).
+runs a benchmark method on the free hand (no arm, no ROS) on the same scene seeds, objects and scene type, and writes
+both side by side with the difference in success rate and percent cleared (percentage points). ``--method``
+(default ``full_occupancy``: infer_node's served ranking, the candidates the cell executes) names it; ``full`` (the
+paper's MAP) is run too and recorded as ``free_hand_full``.
 ``--other-cell SUMMARY`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``, the arm
 without its contact stop) as rows of their own. A summary without ``abort_on_contact`` comes from a cell that had no
 contact stop (before 2026-12-16) and is recorded with ``abort_on_contact: false``.
@@ -31,6 +33,8 @@ KEYS = ("success_rate", "success_rate_ci95", "percent_cleared", "percent_cleared
 SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type", "success_rate",
                 "percent_cleared", "grasps")
 """What a cell summary (``cell --summary``) must hold to be compared."""
+FREE_HAND_METHODS = ("full_occupancy", "full")
+"""What the cell can be compared with: infer_node's served ranking, or the paper's MAP."""
 APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
 
@@ -79,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=Path("runs/cell_comparison"), help="the benchmark's run files")
     parser.add_argument("--other-cell", type=Path, action="append", default=[],
                         help="a cell summary of another setting on the same scenes (repeatable)")
+    parser.add_argument("--method", choices=FREE_HAND_METHODS, default="full_occupancy",
+                        help="the free-hand method the cell is compared with (what its infer_node serves)")
     args = parser.parse_args(argv)
     cell = _read_summary(parser, args.cell_summary)
     scenes = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type")
@@ -90,18 +96,23 @@ def main(argv: list[str] | None = None) -> int:
     objects, num_objects, scene_type = str(cell["objects"]), int(cell["num_objects"]), str(cell["scene_type"])
     bench = argparse.ArgumentParser()
     add_arguments(bench)
+    methods = sorted({args.method, "full"})
     counts = ["--rounds", str(rounds), "--pile-rounds", "0"] if scene_type == "packed" else \
-        ["--rounds", "0", "--pile-rounds", str(rounds), "--pile-methods", "full"]
-    bench_args = bench.parse_args([*counts, "--methods", "full", "--efficiency-scenes", "0", "--seed", str(seed),
+        ["--rounds", "0", "--pile-rounds", str(rounds), "--pile-methods", *methods]
+    bench_args = bench.parse_args([*counts, "--methods", *methods, "--efficiency-scenes", "0", "--seed", str(seed),
                                    "--objects", objects, "--num-objects", str(num_objects)])
     results = run_simulation(bench_args, args.runs)
-    free_hand = results["clutter"][scene_type]["full"]
-    out = {**compare(cell, free_hand, others), "date": datetime.date.today().isoformat(), "machine": machine_description(),
+    free_hand = results["clutter"][scene_type][args.method]
+    full = results["clutter"][scene_type]["full"]
+    out = {**compare(cell, free_hand, others), "free_hand_method": args.method,
+           "free_hand_full": {k: full[k] for k in (*KEYS, "rounds", "objects_placed", "outcomes")},
+           "date": datetime.date.today().isoformat(), "machine": machine_description(),
            "scene_seeds": [seed, seed + rounds - 1], "scene_type": scene_type, "objects": objects}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2))
     d = out["difference_points"]
     print(f"cell {100 * cell['success_rate']:.1f} % success / {cell['percent_cleared']:.1f} % cleared; free hand "
+          f"({args.method}) "
           f"{100 * free_hand['success_rate']:.1f} % / {free_hand['percent_cleared']:.1f} %; difference "
           f"{d['success_rate']:+.1f} / {d['percent_cleared']:+.1f} points; written {args.out}")
     if "approach_failure_percent" in out:
