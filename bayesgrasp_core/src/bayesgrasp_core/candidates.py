@@ -1,10 +1,10 @@
 """The candidates of a RequestGrasp answer: ``candidates`` the MAP and the best samples ranked by their score, without
-duplicates, and ``best`` the first of them. The score (:mod:`bayesgrasp_core.plan_types`) is
-s(h) = log p^(h) - lambda x (the occupancy of the hand's swept volume) with the lambda the plan was made with; with
-lambda = 0 it is the log posterior and ``best`` is the MAP (Riemannian gradient ascent's optimum, the paper's grasp;
-a posterior sample can then score higher than the MAP and rank above it: the ascent is local). Duplicates: two grasps whose positions agree within
-``dedup_position_m`` per axis and yaws within ``dedup_yaw_rad`` are one (the MAP ascent starts from the best samples,
-and a sample already at an optimum comes back as the MAP)."""
+duplicates, and ``best`` the first of them. The score (:mod:`bayesgrasp_core.plan_types`) is s(h) = log p^(h) -
+lambda x (the occupancy of the hand's swept volume) with the lambda the plan was made with; with lambda = 0 it is
+the log posterior and ``best`` is the MAP (Riemannian gradient ascent's optimum, the paper's grasp; a posterior
+sample can then score higher than the MAP and rank above it: the ascent is local). Duplicates: two grasps whose
+positions agree within ``dedup_position_m`` per axis and yaws within ``dedup_yaw_rad`` are one (the MAP ascent
+starts from the best samples, and a sample already at an optimum comes back as the MAP)."""
 
 from __future__ import annotations
 

@@ -3,8 +3,8 @@
 ``python -m sim_bridge.sim.candidate_coverage --scenes 100 --seed 3000 --out docs/benchmarks/candidate_coverage.json``
 
 Per packed test scene (the benchmark's camera, noise and objects; development seeds): one plan of the full method
-with posterior samples, the MAP and the ranked unique candidates (``bayesgrasp_core.candidates.ranked_rows``, what
-infer_node answers), each executed free-hand from the same snapshot of the scene
+with posterior samples, the MAP and the ranked unique candidates (``bayesgrasp_core.candidates.ranked_rows`` with the
+paper's ranking, ``approach_weight = 0``), each executed free-hand from the same snapshot of the scene
 (:func:`sim_bridge.sim.planner_confusion.measure_scene` without the arm planner). Per candidate: the simulator's
 verdict, its log posterior, the observed-cloud approach check and the swept volume's occupancy
 (:mod:`bayesgrasp_core.approach_occupancy`).

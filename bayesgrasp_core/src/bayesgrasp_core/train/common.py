@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["load_scenes", "SOURCE_KEY", "scene_probabilities", "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
+__all__ = ["load_scenes", "SOURCE_KEY", "scene_probabilities", "Checkpoint", "run_steps", "binary_auc", "save_json",
+           "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""

@@ -175,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
                              "round as many scenes as two other sets); default: uniform over all scenes")
     parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
     args = parser.parse_args(argv)
+    if args.train_shares is not None and len(args.train_shares) != len(args.train):
+        parser.error(f"--train-shares: {len(args.train_shares)} shares for {len(args.train)} --train directories")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
