@@ -136,19 +136,22 @@ def test_item3_infer_bounds_every_request_field(probe, infer):
     assert answer is not None and answer.success, answer and answer.message
 
 
-def test_item9_best_is_the_map_and_candidates_are_unique(probe, infer):
+def test_item9_best_is_the_first_ranked_and_candidates_are_unique(probe, infer):
+    """best is the first of the candidates (ranked by score: log posterior - approach_weight x approach occupancy),
+    the MAP is among them, and each grasp is listed once."""
     _, client = infer
     for map_only in (True, False):
         answer = probe.call(client, RequestGrasp.Request(map_only=map_only, num_samples=64, max_candidates=10,
                                                          timeout=seconds_to_duration(30.0)), 90.0)
         assert answer is not None and answer.success, answer and answer.message
         map_lp = float(answer.message.split("MAP log posterior ")[1].split(",")[0])
-        assert answer.best.log_posterior == pytest.approx(map_lp, abs=0.006)
+        assert answer.best == answer.candidates[0]
+        assert any(c.log_posterior == pytest.approx(map_lp, abs=0.006) for c in answer.candidates)
         keys = [(round(c.pose.pose.position.x, 4), round(c.pose.pose.position.y, 4), round(c.pose.pose.position.z, 4),
                  round(c.yaw, 3)) for c in answer.candidates]
         assert len(set(keys)) == len(keys), f"duplicate candidates: {keys}"
-        lps = [c.log_posterior for c in answer.candidates]
-        assert lps == sorted(lps, reverse=True)
+        scores = [c.score for c in answer.candidates]
+        assert scores == sorted(scores, reverse=True)
 
 
 def test_item6_infer_refuses_an_image_beyond_max_image_pixels(probe, infer):
