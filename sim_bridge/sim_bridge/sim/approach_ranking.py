@@ -64,13 +64,15 @@ def sign_test_p(only_a: int, only_b: int) -> float:
 NO_GRASP = "no grasp"
 
 
-def _first_grasps(directory: Path) -> dict[int, str]:
-    """scene seed -> the first grasp's outcome (``NO_GRASP`` when there was none), from a run's rounds.jsonl."""
-    out = {}
-    for line in (directory / "rounds.jsonl").read_text().splitlines():
-        r = json.loads(line)
-        out[int(r["seed"])] = r["attempts"][0]["outcome"] if r["attempts"] else NO_GRASP
-    return out
+def _first_grasps(directory: Path) -> dict[int, dict | None]:
+    """scene seed -> the first attempt (x_S, yaw_rad, outcome; None when there was none), from a run's rounds.jsonl."""
+    return {int(r["seed"]): (r["attempts"][0] if r["attempts"] else None)
+            for r in read_jsonl(directory / "rounds.jsonl")}
+
+
+def _outcomes(first: dict[int, dict | None]) -> dict[int, str]:
+    """scene seed -> the first grasp's outcome (``NO_GRASP`` when there was none)."""
+    return {seed: a["outcome"] if a is not None else NO_GRASP for seed, a in first.items()}
 
 
 def paired(base: dict[int, str], other: dict[int, str]) -> dict:
@@ -89,7 +91,7 @@ def paired(base: dict[int, str], other: dict[int, str]) -> dict:
 
 
 def _run(name: str, policy_factory: Callable[[], Policy], cfg: HarnessConfig, rounds: int, runs: Path,
-         settings: dict) -> dict[int, str]:
+         settings: dict) -> dict[int, dict | None]:
     """One run's first grasps (resumed under runs/name, refused when made with other settings)."""
     directory = runs / name
     check_run_config(directory, {"harness": run_record(cfg), **settings})
@@ -113,24 +115,21 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--rounds must be >= 1 and every --weights value finite and > 0")
     models = GraspModels.load(args.model)
     cfg = HarnessConfig(scene=SceneConfig(object_set="test"), seed=args.seed, max_attempts_per_round=1)
-    full = _run("full", lambda: make_policy("full", models, cfg.seed), cfg, args.rounds, args.runs,
-                {"method": "full"})
+    first_full = _run("full", lambda: make_policy("full", models, cfg.seed), cfg, args.rounds, args.runs,
+                      {"method": "full"})
+    full = _outcomes(first_full)
     rows = {"full": paired(full, full)}
-    collided = [(r["seed"], np.array(r["attempts"][0]["x_S"]), float(r["attempts"][0]["yaw_rad"]))
-                for r in read_jsonl(args.runs / "full" / "rounds.jsonl")
-                if r["attempts"] and r["attempts"][0]["outcome"] == GraspOutcome.COLLISION_APPROACH.value]
+    collided = [(seed, np.array(a["x_S"]), float(a["yaw_rad"])) for seed, a in first_full.items()
+                if a is not None and a["outcome"] == GraspOutcome.COLLISION_APPROACH.value]
     rows["full"]["approach_contacts"] = contact_census(cfg, collided)
-    for weight in args.weights:
-        plan_cfg = PlanConfig(seed=cfg.seed, approach_weight=weight)
-        result = _run(f"lambda_{weight:g}", lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"), cfg,
-                      args.rounds, args.runs, {"method": "full_occupancy", "approach_weight": weight})
-        rows[f"lambda_{weight:g}"] = {"approach_weight": weight, **paired(full, result)}
-    for weight in args.map_only_weights:
-        plan_cfg = PlanConfig(seed=cfg.seed, approach_weight=weight, posterior_chains=0)
-        result = _run(f"map_only_lambda_{weight:g}", lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"),
-                      cfg, args.rounds, args.runs, {"method": "full_occupancy", "approach_weight": weight,
-                                                    "posterior_chains": 0})
-        rows[f"map_only_lambda_{weight:g}"] = {"approach_weight": weight, "map_only": True, **paired(full, result)}
+    ranked = [(f"lambda_{w:g}", PlanConfig(seed=cfg.seed, approach_weight=w), {}) for w in args.weights] + \
+        [(f"map_only_lambda_{w:g}", PlanConfig(seed=cfg.seed, approach_weight=w, posterior_chains=0),
+          {"posterior_chains": 0}) for w in args.map_only_weights]
+    for name, plan_cfg, extra in ranked:
+        first = _run(name, lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"), cfg, args.rounds,
+                     args.runs, {"method": "full_occupancy", "approach_weight": plan_cfg.approach_weight, **extra})
+        rows[name] = {"approach_weight": plan_cfg.approach_weight, **({"map_only": True} if extra else {}),
+                      **paired(full, _outcomes(first))}
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
                "scene_seeds": [args.seed, args.seed + args.rounds - 1], "scene_type": "packed", "objects": "test",
                "weights_dir": str(args.model), "serving_approach_weight": APPROACH_WEIGHT, "rows": rows}

@@ -39,6 +39,11 @@ APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
 
 
+def _figures(free_hand: dict) -> dict:
+    """What cell.json keeps of a free-hand benchmark summary."""
+    return {k: free_hand[k] for k in (*KEYS, "rounds", "objects_placed", "outcomes")}
+
+
 def _difference(cell: dict, free_hand: dict) -> dict:
     return {"success_rate": 100 * (cell["success_rate"] - free_hand["success_rate"]),
             "percent_cleared": cell["percent_cleared"] - free_hand["percent_cleared"]}
@@ -48,7 +53,7 @@ def compare(cell: dict, free_hand: dict, others: list[dict] | None = None) -> di
     """Both sets of figures, the cell's difference from the free hand (points) and, when the cell counted them, the
     share of grasps that failed in the approach on each side (%); ``others`` (cell summaries of other settings on the
     same scenes) each with their own difference."""
-    out = {"cell": cell, "free_hand": {k: free_hand[k] for k in (*KEYS, "rounds", "objects_placed", "outcomes")},
+    out = {"cell": cell, "free_hand": _figures(free_hand),
            "difference_points": _difference(cell, free_hand)}
     if "approach_failures" in cell and cell["grasps"] and free_hand["grasps"]:
         hand = sum(free_hand["outcomes"].get(k, 0) for k in APPROACH_OUTCOMES)
@@ -105,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     free_hand = results["clutter"][scene_type][args.method]
     full = results["clutter"][scene_type]["full"]
     out = {**compare(cell, free_hand, others), "free_hand_method": args.method,
-           "free_hand_full": {k: full[k] for k in (*KEYS, "rounds", "objects_placed", "outcomes")},
+           "free_hand_full": _figures(full),
            "date": datetime.date.today().isoformat(), "machine": machine_description(),
            "scene_seeds": [seed, seed + rounds - 1], "scene_type": scene_type, "objects": objects}
     args.out.parent.mkdir(parents=True, exist_ok=True)
