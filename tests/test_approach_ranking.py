@@ -32,11 +32,14 @@ def test_paired_counts_the_scenes_only_one_succeeds_on() -> None:
 @pytest.mark.slow
 def test_the_command_measures_and_resumes(tmp_path: Path) -> None:
     pytest.importorskip("pybullet")
-    args = ["--rounds", "2", "--seed", "30000", "--weights", "100", "--map-only-weights", "--runs",
-            str(tmp_path / "runs"), "--out", str(tmp_path / "out.json")]
+    args = ["--rounds", "2", "--seed", "30000", "--weights", "100", "--map-only-weights", "--sample-counts", "20",
+            "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out.json")]
     assert main(args) == 0
     result = json.loads((tmp_path / "out.json").read_text())
-    assert set(result["rows"]) == {"full", "lambda_100"} and result["scene_seeds"] == [30000, 30001]
+    assert set(result["rows"]) == {"full", "lambda_100", "samples_20_lambda_100"}
+    assert result["scene_seeds"] == [30000, 30001]
+    assert (result["rows"]["samples_20_lambda_100"]["num_samples"],
+            result["rows"]["samples_20_lambda_100"]["posterior_chains"]) == (20, 2)
     assert result["rows"]["lambda_100"]["scenes"] == 2 and result["rows"]["lambda_100"]["approach_weight"] == 100.0
     collided = result["rows"]["full"]["outcomes"].get("collision_on_approach", 0)
     assert sum(result["rows"]["full"]["approach_contacts"].values()) == collided
@@ -45,3 +48,5 @@ def test_the_command_measures_and_resumes(tmp_path: Path) -> None:
     assert (tmp_path / "runs" / "lambda_100" / "rounds.jsonl").read_text() == first
     with pytest.raises(SystemExit):
         main([*args[:4], "--weights", "-1"])
+    with pytest.raises(SystemExit):
+        main([*args[:4], "--sample-counts", "0"])

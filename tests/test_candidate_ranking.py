@@ -55,3 +55,16 @@ def test_a_result_without_occupancies_ranks_by_log_posterior() -> None:
 def test_a_bad_weight_is_refused_with_a_reason(weight: float) -> None:
     with pytest.raises(ValueError, match="approach_weight"):
         PlanConfig(approach_weight=weight)
+
+
+@pytest.mark.parametrize("num_samples,chains", [(0, 0), (1, 1), (10, 1), (11, 2), (320, 32)])
+def test_num_samples_become_enough_chains(num_samples: int, chains: int) -> None:
+    cfg = PlanConfig()
+    cfg.set_num_samples(num_samples)
+    assert cfg.posterior_chains == chains
+    assert cfg.posterior_chains * cfg.samples_per_chain() >= num_samples
+
+
+def test_a_negative_sample_count_is_refused() -> None:
+    with pytest.raises(ValueError, match="num_samples"):
+        PlanConfig().set_num_samples(-1)

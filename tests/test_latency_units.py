@@ -55,10 +55,13 @@ def test_fused_heads_equal_the_ensemble_values_and_gradients(models: GraspModels
     torch.testing.assert_close(g_fused, g_ref, rtol=1e-3, atol=1e-3)
 
 
-@pytest.mark.parametrize("crop_kind", ["xy", "gripper"])
-def test_fused_heads_equal_the_ensemble_for_either_crop(models: GraspModels, cloud: np.ndarray, crop_kind: str) -> None:
+@pytest.mark.parametrize("crop_kind,occupancy_inputs", [("xy", False), ("gripper", False), ("gripper", True)])
+def test_fused_heads_equal_the_ensemble_for_either_crop(models: GraspModels, cloud: np.ndarray, crop_kind: str,
+                                                        occupancy_inputs: bool) -> None:
     torch.manual_seed(1)
-    ensemble = RatioEnsemble([RatioNet(RatioConfig(crop_kind=crop_kind)) for _ in range(3)])
+    ensemble = RatioEnsemble([RatioNet(RatioConfig(crop_kind=crop_kind, occupancy_inputs=occupancy_inputs))
+                              for _ in range(3)])
+    ensemble.bind_occupancy(models.occupancy)
     post = GraspPosterior(models, cloud)
     h = post.sample_prior(8, torch.Generator().manual_seed(1))[None]
     psi = models.occupancy.point_features(post.planes, h[..., :3])

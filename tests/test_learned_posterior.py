@@ -19,6 +19,7 @@ from bayesgrasp_core.models.ratio import (
     RatioNet,
     gripper_grid_crop,
     gripper_grid_offsets,
+    gripper_grid_points,
     nre_loss_within_scene,
     rotated_crop,
 )
@@ -158,6 +159,40 @@ def test_gripper_grid_member_shapes_gradients_and_config_round_trip() -> None:
     assert torch.isfinite(h.grad).all() and float(h.grad[..., 3:].abs().sum()) > 0  # the grid turns with q
     with pytest.raises(ValueError, match="crop_kind"):
         RatioConfig(crop_kind="volume")
+
+
+def test_occupancy_inputs_read_the_bound_decoder_on_the_grid(tmp_path: Path) -> None:
+    """occupancy_inputs: one more channel per grid point, the decoder's probability there; unbound it refuses; it
+    survives save/load (GraspModels binds it) and is not part of the member's state."""
+    torch.manual_seed(0)
+    occ = ConvONet()
+    cfg = RatioConfig(crop_kind="gripper", occupancy_inputs=True, gripper_cells=(5, 3, 4))
+    ratio = RatioNet(cfg)
+    assert cfg.crop_inputs() == (cfg.feature_dim + 1) * 60
+    planes = occ.encode(_cloud()[None]).detach()
+    theta = torch.rand(1, 8) * 6.28
+    h = torch.cat([torch.rand(1, 8, 3) * 0.3, torch.cos(theta)[..., None], torch.sin(theta)[..., None]], -1)
+    psi = occ.point_features(planes, h[..., :3])
+    with pytest.raises(RuntimeError, match="bind"):
+        ratio(planes, psi, h)
+    ratio.bind_occupancy(occ)
+    crop, _ = ratio.features(planes, psi, h)
+    points_S = gripper_grid_points(h, gripper_grid_offsets(cfg))
+    want = torch.sigmoid(occ.decode(planes, points_S)).reshape(8, 60)
+    torch.testing.assert_close(crop[..., -1], want)
+    assert not any(k.startswith("_occupancy") or "dec_" in k for k in ratio.state_dict())
+    h.requires_grad_(True)
+    loss = nre_loss_within_scene(ratio(planes, occ.point_features(planes, h[..., :3]), h), torch.rand(1, 8) < 0.3)
+    _grads_reach_every_parameter(ratio, loss)
+    assert torch.isfinite(h.grad).all()
+    models = GraspModels(Segmenter(), occ, RatioEnsemble([RatioNet(cfg) for _ in range(2)]))
+    models.save(tmp_path)
+    loaded = GraspModels.load(tmp_path)
+    assert loaded.ratio.members[0].config.occupancy_inputs
+    torch.testing.assert_close(loaded.ratio(loaded.occupancy.encode(_cloud()[None]), psi.detach(), h.detach()),
+                               models.ratio(planes, psi.detach(), h.detach()))
+    with pytest.raises(ValueError, match="gripper"):
+        RatioConfig(crop_kind="xy", occupancy_inputs=True)
 
 
 def test_posterior_gradient_matches_finite_differences() -> None:

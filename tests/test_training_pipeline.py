@@ -43,3 +43,30 @@ def test_train_commands_end_to_end(tmp_path: Path) -> None:
     assert len(models.ratio.members) == 2
     card = (weights / "MODEL_CARD.md").read_text()
     assert "## Metrics (test split)" in card and "segmentation IoU" in card
+
+
+def test_fine_tuned_occupancy_and_a_ratio_that_reads_it(tmp_path: Path) -> None:
+    """--init-from starts the occupancy network from a checkpoint; --occupancy-inputs members export and load."""
+    from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels
+
+    data = tmp_path / "data"
+    for split, seed, objects in (("train", 5, "train"), ("test", 0, "test")):
+        _run("sim_bridge.sim.datagen", "--out", str(data / split), "--scenes", "1", "--workers", "1", "--seed", str(seed),
+             "--objects", objects, "--grasps-per-scene", "8", "--queries", "512", "--scenes-per-shard", "1")
+    base, ft = tmp_path / "base", tmp_path / "ft"
+    split = ["--train", str(data / "train"), "--test", str(data / "test")]
+    _run("bayesgrasp_core.train.occupancy", *split, "--out", str(base), "--steps", "2")
+    _run("bayesgrasp_core.train.occupancy", *split, "--out", str(ft), "--steps", "2", "--init-from",
+         str(base / "occupancy.pt"), "--learning-rate", "3e-4", "--batch-size", "2")
+    assert json.loads((ft / "occupancy.config.json").read_text())["init_from"] == str(base / "occupancy.pt")
+    out = _run("bayesgrasp_core.train.ratio", *split, "--out", str(ft), "--occupancy", str(ft / "occupancy.pt"),
+               "--members", "1", "--steps", "2", "--crop-kind", "gripper", "--occupancy-inputs")
+    assert "ratio ensemble (1)" in out
+    weights = tmp_path / "weights"
+    _run("bayesgrasp_core.train.export", "--runs", str(ft), "--to", str(weights), "--members", "1",
+         "--segmenter-from", str(DEFAULT_WEIGHTS_DIR), "--train-data", str(data / "train"), "--test-data",
+         str(data / "test"))
+    assert GraspModels.load(weights).ratio.members[0].config.occupancy_inputs
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.occupancy", *split, "--out", str(tmp_path / "x"),
+                          "--init-from", str(tmp_path / "missing.pt")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "no such checkpoint" in bad.stderr

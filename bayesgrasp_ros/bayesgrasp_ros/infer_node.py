@@ -41,7 +41,6 @@ so a long sampling run never blocks the camera. The camera pose T_WC of each fra
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -152,8 +151,7 @@ class FramePlanner:
         if models is None or results is None:
             return "the node is not configured"
         cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight)
-        cfg.posterior_chains = math.ceil(num_samples / max(1, cfg.posterior_hmc.num_transitions -
-                                                           cfg.posterior_hmc.burn_in))
+        cfg.set_num_samples(num_samples)
         T_WC, points_S = None, frame.points_S
         if points_S is None:
             T_WC = node.camera_pose.T_WC(frame.header.frame_id, frame.header.stamp)  # at the frame's stamp: eye-in-hand

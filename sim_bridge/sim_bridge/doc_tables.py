@@ -19,6 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim_bridge.doc_tables_ranking import approach_ranking, candidate_coverage, ci_text, opt_percent, weight_candidates
+
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 
 ROOT = Path(__file__).resolve().parents[1].parent
@@ -28,8 +30,7 @@ METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "unifor
                 "heuristic", "oracle")
 
 
-def _ci(value: float, ci: list[float], scale: float = 1.0) -> str:
-    return f"{scale * value:.1f} [{scale * ci[0]:.1f}, {scale * ci[1]:.1f}]"
+_ci = ci_text
 
 
 def headline(report: dict) -> list[str]:
@@ -153,9 +154,9 @@ def planner_confusion(result: dict) -> list[str]:
     for verdict, row in s["confusion"].items():
         lines.append(f"| {verdict} | {row['success']} | {row['collision']} | {row['failure']} |")
     precision, recall = s["planner_collision_precision"], s["planner_collision_recall"]
-    lines += ["", f"As a collision detector the planner has precision {_opt(precision)} and recall {_opt(recall)}; "
-              f"accepted candidates succeed {_opt(s['accepted_success_rate'])}, refused ones "
-              f"{_opt(s['refused_success_rate'])}. The MAP is the first-ranked candidate in "
+    lines += ["", f"As a collision detector the planner has precision {opt_percent(precision)} and recall {opt_percent(recall)}; "
+              f"accepted candidates succeed {opt_percent(s['accepted_success_rate'])}, refused ones "
+              f"{opt_percent(s['refused_success_rate'])}. The MAP is the first-ranked candidate in "
               f"{s.get('map_ranked_first', '?')} of {s['scenes']} scenes.", "", "| first grasp | success % | scenes without an accepted candidate |",
               "|---|---|---|"]
     for name, r in s["first_grasp"].items():
@@ -243,71 +244,6 @@ def first_grasp_readme(table: dict) -> list[str]:
     return lines
 
 
-COVERAGE_ROWS = {"top_1": "at least one of the first 1 ranked candidates succeeds",
-                 "top_5": "... of the first 5", "top_10": "... of the first 10", "all": "... of all (and the MAP)"}
-
-
-def candidate_coverage(result: dict) -> list[str]:
-    """What the posterior's candidates hold against what each choice executes (candidate_coverage.json)."""
-    s = result["summary"]
-    lines = [f"Measured {s['date']} on {s['machine']}: {s['scenes']} packed development scenes (seeds "
-             f"{s['scene_seeds'][0]}-{s['scene_seeds'][1]}), the MAP and up to {s['candidates_per_scene']} ranked "
-             "candidates each, every one executed free-hand from the same snapshot "
-             "(`docs/benchmarks/candidate_coverage.json`).", "",
-             "| the posterior's candidates: scenes where ... | % |", "|---|---|"]
-    lines += [f"| {COVERAGE_ROWS[k]} | {_ci(r['success_rate'], r['ci95'], 100.0)} |"
-              for k, r in s["coverage"].items()]
-    lines += ["", "| first grasp executed | success % |", "|---|---|"]
-    lines += [f"| {name.replace('_', ' ')} | {_ci(r['success_rate'], r['ci95'], 100.0)} |"
-              for name, r in s["choices"].items()]
-    p = s["predictors"]
-    flags = [("the observed-cloud check", p["cloud_check"])] + [
-        (f"occupancy > {k.rsplit('_', 1)[1]}", v) for k, v in p.items() if k.startswith("occupancy_above_")]
-    lines += ["", f"Over all {p['candidates']} candidates ({_opt(p['collision_fraction'])} collide on the approach):",
-              "", "| flag | candidates flagged | P(collision \\| flagged) | P(collision \\| not) |", "|---|---|---|---|"]
-    lines += [f"| {name} | {_opt(v['flagged_fraction'])} | {_opt(v['p_collision_if_flagged'])} | "
-              f"{_opt(v['p_collision_if_not'])} |" for name, v in flags]
-    lines += ["", f"AUC of the log posterior for success: {p['log_posterior_auc_for_success']:.3f}; of the swept "
-              f"occupancy for a collision: {p['occupancy_auc_for_collision']:.3f}."]
-    for name, part in s.get("slices", {}).items():
-        c = part["choices"]
-        lines += ["", f"Seeds {name} ({part['scenes']} scenes): the MAP {100 * c['map']['success_rate']:.1f} %, "
-                     + ", ".join(f"{k.replace('_', ' ')} {100 * v['success_rate']:.1f} %" for k, v in c.items()
-                                 if k.startswith("best_log_posterior_minus")) + "."]
-    return lines
-
-
-def approach_ranking(result: dict) -> list[str]:
-    """First-grasp success of the paper's MAP and of the approach-aware ranking per lambda (approach_ranking.json)."""
-    first, last = result["scene_seeds"]
-    lines = [f"Measured {result['date']} on {result['machine']}: {last - first + 1} packed development scenes (seeds "
-             f"{first}-{last}), one grasp each, free hand (`docs/benchmarks/approach_ranking.json`; 95 % Wilson "
-             "intervals; the sign test is paired on the scenes).", "",
-             "| first grasp of | success % | scenes only it succeeds on / only `full` | sign test p |",
-             "|---|---|---|---|"]
-    for name, r in result["rows"].items():
-        label = "`full` (the MAP, the paper's ranking)" if name == "full" else \
-            f"the first ranked, lambda = {r['approach_weight']:g}" + \
-            (" (map_only: the MAP and the prior samples)" if r.get("map_only") else "")
-        pair = "-" if name == "full" else f"{r['only_this_succeeds']} / {r['only_full_succeeds']}"
-        p = "-" if name == "full" else f"{r['sign_test_p']:.1g}"
-        lines.append(f"| {label} | {_ci(r['success_rate'], r['ci95'], 100.0)} | {pair} | {p} |")
-    full = result["rows"]["full"]
-    failures = {k: v for k, v in full["outcomes"].items() if k != "success"}
-    lines += ["", "The failures of `full`'s first grasp: " + ", ".join(
-        f"{v} {k.replace('_', ' ')}" for k, v in sorted(failures.items(), key=lambda kv: -kv[1])) + ".",
-        "What the hand met first on those collisions (the replayed approach's contacts; the target is the object "
-        "nearest the grasp point): " + ", ".join(f"{k} {v}" for k, v in full.get("approach_contacts", {}).items())
-        + ".", "",
-        f"infer_node serves lambda = {result['serving_approach_weight']:g} (`PlanConfig.approach_weight`, the "
-        "`approach_weight` parameter)."]
-    return lines
-
-
-def _opt(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:.0f} %"
-
-
 @dataclass(frozen=True)
 class Block:
     """One generated block: its markdown file, its JSON source and renderer (relative to the repository root)."""
@@ -333,6 +269,7 @@ BLOCKS = (
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
+    Block("weight_candidates", "docs/training.md", "docs/benchmarks/weight_candidates.json", weight_candidates),
 )
 
 

@@ -81,6 +81,16 @@ class PlanConfig:
         if not (math.isfinite(self.approach_weight) and self.approach_weight >= 0.0):
             raise ValueError(f"approach_weight must be finite and >= 0, got {self.approach_weight}")
 
+    def samples_per_chain(self) -> int:
+        """Posterior samples each gHMC chain keeps (its transitions after the burn-in, at least 1)."""
+        return max(1, self.posterior_hmc.num_transitions - self.posterior_hmc.burn_in)
+
+    def set_num_samples(self, num_samples: int) -> None:
+        """Run enough gHMC chains for at least num_samples posterior samples (0: no posterior sampling)."""
+        if num_samples < 0:
+            raise ValueError(f"num_samples must be >= 0, got {num_samples}")
+        self.posterior_chains = math.ceil(num_samples / self.samples_per_chain())
+
 
 @dataclass
 class PlanResult:

@@ -114,6 +114,7 @@ class GraspModels:
     ratio: RatioEnsemble
 
     def __post_init__(self) -> None:
+        self.ratio.bind_occupancy(self.occupancy)  # members with occupancy_inputs read its decoder
         for m in (self.segmenter, self.occupancy, self.ratio):
             m.eval()
             for p in m.parameters():

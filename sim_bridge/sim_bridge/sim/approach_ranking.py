@@ -9,7 +9,9 @@ it executes free-hand
 * for each lambda, the first of the ranked candidates (the MAP and the gHMC samples by
   :math:`s(h) = \log \hat p(h) - \lambda \max_{V(h)} p(o{=}1)`, :mod:`bayesgrasp_core.plan_types`): the
   ``full_occupancy`` method at that weight, and for each ``--map-only-weights`` lambda the same without posterior
-  sampling (what a ``map_only`` request answers: the MAP and the prior samples ranked),
+  sampling (what a ``map_only`` request answers: the MAP and the prior samples ranked), and for each
+  ``--sample-counts`` N the served ranking with N posterior samples (a request's ``num_samples``; the default is
+  320): how few samples keep the gain,
 
 and reports the first-grasp success with 95 % Wilson intervals, the outcomes (the failures by cause) and, paired on
 the scenes, the scenes only one of the two succeeds on with the exact two-sided sign test's p-value; for ``full``'s
@@ -46,7 +48,7 @@ from sim_bridge.sim.methods import PosteriorPolicy, make_policy
 from sim_bridge.sim.policies import Policy
 from sim_bridge.sim.world import SceneConfig
 
-__all__ = ["sign_test_p", "paired", "main"]
+__all__ = ["sign_test_p", "first_grasps", "outcomes", "paired", "main"]
 
 DEFAULT_WEIGHTS = (10.0, 100.0, 1000.0)
 SUCCESS = GraspOutcome.SUCCESS.value
@@ -64,13 +66,13 @@ def sign_test_p(only_a: int, only_b: int) -> float:
 NO_GRASP = "no grasp"
 
 
-def _first_grasps(directory: Path) -> dict[int, dict | None]:
+def first_grasps(directory: Path) -> dict[int, dict | None]:
     """scene seed -> the first attempt (x_S, yaw_rad, outcome; None when there was none), from a run's rounds.jsonl."""
     return {int(r["seed"]): (r["attempts"][0] if r["attempts"] else None)
             for r in read_jsonl(directory / "rounds.jsonl")}
 
 
-def _outcomes(first: dict[int, dict | None]) -> dict[int, str]:
+def outcomes(first: dict[int, dict | None]) -> dict[int, str]:
     """scene seed -> the first grasp's outcome (``NO_GRASP`` when there was none)."""
     return {seed: a["outcome"] if a is not None else NO_GRASP for seed, a in first.items()}
 
@@ -96,7 +98,14 @@ def _run(name: str, policy_factory: Callable[[], Policy], cfg: HarnessConfig, ro
     directory = runs / name
     check_run_config(directory, {"harness": run_record(cfg), **settings})
     run_benchmark(policy_factory, cfg, rounds, directory, show_progress=True, resume=True)
-    return _first_grasps(directory)
+    return first_grasps(directory)
+
+
+def _variant(extra: dict) -> dict:
+    """What sets a ranked run apart from the default request: map_only, or its posterior sample count."""
+    if "num_samples" in extra:
+        return {"num_samples": extra["num_samples"], "posterior_chains": extra["posterior_chains"]}
+    return {"map_only": True} if extra else {}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -107,17 +116,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--map-only-weights", type=float, nargs="*", default=[100.0],
                         help="lambdas to measure without posterior sampling (a map_only request: the MAP and the "
                              "prior samples are the candidates)")
+    parser.add_argument("--sample-counts", type=int, nargs="*", default=[],
+                        help="posterior sample counts (a request's num_samples) to measure the served ranking at, "
+                             "lambda = the serving weight: how few samples keep its gain")
     parser.add_argument("--model", type=Path, default=DEFAULT_WEIGHTS_DIR, help="the weights directory")
     parser.add_argument("--runs", type=Path, default=Path("runs/approach_ranking"))
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/approach_ranking.json"))
     args = parser.parse_args(argv)
     if args.rounds < 1 or any(not (math.isfinite(w) and w > 0) for w in [*args.weights, *args.map_only_weights]):
         parser.error("--rounds must be >= 1 and every --weights value finite and > 0")
+    if any(n < 1 for n in args.sample_counts):
+        parser.error("every --sample-counts value must be >= 1")
     models = GraspModels.load(args.model)
     cfg = HarnessConfig(scene=SceneConfig(object_set="test"), seed=args.seed, max_attempts_per_round=1)
     first_full = _run("full", lambda: make_policy("full", models, cfg.seed), cfg, args.rounds, args.runs,
                       {"method": "full"})
-    full = _outcomes(first_full)
+    full = outcomes(first_full)
     rows = {"full": paired(full, full)}
     collided = [(seed, np.array(a["x_S"]), float(a["yaw_rad"])) for seed, a in first_full.items()
                 if a is not None and a["outcome"] == GraspOutcome.COLLISION_APPROACH.value]
@@ -125,11 +139,15 @@ def main(argv: list[str] | None = None) -> int:
     ranked = [(f"lambda_{w:g}", PlanConfig(seed=cfg.seed, approach_weight=w), {}) for w in args.weights] + \
         [(f"map_only_lambda_{w:g}", PlanConfig(seed=cfg.seed, approach_weight=w, posterior_chains=0),
           {"posterior_chains": 0}) for w in args.map_only_weights]
+    for n in args.sample_counts:
+        plan_cfg = PlanConfig(seed=cfg.seed, approach_weight=APPROACH_WEIGHT)
+        plan_cfg.set_num_samples(n)
+        ranked.append((f"samples_{n}_lambda_{APPROACH_WEIGHT:g}", plan_cfg,
+                       {"num_samples": n, "posterior_chains": plan_cfg.posterior_chains}))
     for name, plan_cfg, extra in ranked:
         first = _run(name, lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"), cfg, args.rounds,
                      args.runs, {"method": "full_occupancy", "approach_weight": plan_cfg.approach_weight, **extra})
-        rows[name] = {"approach_weight": plan_cfg.approach_weight, **({"map_only": True} if extra else {}),
-                      **paired(full, _outcomes(first))}
+        rows[name] = {"approach_weight": plan_cfg.approach_weight, **_variant(extra), **paired(full, outcomes(first))}
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
                "scene_seeds": [args.seed, args.seed + args.rounds - 1], "scene_type": "packed", "objects": "test",
                "weights_dir": str(args.model), "serving_approach_weight": APPROACH_WEIGHT, "rows": rows}

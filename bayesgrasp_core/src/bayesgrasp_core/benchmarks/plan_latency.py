@@ -118,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2: this machine)")
     parser.add_argument("--map-only", action="store_true", help="no posterior sampling (posterior_chains = 0)")
+    parser.add_argument("--num-samples", type=int, default=None,
+                        help="posterior samples, as a request's num_samples (default: PlanConfig's 32 chains = 320)")
     parser.add_argument("--baseline", type=Path, default=None,
                         help="another weights directory, measured in the same run for a side-by-side ratio")
     parser.add_argument("--out", type=Path, default=Path("runs/bench/plan_latency.json"))
@@ -128,9 +130,14 @@ def main(argv: list[str] | None = None) -> int:
                      "BAYESGRASP_ROOT, or pass --frame PATH to an .npz with depth_mm, K, T_WC, T_WS)")
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
+    if args.num_samples is not None and (args.num_samples < 0 or args.map_only):
+        parser.error("--num-samples must be >= 0 and is not taken with --map-only")
+    config = None
+    if args.map_only or args.num_samples is not None:
+        config = PlanConfig()
+        config.set_num_samples(0 if args.map_only else args.num_samples)
     weights = [args.weights] + ([args.baseline] if args.baseline is not None else [])
-    summaries = measure_many(frame_path, args.repeats, args.threads, weights,
-                             PlanConfig(posterior_chains=0) if args.map_only else None)
+    summaries = measure_many(frame_path, args.repeats, args.threads, weights, config)
     summary = {**summaries[0], "weights": str(args.weights), "date": datetime.date.today().isoformat(),
                "machine": machine_description()}
     _print(summaries[0], f"plan() with {args.weights}")

@@ -12,6 +12,12 @@ Inputs of one member, for a grasp :math:`h = (x, q)` and the frozen occupancy pl
   so that the member sees the three planes (the height profile under the fingers' path), not the top view alone.
   The grid turns with q, differentiable in x and q; the features are only as rotation-invariant as the planes
   (c_xz and c_yz are projections along the axes of S, so, unlike the xy crop, this is not exactly equivariant);
+* with ``occupancy_inputs`` (gripper grid only), also the occupancy network's own verdict at every grid point,
+  :math:`p(o = 1 \mid p_j, P)` (its decoder on the same :math:`\psi`), one more channel per point. The decoder is
+  trained on far more (occupancy) labels than the grasp trials give the ratio; with it the member reads "is there
+  matter where the fingers and the palm will be" directly rather than re-learning the decoder from the grasp
+  labels. The occupancy network is the member's own, bound with :meth:`RatioNet.bind_occupancy` (not part of its
+  state: the ratio already reads that network's planes);
 * the height of the TCP above the table, normalised.
 
 A two-layer MLP embeds the (aligned) crop, another maps everything to two logits :math:`f_0, f_1`; member output
@@ -35,9 +41,10 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from bayesgrasp_core.models.convonet import Planes, plane_point_features
+from bayesgrasp_core.models.convonet import ConvONet, Planes, plane_point_features
 
-__all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "gripper_grid_offsets", "gripper_grid_crop",
+__all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "gripper_grid_offsets", "gripper_grid_points",
+           "gripper_grid_crop",
            "nre_loss_within_scene"]
 
 CROP_KINDS = ("xy", "gripper")
@@ -65,6 +72,8 @@ class RatioConfig:
     """Half extent of the grid along the closing axis (8 cm open jaw plus the fingers) and across the fingers."""
     gripper_height_range_m: tuple[float, float] = (-0.01, 0.07)
     """Heights of the grid above the TCP: from below the fingertips to above the finger roots (5 cm fingers)."""
+    occupancy_inputs: bool = False
+    """Also feed the occupancy network's probability at every gripper-grid point (crop_kind "gripper" only)."""
 
     def __post_init__(self) -> None:
         if self.crop_kind not in CROP_KINDS:
@@ -75,11 +84,13 @@ class RatioConfig:
         self.gripper_height_range_m = tuple(float(x) for x in self.gripper_height_range_m)
         if len(self.gripper_cells) != 3 or min(self.gripper_cells) < 1:
             raise ValueError(f"gripper_cells {self.gripper_cells}: expected three counts >= 1")
+        if self.occupancy_inputs and self.crop_kind != "gripper":
+            raise ValueError("occupancy_inputs needs crop_kind 'gripper' (the occupancy is read on the gripper grid)")
 
     def crop_inputs(self) -> int:
         """Number of inputs of the crop embedding."""
         if self.crop_kind == "gripper":
-            return self.feature_dim * math.prod(self.gripper_cells)
+            return (self.feature_dim + int(self.occupancy_inputs)) * math.prod(self.gripper_cells)
         return self.feature_dim * self.crop_cells * self.crop_cells
 
     def to_dict(self) -> dict:
@@ -116,19 +127,30 @@ def gripper_grid_offsets(cfg: RatioConfig) -> Tensor:
     return torch.stack(torch.meshgrid(a, b, w, indexing="ij"), dim=-1).reshape(-1, 3)
 
 
-def gripper_grid_crop(planes: Planes, h: Tensor, offsets_E: Tensor, workspace_size_m: float) -> Tensor:
-    """psi at the gripper-frame grid offsets_E (P, 3) of grasps h (B, M, 5) -> (B * M, P, C).
+def gripper_grid_points(h: Tensor, offsets_E: Tensor) -> Tensor:
+    """The gripper-frame grid offsets_E (P, 3) of grasps h (B, M, 5) in S: (B, M * P, 3), metres.
 
     For q = (cos t, sin t) the closing axis is (sin t, -cos t), across the fingers (cos t, sin t), up is z of S.
     """
-    b, m, _ = h.shape
+    b = h.shape[0]
     c, s = h[..., 3:4], h[..., 4:5]  # (B, M, 1)
     a, across, up = offsets_E[:, 0], offsets_E[:, 1], offsets_E[:, 2]  # (P,)
     px = h[..., 0:1] + a * s + across * c
     py = h[..., 1:2] - a * c + across * s
     pz = h[..., 2:3] + up
-    points_S = torch.stack([px, py, pz.expand_as(px)], dim=-1).reshape(b, -1, 3)  # (B, M * P, 3)
+    return torch.stack([px, py, pz.expand_as(px)], dim=-1).reshape(b, -1, 3)
+
+
+def gripper_grid_crop(planes: Planes, h: Tensor, offsets_E: Tensor, workspace_size_m: float,
+                      occupancy: "ConvONet | None" = None) -> Tensor:
+    """psi at the gripper-frame grid offsets_E (P, 3) of grasps h (B, M, 5) -> (B * M, P, C); with occupancy (the
+    network whose planes these are), its probability p(o = 1 | p, P) at each point as channel C + 1."""
+    b, m, _ = h.shape
+    points_S = gripper_grid_points(h, offsets_E)  # (B, M * P, 3)
     psi = plane_point_features(planes, points_S, workspace_size_m)
+    if occupancy is not None:
+        prob = torch.sigmoid(occupancy.decode(planes, points_S, psi))
+        psi = torch.cat([psi, prob[..., None]], dim=-1)
     return psi.reshape(b * m, offsets_E.shape[0], -1)
 
 
@@ -140,18 +162,29 @@ class RatioNet(nn.Module):
         self.config = cfg = config if config is not None else RatioConfig()
         c, hdim = cfg.feature_dim, cfg.hidden_dim
         self._offsets_E = gripper_grid_offsets(cfg) if cfg.crop_kind == "gripper" else None
+        self._occupancy: tuple[ConvONet, ...] = ()  # a tuple keeps the network out of this member's modules and state
         # The crop is already centred on the grasp and aligned with it, so a dense layer over its cells serves; it
         # is also ~10x cheaper than convolutions when six members run vectorised inside HMC (measured).
         self.crop_net = nn.Sequential(nn.Flatten(), nn.Linear(cfg.crop_inputs(), hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU())
         self.head = nn.Sequential(
             nn.Linear(hdim + c + 1, hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU(), nn.Linear(hdim, 2))
 
+    def bind_occupancy(self, occupancy: ConvONet) -> None:
+        """The occupancy network whose decoder ``occupancy_inputs`` reads (the one whose planes the member sees)."""
+        self._occupancy = (occupancy,)
+
     def features(self, planes: Planes, psi: Tensor, h: Tensor) -> tuple[Tensor, Tensor]:
-        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C) on the gripper grid, and the point
-        features + height (B, M, C + 1)."""
+        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C [+ 1]) on the gripper grid, and the
+        point features + height (B, M, C + 1)."""
         cfg = self.config
         if self._offsets_E is not None:
-            crop = gripper_grid_crop(planes, h, self._offsets_E.to(h.dtype), cfg.workspace_size_m)
+            occupancy = None
+            if cfg.occupancy_inputs:
+                if not self._occupancy:
+                    raise RuntimeError("this ratio member reads occupancy (occupancy_inputs): bind its occupancy "
+                                       "network first (RatioNet.bind_occupancy; GraspModels does it)")
+                occupancy = self._occupancy[0]
+            crop = gripper_grid_crop(planes, h, self._offsets_E.to(h.dtype), cfg.workspace_size_m, occupancy)
         else:
             crop = rotated_crop(planes.xy, h[..., :3], h[..., 3:], cfg.crop_size_m, cfg.crop_cells, cfg.workspace_size_m)
         height = (h[..., 2:3] - cfg.table_height_m) / cfg.workspace_size_m
@@ -198,6 +231,11 @@ class RatioEnsemble(nn.Module):
             raise ValueError("an ensemble needs at least one member")
         self.members = nn.ModuleList(members)
         self._stacked: tuple[dict, dict] | None = None
+
+    def bind_occupancy(self, occupancy: ConvONet) -> None:
+        """Bind every member to the occupancy network (see :meth:`RatioNet.bind_occupancy`)."""
+        for member in self.members:
+            member.bind_occupancy(occupancy)
 
     def _member_logits(self, planes: Planes, psi: Tensor, h: Tensor) -> Tensor:
         """Every member's logits, (K, B, M, 2)."""

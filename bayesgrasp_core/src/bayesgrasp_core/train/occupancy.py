@@ -35,6 +35,8 @@ class OccTrainConfig:
     learning_rate: float = 1e-3
     seed: int = 0
     checkpoint_every: int = 50
+    init_from: str | None = None
+    """an occupancy checkpoint (occupancy.pt) of the same architecture to start from (fine-tuning); None: random"""
 
 
 def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labels: np.ndarray) -> dict[str, float]:
@@ -59,6 +61,8 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
     keys = ["points_S", "occ_points_S", "occ_labels"]
     data = load_scenes(train_dir, keys)
     model = ConvONet(cfg.model)
+    if cfg.init_from is not None:
+        model.load_state_dict(torch.load(cfg.init_from, weights_only=True)["model"])  # refused if shapes differ
     opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
     n_scenes, n_queries = data["occ_labels"].shape
 
@@ -101,10 +105,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resolution", type=int, default=ConvONetConfig.resolution)
     parser.add_argument("--feature-dim", type=int, default=ConvONetConfig.feature_dim)
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    parser.add_argument("--learning-rate", type=float, default=OccTrainConfig.learning_rate)
+    parser.add_argument("--batch-size", type=int, default=OccTrainConfig.batch_size, help="scenes per step")
+    parser.add_argument("--init-from", type=Path, default=None,
+                        help="start from this occupancy checkpoint (same --resolution and --feature-dim): fine-tuning")
     args = parser.parse_args(argv)
     if args.threads is not None:
         torch.set_num_threads(args.threads)
-    cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim), steps=args.steps)
+    if args.init_from is not None and not args.init_from.is_file():
+        parser.error(f"--init-from {args.init_from}: no such checkpoint")
+    cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim), steps=args.steps,
+                         learning_rate=args.learning_rate, batch_size=args.batch_size,
+                         init_from=None if args.init_from is None else str(args.init_from))
     _, m = train_occupancy(args.train, args.test, args.out, cfg)
     print(f"occupancy: test IoU {m['iou_uniform_queries']:.3f} (uniform queries), {m['iou_all_queries']:.3f} (all), "
           f"accuracy {m['accuracy']:.3f} ({m['steps']} steps, {m['train_wall_s']:.0f} s)")

@@ -73,6 +73,7 @@ def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray,
     each scene's training directory, needed with ``cfg.directory_shares``."""
     torch.manual_seed(cfg.seed)
     member = RatioNet(cfg.model)
+    member.bind_occupancy(occupancy)
     opt = torch.optim.AdamW(member.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     if cfg.directory_shares is not None and source_index is None:
         raise ValueError("directory_shares needs the scenes' source_index")
@@ -168,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="half extent of the gripper grid along the closing axis and across the fingers (m)")
     parser.add_argument("--gripper-height-range-m", type=float, nargs=2, default=RatioConfig.gripper_height_range_m,
                         help="lowest and highest grid height above the TCP (m)")
+    parser.add_argument("--occupancy-inputs", action="store_true",
+                        help="also feed the occupancy network's probability at every gripper-grid point (gripper only)")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--scenes-per-batch", type=int, default=RatioTrainConfig.scenes_per_batch)
     parser.add_argument("--train-shares", type=float, nargs="+", default=None,
@@ -194,7 +197,8 @@ def main(argv: list[str] | None = None) -> int:
     model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim,
                         crop_size_m=args.crop_size_m, crop_cells=args.crop_cells, crop_kind=args.crop_kind,
                         gripper_cells=tuple(args.gripper_cells), gripper_half_span_m=tuple(args.gripper_half_span_m),
-                        gripper_height_range_m=tuple(args.gripper_height_range_m))
+                        gripper_height_range_m=tuple(args.gripper_height_range_m),
+                        occupancy_inputs=args.occupancy_inputs)
     for k in range(args.first_member, args.first_member + args.members):
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
                                      RatioTrainConfig(model=model, steps=args.steps, seed=k,

@@ -1,0 +1,109 @@
+"""The doc_tables renderers of the grasp-choice studies (issue 11): what the posterior's candidates hold, the
+approach-aware ranking per lambda, and candidate weights against the shipped ones. Registered in
+:data:`sim_bridge.doc_tables.BLOCKS`."""
+
+from __future__ import annotations
+
+__all__ = ["candidate_coverage", "approach_ranking", "weight_candidates", "ci_text", "opt_percent"]
+
+
+def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
+    """A rate and its interval as "v [lo, hi]" (scaled, one decimal)."""
+    return f"{scale * value:.1f} [{scale * ci[0]:.1f}, {scale * ci[1]:.1f}]"
+
+
+def opt_percent(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f} %"
+
+
+COVERAGE_ROWS = {"top_1": "at least one of the first 1 ranked candidates succeeds",
+                 "top_5": "... of the first 5", "top_10": "... of the first 10", "all": "... of all (and the MAP)"}
+
+
+def candidate_coverage(result: dict) -> list[str]:
+    """What the posterior's candidates hold against what each choice executes (candidate_coverage.json)."""
+    s = result["summary"]
+    lines = [f"Measured {s['date']} on {s['machine']}: {s['scenes']} packed development scenes (seeds "
+             f"{s['scene_seeds'][0]}-{s['scene_seeds'][1]}), the MAP and up to {s['candidates_per_scene']} ranked "
+             "candidates each, every one executed free-hand from the same snapshot "
+             "(`docs/benchmarks/candidate_coverage.json`).", "",
+             "| the posterior's candidates: scenes where ... | % |", "|---|---|"]
+    lines += [f"| {COVERAGE_ROWS[k]} | {ci_text(r['success_rate'], r['ci95'], 100.0)} |"
+              for k, r in s["coverage"].items()]
+    lines += ["", "| first grasp executed | success % |", "|---|---|"]
+    lines += [f"| {name.replace('_', ' ')} | {ci_text(r['success_rate'], r['ci95'], 100.0)} |"
+              for name, r in s["choices"].items()]
+    p = s["predictors"]
+    flags = [("the observed-cloud check", p["cloud_check"])] + [
+        (f"occupancy > {k.rsplit('_', 1)[1]}", v) for k, v in p.items() if k.startswith("occupancy_above_")]
+    lines += ["", f"Over all {p['candidates']} candidates ({opt_percent(p['collision_fraction'])} collide on the approach):",
+              "", "| flag | candidates flagged | P(collision \\| flagged) | P(collision \\| not) |", "|---|---|---|---|"]
+    lines += [f"| {name} | {opt_percent(v['flagged_fraction'])} | {opt_percent(v['p_collision_if_flagged'])} | "
+              f"{opt_percent(v['p_collision_if_not'])} |" for name, v in flags]
+    lines += ["", f"AUC of the log posterior for success: {p['log_posterior_auc_for_success']:.3f}; of the swept "
+              f"occupancy for a collision: {p['occupancy_auc_for_collision']:.3f}."]
+    for name, part in s.get("slices", {}).items():
+        c = part["choices"]
+        lines += ["", f"Seeds {name} ({part['scenes']} scenes): the MAP {100 * c['map']['success_rate']:.1f} %, "
+                     + ", ".join(f"{k.replace('_', ' ')} {100 * v['success_rate']:.1f} %" for k, v in c.items()
+                                 if k.startswith("best_log_posterior_minus")) + "."]
+    return lines
+
+
+def approach_ranking(result: dict) -> list[str]:
+    """First-grasp success of the paper's MAP and of the approach-aware ranking per lambda (approach_ranking.json)."""
+    first, last = result["scene_seeds"]
+    lines = [f"Measured {result['date']} on {result['machine']}: {last - first + 1} packed development scenes (seeds "
+             f"{first}-{last}), one grasp each, free hand (`docs/benchmarks/approach_ranking.json`; 95 % Wilson "
+             "intervals; the sign test is paired on the scenes).", "",
+             "| first grasp of | success % | scenes only it succeeds on / only `full` | sign test p |",
+             "|---|---|---|---|"]
+    for name, r in result["rows"].items():
+        label = "`full` (the MAP, the paper's ranking)" if name == "full" else \
+            f"the first ranked, lambda = {r['approach_weight']:g}" + \
+            (" (map_only: the MAP and the prior samples)" if r.get("map_only") else "") + \
+            (f" with {r['num_samples']} posterior samples ({r['posterior_chains']} chains)" if "num_samples" in r
+             else "")
+        pair = "-" if name == "full" else f"{r['only_this_succeeds']} / {r['only_full_succeeds']}"
+        p = "-" if name == "full" else f"{r['sign_test_p']:.1g}"
+        lines.append(f"| {label} | {ci_text(r['success_rate'], r['ci95'], 100.0)} | {pair} | {p} |")
+    full = result["rows"]["full"]
+    failures = {k: v for k, v in full["outcomes"].items() if k != "success"}
+    lines += ["", "The failures of `full`'s first grasp: " + ", ".join(
+        f"{v} {k.replace('_', ' ')}" for k, v in sorted(failures.items(), key=lambda kv: -kv[1])) + ".",
+        "What the hand met first on those collisions (the replayed approach's contacts; the target is the object "
+        "nearest the grasp point): " + ", ".join(f"{k} {v}" for k, v in full.get("approach_contacts", {}).items())
+        + ".", "",
+        f"infer_node serves lambda = {result['serving_approach_weight']:g} (`PlanConfig.approach_weight`, the "
+        "`approach_weight` parameter)."]
+    return lines
+
+
+def _metric(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
+def weight_candidates(result: dict) -> list[str]:
+    """Candidate weights paired with the shipped ones on the same development scenes (weight_candidates.json)."""
+    first, last = result["scene_seeds"]
+    ref = result["reference"]
+    lines = [f"Measured {result['date']} on {result['machine']}: the first grasp on the {last - first + 1} packed "
+             f"development scenes (seeds {first}-{last}) of \"Ranking the candidates by their approach\" "
+             "([benchmarks.md](benchmarks.md)), each candidate paired with the shipped weights on the same scenes "
+             "(`docs/benchmarks/weight_candidates.json`; the sign test is exact and two-sided).", "",
+             "| weights | test AUC | occupancy IoU | `full` first grasp % | only it / only shipped | p "
+             "| served ranking % | only it / only shipped | p |", "|---|---|---|---|---|---|---|---|---|"]
+    ref_fg = result["rows"][0]["first_grasp"] if result["rows"] else {}
+    ref_cells = [f"{100 * ref_fg[n]['reference_success_rate']:.1f} | - | -" if n in ref_fg else "- | - | -"
+                 for n in ("full", "lambda_100")]
+    lines.append(f"| shipped | {_metric(ref['test_auc'])} | {_metric(ref['occupancy_iou_uniform'])} | "
+                 + " | ".join(ref_cells) + " |")
+    for row in result["rows"]:
+        cells = []
+        for name in ("full", "lambda_100"):
+            r = row["first_grasp"].get(name)
+            cells.append("- | - | -" if r is None else f"{ci_text(r['success_rate'], r['ci95'], 100.0)} | "
+                         f"{r['only_this_succeeds']} / {r['only_full_succeeds']} | {r['sign_test_p']:.2g}")
+        lines.append(f"| {row['candidate']} | {_metric(row['test_auc'])} | {_metric(row['occupancy_iou_uniform'])} | "
+                     + " | ".join(cells) + " |")
+    return lines
