@@ -116,6 +116,16 @@ def test_the_posterior_proposal_draws_from_a_models_posterior(world: SimWorld) -
     centres = np.array([world.object_position_S(b) for b in world.objects])
     nearest = np.linalg.norm(h[:, None, :2] - centres[None, :, :2], axis=2).min(axis=1)
     assert np.median(nearest) < 0.05
+    # "top": the MAP first, then the distinct samples of highest log posterior, the same ones for any rng
+    top = replace(mix, posterior_pick="top")
+    h_top, _ = draw_grasps(world, frame, 6, top, np.random.default_rng(2))
+    h_again, _ = draw_grasps(world, frame, 6, top, np.random.default_rng(3))
+    assert h_top.shape == (6, 4)
+    assert np.linalg.norm(h_top[0, :3] - h_again[0, :3]) < 0.03  # the MAP leads, whatever the seed
+    gaps = np.linalg.norm(h_top[:, None, :3] - h_top[None, :, :3], axis=2) + np.eye(6)
+    assert gaps.min() > 0.0  # distinct candidates, not one grasp repeated
+    with pytest.raises(ValueError, match="posterior_pick"):
+        replace(mix, posterior_pick="best")
 
 
 def test_generator_tags_every_trial_and_counts_positives(tmp_path: Path) -> None:

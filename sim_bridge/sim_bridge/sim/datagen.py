@@ -61,7 +61,7 @@ from sim_bridge.sim.engines import ENGINES, fan_out
 from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial, LabelPath
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
-from sim_bridge.sim.proposals import PROPOSALS, ProposalMix, draw_grasps
+from sim_bridge.sim.proposals import POSTERIOR_PICKS, PROPOSALS, ProposalMix, draw_grasps
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["DataConfig", "SCHEMA_VERSION", "LABEL_PATHS", "generate_scene", "generate", "load_shard",
@@ -301,7 +301,7 @@ def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show
     return manifest
 
 
-def parse_mix(text: str, posterior_weights: str | None = None) -> ProposalMix:
+def parse_mix(text: str, posterior_weights: str | None = None, posterior_pick: str = "random") -> ProposalMix:
     """"near_surface=0.3,informed=0.6,uniform=0.1" -> ProposalMix (unnamed proposals get 0)."""
     fractions = dict.fromkeys(PROPOSALS, 0.0)
     for item in filter(None, (t.strip() for t in text.split(","))):
@@ -309,7 +309,7 @@ def parse_mix(text: str, posterior_weights: str | None = None) -> ProposalMix:
         if name not in fractions:
             raise ValueError(f"unknown proposal {name!r} in --mix; known: {', '.join(PROPOSALS)}")
         fractions[name] = float(value)
-    return ProposalMix(**fractions, posterior_weights=posterior_weights)
+    return ProposalMix(**fractions, posterior_weights=posterior_weights, posterior_pick=posterior_pick)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -332,6 +332,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mix", default=",".join(f"{n}={f:g}" for n, f in zip(PROPOSALS, default_mix.fractions()) if f),
                         help="proposal fractions, e.g. near_surface=0.3,informed=0.6,uniform=0.1 (see proposals.py)")
     parser.add_argument("--posterior-weights", default=None, help="weights directory for the posterior proposal")
+    parser.add_argument("--posterior-pick", choices=POSTERIOR_PICKS, default="random",
+                        help="the posterior proposal's grasps: random among its samples and the MAP, or the top ranked")
     parser.add_argument("--queries", type=int, default=8192, help="occupancy queries per scene")
     parser.add_argument("--scenes-per-shard", type=int, default=4)
     parser.add_argument("--settle-extra", type=float, default=DataConfig.settle_extra_s,
@@ -341,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = DataConfig(
         scene=SceneConfig(scene_type=args.scene_type, num_objects=args.num_objects, object_set=args.objects),
         noise=NoiseConfig(enabled=not args.no_noise), grasps_per_scene=args.grasps_per_scene,
-        proposals=parse_mix(args.mix, args.posterior_weights), labels=args.labels,
+        proposals=parse_mix(args.mix, args.posterior_weights, args.posterior_pick), labels=args.labels,
         num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
         settle_extra_s=args.settle_extra)
     manifest = generate(args.out, args.scenes, cfg, args.workers, engine=args.engine, ray_address=args.ray_address)

@@ -15,7 +15,10 @@ in the data set's manifest; per-scene counts by largest remainder, so every scen
   N(0, ``yaw_sigma_rad``^2) in yaw, + pi with probability 1/2 (a symmetric jaw); z = top - u * finger depth with
   u ~ U(``depth_fraction``), never below ``informed_min_height_m`` above the table;
 * ``posterior``: draws from a given model's grasp posterior on the rendered frame (the gHMC samples and the MAP of
-  :func:`bayesgrasp_core.posterior.plan`), for the sequential rounds of training; needs ``posterior_weights``;
+  :func:`bayesgrasp_core.posterior.plan`), for the sequential rounds of training; needs ``posterior_weights``.
+  ``posterior_pick = "random"`` draws among them uniformly; ``"top"`` takes the MAP and the distinct samples of
+  highest log posterior (the paper's ranking, lambda = 0): the grasps that model would execute first, where its
+  mistakes cost most;
 * ``uniform``: x uniform in the workspace above the table, yaw ~ U(0, 2 pi).
 
 A proposal that cannot draw in a scene (no visible segment; no posterior) falls back to ``near_surface`` (or
@@ -33,9 +36,10 @@ import numpy as np
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.world import DepthFrame, SimWorld
 
-__all__ = ["PROPOSALS", "ProposalMix", "allocate", "draw_grasps"]
+__all__ = ["PROPOSALS", "POSTERIOR_PICKS", "ProposalMix", "allocate", "draw_grasps"]
 
 PROPOSALS = ("near_surface", "informed", "posterior", "uniform")
+POSTERIOR_PICKS = ("random", "top")
 """Proposal names; a trial's ``grasp_proposal`` is an index into this tuple."""
 
 
@@ -86,6 +90,8 @@ class ProposalMix:
     """"top": segments from a noiseless top-down view; "observed": from the observed (noisy side) frame."""
     posterior_weights: str | None = None
     """Weights directory of the model whose posterior the ``posterior`` proposal draws from."""
+    posterior_pick: str = "random"
+    """"random": the posterior proposal's grasps drawn among the MAP and the samples; "top": the highest ranked."""
 
     def __post_init__(self) -> None:
         fractions = self.fractions()
@@ -93,6 +99,8 @@ class ProposalMix:
             raise ValueError(f"proposal fractions must be >= 0 with a positive sum, got {fractions}")
         if self.posterior > 0 and not self.posterior_weights:
             raise ValueError("the posterior proposal needs posterior_weights (a weights directory)")
+        if self.posterior_pick not in POSTERIOR_PICKS:
+            raise ValueError(f"posterior_pick must be one of {POSTERIOR_PICKS}, got {self.posterior_pick!r}")
 
     def fractions(self) -> tuple[float, ...]:
         """The raw fractions in PROPOSALS order."""
@@ -211,13 +219,21 @@ def _posterior(world: SimWorld, frame: DepthFrame, rng: np.random.Generator, n: 
     from bayesgrasp_core.posterior import PlanConfig, plan
 
     models = _posterior_models(str(mix.posterior_weights))
+    cfg = PlanConfig(seed=int(rng.integers(0, 2**31 - 1)))
+    if mix.posterior_pick == "top":
+        cfg.approach_weight = 0.0  # the paper's ranking: by log posterior
     try:
-        result = plan(frame.depth_m, frame.K, frame.T_WC, world.workspace.T_WS, models,
-                      PlanConfig(seed=int(rng.integers(0, 2**31 - 1))))
+        result = plan(frame.depth_m, frame.K, frame.T_WC, world.workspace.T_WS, models, cfg)
     except PerceptionError:
         return None
     h = np.vstack([result.h_map[None], result.samples])
-    rows = h[rng.integers(0, len(h), n)] if n > len(h) else h[rng.permutation(len(h))[:n]]
+    if mix.posterior_pick == "top":
+        from bayesgrasp_core.candidates import ranked_rows
+
+        top = np.array([row.h for row in ranked_rows(result, n)[1]])
+        rows = np.vstack([top, h[rng.integers(0, len(h), n - len(top))]]) if len(top) < n else top[:n]
+    else:
+        rows = h[rng.integers(0, len(h), n)] if n > len(h) else h[rng.permutation(len(h))[:n]]
     return np.column_stack([rows[:, :3], np.mod(np.arctan2(rows[:, 4], rows[:, 3]), 2 * math.pi)])
 
 
