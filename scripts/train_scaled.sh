@@ -8,14 +8,17 @@
 #   3. round 1 (sequential, beyond the paper): fresh training scenes (seed 400000) whose trials are half drawn from
 #      the round-0 model's posterior (the data engine's posterior proposal);
 #   4. the occupancy network retrained on train_v2 (12,000 steps, the same architecture: R = 32, C = 16);
-#   5. the final ensemble: six members on train_v2 + train_v3 + round 1 over that occupancy network, exported to
-#      $WEIGHTS with this script embedded in its model card.
+#   5. the ensemble of session 5: six members on train_v2 + train_v3 + round 1 over that occupancy network;
+#   6. (session 8) that occupancy network fine-tuned on train_v2 + train_v3 (3,000 steps at batch 8 and learning rate
+#      3e-4, then 9,000 more from there with a fresh optimiser), and the same six members over it: the final
+#      ensemble, exported to $WEIGHTS with this script embedded in its model card. OCC_FINETUNE=0 stops at step 5
+#      and exports that ensemble (the weights shipped before session 8).
 # The segmenter is SEG_FROM's and round 0's occupancy network OCC_FROM's (default: the session-2 weights, which
 # scripts/train_pipeline.sh reproduces); OCC_RETRAIN=0 keeps OCC_FROM's network for the final ensemble too.
 #   scripts/train_scaled.sh                          # writes $WEIGHTS (default: runs/train_scaled/weights)
 #   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what shipped
 # Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM, OCC_RETRAIN,
-# OCC_STEPS.
+# OCC_STEPS, OCC_FINETUNE.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -27,6 +30,7 @@ WORKERS="${WORKERS:-$(nproc)}"
 RATIO_STEPS="${RATIO_STEPS:-2000}"
 OCC_STEPS="${OCC_STEPS:-12000}"
 OCC_RETRAIN="${OCC_RETRAIN:-1}"
+OCC_FINETUNE="${OCC_FINETUNE:-1}"
 ROUND_SCENES="${ROUND_SCENES:-120}"
 SEG_FROM="${SEG_FROM:-$SHIPPED}"
 OCC_FROM="${OCC_FROM:-$SHIPPED}"
@@ -78,5 +82,17 @@ if [[ "$OCC_RETRAIN" == 1 ]]; then
   final_occ="$RUNS/occupancy/occupancy.pt"
 fi
 ensemble "$RUNS/final" "$final_occ" "${TRAIN[@]}"
-rm -rf "$WEIGHTS" && mkdir -p "$(dirname "$WEIGHTS")" && cp -r "$RUNS/final/weights/." "$WEIGHTS/"
+final="$RUNS/final"
+# 6. the occupancy network fine-tuned on all the data engine's training scenes, and the ensemble over it
+if [[ "$OCC_FINETUNE" == 1 ]]; then
+  ft_from="${final_occ:-$RUNS/final/occupancy.pt}"
+  python -m bayesgrasp_core.train.occupancy --train "$DATA/train_v2" "$DATA/train_v3" --test "$DATA/test_v2" \
+    --out "$RUNS/occupancy_ft1" --init-from "$ft_from" --learning-rate 3e-4 --batch-size 8 --steps 3000
+  python -m bayesgrasp_core.train.occupancy --train "$DATA/train_v2" "$DATA/train_v3" --test "$DATA/test_v2" \
+    --out "$RUNS/occupancy_ft2" --init-from "$RUNS/occupancy_ft1/occupancy.pt" --learning-rate 3e-4 --batch-size 8 \
+    --steps 9000
+  ensemble "$RUNS/final_ft" "$RUNS/occupancy_ft2/occupancy.pt" "${TRAIN[@]}"
+  final="$RUNS/final_ft"
+fi
+rm -rf "$WEIGHTS" && mkdir -p "$(dirname "$WEIGHTS")" && cp -r "$final/weights/." "$WEIGHTS/"
 echo "wrote $WEIGHTS"

@@ -67,6 +67,8 @@ def test_fine_tuned_occupancy_and_a_ratio_that_reads_it(tmp_path: Path) -> None:
          "--segmenter-from", str(DEFAULT_WEIGHTS_DIR), "--train-data", str(data / "train"), "--test-data",
          str(data / "test"))
     assert GraspModels.load(weights).ratio.members[0].config.occupancy_inputs
+    card = (weights / "MODEL_CARD.md").read_text()
+    assert "steps of batch 2 x 1024 queries, starting from" in card and "(fine-tuning" in card
     bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.occupancy", *split, "--out", str(tmp_path / "x"),
                           "--init-from", str(tmp_path / "missing.pt")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "no such checkpoint" in bad.stderr

@@ -98,6 +98,9 @@ def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, not
 
     seg, occ, ratio = load("segmenter_metrics.json"), load("occupancy_metrics.json"), load("ratio_metrics.json")
     cfgs = load("configs.json")
+    occ_train = load("train_occupancy.config.json")  # the occupancy run's training config, when the runs kept it
+    occ_start = (f", starting from `{occ_train['init_from']}` (fine-tuning; see the recipe)"
+                 if occ_train.get("init_from") else "")
     train_dirs = [train_dir] if isinstance(train_dir, Path) else list(train_dir)
     ratio_wall = sum(r["train_wall_s"] for r in ratio.get("training", []))
     members = ratio.get("members", [])
@@ -137,7 +140,8 @@ def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, not
         f"- segmenter: U-Net on depth at 1/{cfgs.get('segmenter', {}).get('downsample', '?')} resolution, "
         f"{seg.get('params', '?')} parameters, {seg.get('steps', '?')} steps of batch 8, {seg.get('train_wall_s', 0):.0f} s.",
         f"- occupancy: ConvONet {json.dumps(cfgs.get('occupancy', {}))}, {occ.get('params', '?')} parameters,"
-        f" {occ.get('steps', '?')} steps of batch 4 x 1024 queries, {occ.get('train_wall_s', 0):.0f} s"
+        f" {occ.get('steps', '?')} steps of batch {occ_train.get('batch_size', 4)} x"
+        f" {occ_train.get('queries_per_scene', 1024)} queries{occ_start}, {occ.get('train_wall_s', 0):.0f} s"
         f" ({occ.get('seconds_per_step', 0) * 1000:.0f} ms per step). The paper used resolution 128, feature dimension 32,"
         " 120k iterations at batch 32 (GPU).",
         f"- ratio: {cfgs.get('ratio_members', '?')} members {json.dumps(cfgs.get('ratio', {}))}, NRE with outcomes rolled"
