@@ -25,9 +25,10 @@ from pathlib import Path
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
+from bayesgrasp_core.train.common import save_json
 from sim_bridge.sim.approach_ranking import first_grasps, outcomes, paired
 
-__all__ = ["compare_runs", "weights_metrics", "main"]
+__all__ = ["compare_runs", "weights_metrics", "summary_lines", "main"]
 
 RUN_NAMES = ("full", "lambda_100")
 """The runs compared: the paper's MAP and the served ranking (lambda = 100)."""
@@ -73,6 +74,14 @@ def weights_metrics(weights: Path) -> dict:
             "occupancy_inputs": bool(configs.get("ratio", {}).get("occupancy_inputs", False))}
 
 
+def summary_lines(rows: list[dict]) -> list[str]:
+    """One line per candidate and run: its first-grasp success against the reference's on the shared scenes."""
+    return [f"{row['candidate']:>24} {name:>11}: {100 * r['success_rate']:.1f} % against "
+            f"{100 * r['reference_success_rate']:.1f} % on {r['scenes']} scenes, only it / only the shipped "
+            f"{r['only_this_succeeds']} / {r['only_full_succeeds']}, p = {r['sign_test_p']:.2g}"
+            for row in rows for name, r in row["first_grasp"].items()]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--candidate", nargs=3, action="append", required=True, metavar=("NAME", "RUNS", "WEIGHTS"),
@@ -96,13 +105,8 @@ def main(argv: list[str] | None = None) -> int:
                                                                    **weights_metrics(args.reference_weights)},
                "rows": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(payload, indent=2))
-    for row in rows:
-        for name, r in row["first_grasp"].items():
-            print(f"{row['candidate']:>24} {name:>11}: {100 * r['success_rate']:.1f} % against "
-                  f"{100 * r['reference_success_rate']:.1f} % on {r['scenes']} scenes, only it / only the shipped "
-                  f"{r['only_this_succeeds']} / {r['only_full_succeeds']}, p = {r['sign_test_p']:.2g}")
-    print(f"wrote {args.out}")
+    save_json(args.out, payload)
+    print("\n".join([*summary_lines(rows), f"wrote {args.out}"]))
     return 0
 
 
