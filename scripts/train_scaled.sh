@@ -12,11 +12,12 @@
 #   6. (session 8) that occupancy network fine-tuned on train_v2 + train_v3 (3,000 steps at batch 8 and learning rate
 #      3e-4, then 9,000 more from there with a fresh optimiser), and the same six members over it: the final
 #      ensemble, exported to $WEIGHTS with this script embedded in its model card. OCC_FINETUNE=0 stops at step 5
-#      and exports that ensemble (the weights shipped before session 8).
+#      and exports that ensemble (weights/default, shipped since session 5; step 6 made weights/candidate).
 # The segmenter is SEG_FROM's and round 0's occupancy network OCC_FROM's (default: the session-2 weights, which
 # scripts/train_pipeline.sh reproduces); OCC_RETRAIN=0 keeps OCC_FROM's network for the final ensemble too.
 #   scripts/train_scaled.sh                          # writes $WEIGHTS (default: runs/train_scaled/weights)
-#   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what shipped
+#   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/candidate scripts/train_scaled.sh   # the candidate
+#   OCC_FINETUNE=0 WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what ships
 # Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM, OCC_RETRAIN,
 # OCC_STEPS, OCC_FINETUNE.
 set -euo pipefail

@@ -39,8 +39,9 @@ from sim_bridge.sim.world import DepthFrame, SimWorld
 __all__ = ["PROPOSALS", "POSTERIOR_PICKS", "ProposalMix", "allocate", "draw_grasps"]
 
 PROPOSALS = ("near_surface", "informed", "posterior", "uniform")
-POSTERIOR_PICKS = ("random", "top")
 """Proposal names; a trial's ``grasp_proposal`` is an index into this tuple."""
+POSTERIOR_PICKS = ("random", "top")
+"""How the ``posterior`` proposal picks its grasps among the model's candidates (``ProposalMix.posterior_pick``)."""
 
 
 @dataclass

@@ -44,8 +44,7 @@ from torch.nn import functional as F
 from bayesgrasp_core.models.convonet import ConvONet, Planes, plane_point_features
 
 __all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "gripper_grid_offsets", "gripper_grid_points",
-           "gripper_grid_crop",
-           "nre_loss_within_scene"]
+           "gripper_grid_crop", "nre_loss_within_scene"]
 
 CROP_KINDS = ("xy", "gripper")
 

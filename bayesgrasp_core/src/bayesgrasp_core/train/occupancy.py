@@ -7,6 +7,10 @@ Each step: ``batch_size`` scenes, their clouds P (2048 points from the noisy dep
 binary cross-entropy on the occupancy logits; Adam. Metric: IoU of {p(o=1 | x, P) > 0.5} with the true occupancy
 over all test queries, and the same restricted to the uniform half (the volumetric IoU of VGN/GIGA). Checkpoints
 every 50 steps; re-running resumes.
+
+Fine-tuning: ``--init-from CHECKPOINT`` starts from another run's weights (same architecture) with a fresh optimiser,
+usually with a lower ``--learning-rate`` and a larger ``--batch-size`` (``scripts/train_scaled.sh`` step 6). A
+resumed run continues from its own checkpoint, not from the start weights.
 """
 
 from __future__ import annotations
@@ -114,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(args.threads)
     if args.init_from is not None and not args.init_from.is_file():
         parser.error(f"--init-from {args.init_from}: no such checkpoint")
+    if not (args.learning_rate > 0 and args.batch_size >= 1 and args.steps >= 0):
+        parser.error("--learning-rate must be > 0, --batch-size >= 1 and --steps >= 0")
     cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim), steps=args.steps,
                          learning_rate=args.learning_rate, batch_size=args.batch_size,
                          init_from=None if args.init_from is None else str(args.init_from))
