@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sim_bridge.sim.benchmark import check_run_config
+from sim_bridge.sim.benchmark import WEIGHTS_KEY, check_run_config, weights_record
 from sim_bridge.sim.harness import HarnessConfig, RoundLog, run_benchmark
 
 
@@ -32,6 +32,33 @@ def test_a_directory_made_with_other_settings_is_refused(tmp_path: Path) -> None
     check_run_config(tmp_path, {"rounds": 1, "objects": "test"})  # the same: fine
     with pytest.raises(ValueError, match="other settings"):
         check_run_config(tmp_path, {"rounds": 1, "objects": "train"})
+
+
+def test_a_directory_made_with_other_weights_is_refused_and_an_old_record_upgraded(tmp_path: Path) -> None:
+    old = {"rounds": 1, "objects": "test"}
+    check_run_config(tmp_path, old)  # a record from before the fingerprint existed ...
+    check_run_config(tmp_path, {**old, WEIGHTS_KEY: "a"})  # ... is accepted and upgraded
+    assert json.loads((tmp_path / "run_config.json").read_text())[WEIGHTS_KEY] == "a"
+    check_run_config(tmp_path, {**old, WEIGHTS_KEY: "a"})
+    with pytest.raises(ValueError, match="other weights"):
+        check_run_config(tmp_path, {**old, WEIGHTS_KEY: "b"})
+    with pytest.raises(ValueError, match="other settings"):
+        check_run_config(tmp_path, {"rounds": 2, "objects": "test", WEIGHTS_KEY: "a"})
+
+
+def test_the_fingerprint_follows_the_weights_not_their_place(tmp_path: Path) -> None:
+    import torch
+
+    from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels
+
+    models = GraspModels.load(DEFAULT_WEIGHTS_DIR)
+    models.save(tmp_path / "copy")
+    assert GraspModels.load(tmp_path / "copy").fingerprint() == models.fingerprint()
+    assert weights_record("heuristic", models) == {} and weights_record("full", models) == {
+        WEIGHTS_KEY: models.fingerprint()}
+    with torch.no_grad():
+        models.ratio.members[0].head[-1].bias[1] += 1e-3
+    assert GraspModels.load(tmp_path / "copy").fingerprint() != models.fingerprint()
 
 
 @pytest.mark.slow

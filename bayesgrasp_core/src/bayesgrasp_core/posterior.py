@@ -120,6 +120,21 @@ class GraspModels:
             for p in m.parameters():
                 p.requires_grad_(False)
 
+    def fingerprint(self) -> str:
+        """sha256 (hex) of every weight and config: the same files give the same value wherever they lie, so a
+        results directory can refuse to resume with other weights."""
+        import hashlib
+
+        digest = hashlib.sha256()
+        parts = [("segmenter", self.segmenter), ("occupancy", self.occupancy),
+                 *((f"ratio_{k}", m) for k, m in enumerate(self.ratio.members))]
+        for name, module in parts:
+            digest.update(json.dumps([name, asdict(module.config)], sort_keys=True).encode())
+            for key, tensor in sorted(module.state_dict().items()):
+                digest.update(key.encode())
+                digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+        return digest.hexdigest()
+
     def save(self, directory: Path) -> None:
         """Write safetensors + a JSON of the configs into directory."""
         from safetensors.torch import save_file

@@ -40,7 +40,7 @@ from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.plan_types import APPROACH_WEIGHT
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig
-from sim_bridge.sim.benchmark import check_run_config, run_record
+from sim_bridge.sim.benchmark import check_run_config, run_record, weights_record
 from sim_bridge.sim.gripper import GraspOutcome
 from sim_bridge.sim.approach_contacts import contact_census
 from sim_bridge.sim.harness import HarnessConfig, read_jsonl, run_benchmark
@@ -129,8 +129,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("every --sample-counts value must be >= 1")
     models = GraspModels.load(args.model)
     cfg = HarnessConfig(scene=SceneConfig(object_set="test"), seed=args.seed, max_attempts_per_round=1)
+    weights = weights_record("full", models)
     first_full = _run("full", lambda: make_policy("full", models, cfg.seed), cfg, args.rounds, args.runs,
-                      {"method": "full"})
+                      {"method": "full", **weights})
     full = outcomes(first_full)
     rows = {"full": paired(full, full)}
     collided = [(seed, np.array(a["x_S"]), float(a["yaw_rad"])) for seed, a in first_full.items()
@@ -146,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
                        {"num_samples": n, "posterior_chains": plan_cfg.posterior_chains}))
     for name, plan_cfg, extra in ranked:
         first = _run(name, lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"), cfg, args.rounds,
-                     args.runs, {"method": "full_occupancy", "approach_weight": plan_cfg.approach_weight, **extra})
+                     args.runs, {"method": "full_occupancy", "approach_weight": plan_cfg.approach_weight, **extra,
+                                 **weights})
         rows[name] = {"approach_weight": plan_cfg.approach_weight, **_variant(extra), **paired(full, outcomes(first))}
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
                "scene_seeds": [args.seed, args.seed + args.rounds - 1], "scene_type": "packed", "objects": "test",

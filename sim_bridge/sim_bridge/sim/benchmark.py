@@ -53,7 +53,8 @@ from sim_bridge.sim.policies import Policy
 from sim_bridge.sim.world import SceneConfig, SimWorld
 
 __all__ = ["METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
-           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES", "check_run_config", "run_record"]
+           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES", "check_run_config", "run_record",
+           "weights_record", "WEIGHTS_KEY", "MODEL_FREE_METHODS"]
 
 PUBLISHED = {
     # success rate %, percent cleared %: packed scenes, single side view, as reported
@@ -68,6 +69,11 @@ PUBLISHED_DIFFERENCES = (
     "grasps (ours: small CPU models on 20,480 simulated trials), and full-resolution feature planes (ours: "
     "R = 32, C = 16). Only the rows measured here compare like with like."
 )
+
+WEIGHTS_KEY = "weights_fingerprint"
+"""The run record's entry for the models' fingerprint (:meth:`GraspModels.fingerprint`)."""
+MODEL_FREE_METHODS = ("random", "heuristic", "oracle")
+"""Methods whose rounds do not depend on the weights (their runs may be resumed under any weights)."""
 
 FAILURE_CAUSES = {
     GraspOutcome.MISSED.value: "missed object (closed on nothing)",
@@ -84,7 +90,7 @@ def _run_method(method: str, models: GraspModels | Path, cfg: HarnessConfig, rou
     if isinstance(models, Path):
         torch.set_num_threads(1)
         models = GraspModels.load(models)
-    check_run_config(out / method, {"harness": run_record(cfg), "method": method})
+    check_run_config(out / method, {"harness": run_record(cfg), "method": method, **weights_record(method, models)})
     policies: list[Policy] = []
 
     def factory() -> Policy:
@@ -128,14 +134,28 @@ def run_record(cfg: HarnessConfig) -> dict:
 
 
 def check_run_config(directory: Path, config: dict) -> None:
-    """Resuming is only sound with the same settings: record them, refuse a directory made with others."""
+    """Resuming is only sound with the same settings: record them, refuse a directory made with others.
+
+    ``WEIGHTS_KEY`` (the models' fingerprint) is compared when both records have it; a record from before it
+    existed is accepted when everything else matches, and upgraded."""
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / "run_config.json"
     text = json.dumps(config, indent=2, sort_keys=True, default=str)
-    if path.exists() and json.loads(path.read_text()) != json.loads(text):
-        raise ValueError(f"{directory} holds results made with other settings ({path}); use another --out or "
-                         f"delete it")
+    new = json.loads(text)
+    if path.exists():
+        old = json.loads(path.read_text())
+        if WEIGHTS_KEY in old and WEIGHTS_KEY in new and old[WEIGHTS_KEY] != new[WEIGHTS_KEY]:
+            raise ValueError(f"{directory} holds results made with other weights ({path}); use another --out or "
+                             f"delete it")
+        if {k: v for k, v in old.items() if k != WEIGHTS_KEY} != {k: v for k, v in new.items() if k != WEIGHTS_KEY}:
+            raise ValueError(f"{directory} holds results made with other settings ({path}); use another --out or "
+                             f"delete it")
     path.write_text(text)
+
+
+def weights_record(method: str, models: GraspModels) -> dict:
+    """The fingerprint entry of a method's run record (none for the methods that do not use the weights)."""
+    return {} if method in MODEL_FREE_METHODS else {WEIGHTS_KEY: models.fingerprint()}
 
 
 @dataclass
@@ -235,7 +255,8 @@ def run_sample_efficiency(models: GraspModels, cfg: SampleEfficiencyConfig, out:
     out/sample_efficiency/summary.json)."""
     from tqdm.auto import tqdm
 
-    check_run_config(out / "sample_efficiency", {**asdict(cfg), "harness": run_record(cfg.harness)})
+    check_run_config(out / "sample_efficiency", {**asdict(cfg), "harness": run_record(cfg.harness),
+                                                 WEIGHTS_KEY: models.fingerprint()})
     path = out / "sample_efficiency" / "scenes.jsonl"
     records = read_jsonl(path) if path.exists() else []
     path.write_text("".join(json.dumps(r) + "\n" for r in records))  # without an incomplete last line
