@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sim_bridge.sim.benchmark import WEIGHTS_KEY, check_run_config, weights_record
+from sim_bridge.sim.run_records import WEIGHTS_KEY, check_run_config, weights_record
 from sim_bridge.sim.harness import HarnessConfig, RoundLog, run_benchmark
 
 

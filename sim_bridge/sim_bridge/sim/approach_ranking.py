@@ -40,7 +40,7 @@ from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.plan_types import APPROACH_WEIGHT
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig
-from sim_bridge.sim.benchmark import check_run_config, run_record, weights_record
+from sim_bridge.sim.run_records import check_run_config, run_record, weights_record
 from sim_bridge.sim.gripper import GraspOutcome
 from sim_bridge.sim.approach_contacts import contact_census
 from sim_bridge.sim.harness import HarnessConfig, read_jsonl, run_benchmark

@@ -50,11 +50,11 @@ from sim_bridge.sim.harness import (
 )
 from sim_bridge.sim.methods import DEFAULT_METHODS, METHODS, UPPER_BOUNDS, PosteriorPolicy, make_policy
 from sim_bridge.sim.policies import Policy
+from sim_bridge.sim.run_records import WEIGHTS_KEY, check_run_config, run_record, weights_record
 from sim_bridge.sim.world import SceneConfig, SimWorld
 
 __all__ = ["METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy", "run_clutter_removal", "SampleEfficiencyConfig",
-           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES", "check_run_config", "run_record",
-           "weights_record", "WEIGHTS_KEY", "MODEL_FREE_METHODS"]
+           "run_sample_efficiency", "PUBLISHED", "FAILURE_CAUSES", "check_run_config", "run_record"]
 
 PUBLISHED = {
     # success rate %, percent cleared %: packed scenes, single side view, as reported
@@ -69,11 +69,6 @@ PUBLISHED_DIFFERENCES = (
     "grasps (ours: small CPU models on 20,480 simulated trials), and full-resolution feature planes (ours: "
     "R = 32, C = 16). Only the rows measured here compare like with like."
 )
-
-WEIGHTS_KEY = "weights_fingerprint"
-"""The run record's entry for the models' fingerprint (:meth:`GraspModels.fingerprint`)."""
-MODEL_FREE_METHODS = ("random", "heuristic", "oracle")
-"""Methods whose rounds do not depend on the weights (their runs may be resumed under any weights)."""
 
 FAILURE_CAUSES = {
     GraspOutcome.MISSED.value: "missed object (closed on nothing)",
@@ -117,45 +112,6 @@ def run_clutter_removal(models: GraspModels, methods: list[str], cfg: HarnessCon
         done = dict(fan_out(_run_method, tasks, "process", workers))
         return {m: done[m] for m in methods}
     return dict(_run_method(m, models, cfg, rounds, out, show_progress) for m in methods)
-
-
-LATER_HARNESS_FIELDS = {"camera_pose_W": None, "depth_encoding": "32FC1"}
-"""HarnessConfig fields added after results were first recorded: left out of the record at these defaults, so a
-directory made before them resumes."""
-
-
-def run_record(cfg: HarnessConfig) -> dict:
-    """The harness settings a results directory records (asdict, less LATER_HARNESS_FIELDS at their defaults)."""
-    record = asdict(cfg)
-    for key, default in LATER_HARNESS_FIELDS.items():
-        if record[key] == default:
-            del record[key]
-    return record
-
-
-def check_run_config(directory: Path, config: dict) -> None:
-    """Resuming is only sound with the same settings: record them, refuse a directory made with others.
-
-    ``WEIGHTS_KEY`` (the models' fingerprint) is compared when both records have it; a record from before it
-    existed is accepted when everything else matches, and upgraded."""
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "run_config.json"
-    text = json.dumps(config, indent=2, sort_keys=True, default=str)
-    new = json.loads(text)
-    if path.exists():
-        old = json.loads(path.read_text())
-        if WEIGHTS_KEY in old and WEIGHTS_KEY in new and old[WEIGHTS_KEY] != new[WEIGHTS_KEY]:
-            raise ValueError(f"{directory} holds results made with other weights ({path}); use another --out or "
-                             f"delete it")
-        if {k: v for k, v in old.items() if k != WEIGHTS_KEY} != {k: v for k, v in new.items() if k != WEIGHTS_KEY}:
-            raise ValueError(f"{directory} holds results made with other settings ({path}); use another --out or "
-                             f"delete it")
-    path.write_text(text)
-
-
-def weights_record(method: str, models: GraspModels) -> dict:
-    """The fingerprint entry of a method's run record (none for the methods that do not use the weights)."""
-    return {} if method in MODEL_FREE_METHODS else {WEIGHTS_KEY: models.fingerprint()}
 
 
 @dataclass
