@@ -87,10 +87,9 @@ def weight_candidates(result: dict) -> list[str]:
     """Candidate weights paired with the shipped ones on the same development scenes (weight_candidates.json)."""
     first, last = result["scene_seeds"]
     ref = result["reference"]
-    lines = [f"Measured {result['date']} on {result['machine']}: the first grasp on the {last - first + 1} packed "
-             f"development scenes (seeds {first}-{last}) of \"Ranking the candidates by their approach\" "
-             "([benchmarks.md](benchmarks.md)), each candidate paired with the shipped weights on the same scenes "
-             "(`docs/benchmarks/weight_candidates.json`; the sign test is exact and two-sided).", "",
+    lines = [f"Measured {result['date']} on {result['machine']}: the first grasp on {last - first + 1} packed "
+             f"development scenes (seeds {first}-{last}), each candidate paired with the shipped weights on the same "
+             "scenes (the sign test is exact and two-sided).", "",
              "| weights | test AUC | occupancy IoU | `full` first grasp % | only it / only shipped | p "
              "| served ranking % | only it / only shipped | p |", "|---|---|---|---|---|---|---|---|---|"]
     ref_fg = result["rows"][0]["first_grasp"] if result["rows"] else {}
