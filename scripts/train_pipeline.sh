@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole learning pipeline, resumable step by step: data (train + test), segmentation, occupancy, ratio
 # ensemble, export to the shipped weights directory. Each step skips or resumes what is already done.
-#   scripts/train_pipeline.sh                   # the configuration of the shipped weights (see the model card)
+#   scripts/train_pipeline.sh                   # session 2's weights, to runs/train/weights (scripts/train_scaled.sh
+#                                               # starts from them; the shipped weights are train_scaled.sh's)
 # Environment overrides: TRAIN_SCENES, TEST_SCENES, SEG_STEPS, OCC_STEPS, RATIO_STEPS, WORKERS, RUNS, WEIGHTS, DATA,
 # TRAIN_OBJECTS, DATAGEN_ARGS. The default DATAGEN_ARGS reproduce the shipped weights' data (the original proposal,
 # every trial a full dynamic trial, 64 per scene, no extra settling); the data engine's own defaults (fast labels,
@@ -20,7 +21,7 @@ DATA="${DATA:-data}"
 TRAIN_OBJECTS="${TRAIN_OBJECTS:-train}"
 # shellcheck disable=SC2206
 DATAGEN=(${DATAGEN_ARGS:---labels dynamic --mix near_surface=0.8,uniform=0.2 --grasps-per-scene 64 --settle-extra 0})
-WEIGHTS="${WEIGHTS:-bayesgrasp_core/src/bayesgrasp_core/weights/default}"
+WEIGHTS="${WEIGHTS:-$RUNS/weights}"
 python -m sim_bridge.sim.datagen --out "$DATA/train" --scenes "$TRAIN_SCENES" --workers "$WORKERS" --seed 100000 \
   --objects "$TRAIN_OBJECTS" "${DATAGEN[@]}"
 python -m sim_bridge.sim.datagen --out "$DATA/test" --scenes "$TEST_SCENES" --workers "$WORKERS" --seed 0 --objects test \

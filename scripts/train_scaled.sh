@@ -11,13 +11,15 @@
 #   5. the ensemble of session 5: six members on train_v2 + train_v3 + round 1 over that occupancy network;
 #   6. (session 8) that occupancy network fine-tuned on train_v2 + train_v3 (3,000 steps at batch 8 and learning rate
 #      3e-4, then 9,000 more from there with a fresh optimiser), and the same six members over it: the final
-#      ensemble, exported to $WEIGHTS with this script embedded in its model card. OCC_FINETUNE=0 stops at step 5
-#      and exports that ensemble (weights/default, shipped since session 5; step 6 made weights/candidate).
-# The segmenter is SEG_FROM's and round 0's occupancy network OCC_FROM's (default: the session-2 weights, which
-# scripts/train_pipeline.sh reproduces); OCC_RETRAIN=0 keeps OCC_FROM's network for the final ensemble too.
+#      ensemble, exported to $WEIGHTS with this script embedded in its model card: weights/default, shipped since
+#      2026-12-16 (session 9). OCC_FINETUNE=0 stops at step 5 and exports that ensemble (shipped in sessions 5-8).
+# The segmenter is SEG_FROM's and round 0's occupancy network OCC_FROM's: the session-2 weights, which
+# scripts/train_pipeline.sh writes to runs/train/weights (the shipped segmenter is byte-identical to them, so SEG_FROM
+# defaults to the shipped directory; the shipped occupancy network is step 6's, so OCC_FROM does not).
+# OCC_RETRAIN=0 keeps OCC_FROM's network for the final ensemble too.
+#   scripts/train_pipeline.sh                        # first, unless OCC_FROM names the session-2 weights elsewhere
 #   scripts/train_scaled.sh                          # writes $WEIGHTS (default: runs/train_scaled/weights)
-#   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/candidate scripts/train_scaled.sh   # the candidate
-#   OCC_FINETUNE=0 WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what ships
+#   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/default scripts/train_scaled.sh   # what ships
 # Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, RATIO_STEPS, ROUND_SCENES, SEG_FROM, OCC_FROM, OCC_RETRAIN,
 # OCC_STEPS, OCC_FINETUNE.
 set -euo pipefail
@@ -34,7 +36,12 @@ OCC_RETRAIN="${OCC_RETRAIN:-1}"
 OCC_FINETUNE="${OCC_FINETUNE:-1}"
 ROUND_SCENES="${ROUND_SCENES:-120}"
 SEG_FROM="${SEG_FROM:-$SHIPPED}"
-OCC_FROM="${OCC_FROM:-$SHIPPED}"
+OCC_FROM="${OCC_FROM:-runs/train/weights}"
+if [[ ! -f "$RUNS/round0/occupancy.pt" && ! -f "$OCC_FROM/occupancy.safetensors" ]]; then
+  echo "train_scaled.sh: round 0 needs the session-2 occupancy network in OCC_FROM=$OCC_FROM" \
+    "(run scripts/train_pipeline.sh first, or set OCC_FROM)" >&2
+  exit 2
+fi
 TRAIN=("$DATA/train_v2" "$DATA/train_v3" "$DATA/round1")
 
 # 1. data

@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from bayesgrasp_core.approach import HandGeometry
-from bayesgrasp_core.approach_occupancy import OccupancyCheckConfig, approach_occupancy, swept_points_T
+from bayesgrasp_core.approach_occupancy import (OccupancyCheckConfig, approach_occupancy, candidate_occupancies,
+                                               closing_occupancy, closing_points_T, swept_points_T)
 
 TABLE_Z_S_M = 0.05
 
@@ -57,6 +58,27 @@ def test_a_box_under_one_finger_blocks_the_grasp_until_it_is_turned_away() -> No
     # between the fingers (where the object goes) nothing is read
     between = BoxOccupancy((0.14, 0.14, 0.06), (0.16, 0.16, 0.10))
     assert approach_occupancy(between, None, x, np.array([0.0]), TABLE_Z_S_M, g)[0] < 0.01
+
+
+def test_the_closing_region_reads_the_object_between_the_fingers_and_not_air() -> None:
+    g, cfg = HandGeometry(), OccupancyCheckConfig()
+    p_T = closing_points_T(g, cfg)
+    assert p_T.shape == (math.prod(cfg.closing_points), 3)
+    assert np.abs(p_T[:, 1]).max() == pytest.approx(cfg.closing_fraction * g.opening_m / 2)
+    assert np.abs(p_T[:, 1]).max() < g.opening_m / 2  # off the fingers
+    assert p_T[:, 2].min() == pytest.approx(-g.finger_length_m) and p_T[:, 2].max() == pytest.approx(0.0)
+    x = np.array([[0.15, 0.15, 0.08], [0.25, 0.25, 0.08]])
+    object_box = BoxOccupancy((0.14, 0.14, 0.06), (0.16, 0.16, 0.10))  # under the first grasp only
+    closing = closing_occupancy(object_box, None, x, np.array([0.0, 0.0]), TABLE_Z_S_M, g)
+    assert closing[0] > 0.99 and closing[1] < 0.01
+    h = np.array([[0.15, 0.15, 0.08, 1.0, 0.0], [0.25, 0.25, 0.08, 1.0, 0.0]])
+    swept, between = candidate_occupancies(object_box, None, h, TABLE_Z_S_M, cfg, approach=True, closing=True)
+    np.testing.assert_allclose(between, closing)
+    assert np.all(swept < 0.01)  # the object sits between the fingers, not under them
+    swept, between = candidate_occupancies(object_box, None, h, TABLE_Z_S_M, cfg, approach=False, closing=False)
+    assert not swept.any() and not between.any()
+    with pytest.raises(ValueError, match="closing_fraction"):
+        OccupancyCheckConfig(closing_fraction=0.0)
 
 
 def test_points_below_the_table_or_outside_the_workspace_are_not_read() -> None:

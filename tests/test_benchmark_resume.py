@@ -61,6 +61,18 @@ def test_the_fingerprint_follows_the_weights_not_their_place(tmp_path: Path) -> 
     assert GraspModels.load(tmp_path / "copy").fingerprint() != models.fingerprint()
 
 
+def test_the_methods_that_record_no_fingerprint_are_those_made_without_the_models() -> None:
+    from sim_bridge.sim.methods import METHODS, MODEL_FREE_METHODS, make_policy
+
+    for method in MODEL_FREE_METHODS:
+        assert make_policy(method, None, seed=0) is not None  # never reads the models
+    for method in set(METHODS) - set(MODEL_FREE_METHODS):
+        with pytest.raises(ValueError, match="needs the learned models"):
+            make_policy(method, None)
+    with pytest.raises(ValueError, match="unknown method"):
+        make_policy("no_such_method", None)
+
+
 @pytest.mark.slow
 def test_methods_in_parallel_processes_give_the_sequential_results(tmp_path: Path) -> None:
     """--workers 2 runs each method in its own process exactly as it runs alone (the report's fan-out)."""

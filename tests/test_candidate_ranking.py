@@ -1,5 +1,6 @@
 """The candidates' ranking (bayesgrasp_core.candidates): by log posterior minus approach_weight x the swept volume's
-occupancy; the best grasp is the first of them, or the MAP when the weight is 0 (the paper's choice)."""
+occupancy (and miss_weight x how empty the region between the fingers is); the best grasp is the first of them, or
+the MAP when the weights are 0 (the paper's choice)."""
 
 from __future__ import annotations
 
@@ -51,10 +52,27 @@ def test_a_result_without_occupancies_ranks_by_log_posterior() -> None:
     assert [r.log_posterior for r in rows][:2] == [2.9, 2.5]
 
 
+def test_the_miss_weight_moves_a_grasp_that_closes_on_air_down_the_list() -> None:
+    result = _result(10.0)
+    result.miss_weight = 5.0
+    result.closing_occupancy_map = 1.0
+    result.sample_closing_occupancy = np.array([0.0, 1.0, 1.0])  # the first sample would close on nothing
+    best, rows = ranked_rows(result, 10)
+    # scores: 2.5 - 5, 2.9 - 5 x 0.5 - 0, 1.0, 3.0 - 9.0
+    assert [round(r.h[0], 2) for r in rows] == [0.14, 0.12, 0.10, 0.15]
+    assert best == rows[0] and best.closing_occupancy == 1.0
+    assert rows[2].score == pytest.approx(2.5 - 5.0) and rows[2].closing_occupancy == 0.0
+    result.approach_weight = 0.0  # the miss term alone also ranks (the MAP is then not the best grasp)
+    best, rows = ranked_rows(result, 10)
+    assert best == rows[0] and best.h[0] == pytest.approx(0.15)  # 3.0 - 0: the MAP closes on the object
+
+
 @pytest.mark.parametrize("weight", [-1.0, math.inf, math.nan])
 def test_a_bad_weight_is_refused_with_a_reason(weight: float) -> None:
     with pytest.raises(ValueError, match="approach_weight"):
         PlanConfig(approach_weight=weight)
+    with pytest.raises(ValueError, match="miss_weight"):
+        PlanConfig(miss_weight=weight)
 
 
 @pytest.mark.parametrize("num_samples,chains", [(0, 0), (1, 1), (10, 1), (11, 2), (320, 32)])

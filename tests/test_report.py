@@ -23,6 +23,9 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
+    from bayesgrasp_core.posterior import GraspModels
+
+    assert report["meta"]["weights_fingerprint"] == GraspModels.load().fingerprint()  # what the rows were run on
     packed = report["simulation"]["clutter"]["packed"]
     from sim_bridge.sim.methods import CANDIDATE_METHODS, DEFAULT_METHODS
 

@@ -63,6 +63,11 @@ def test_the_command_writes_the_table_the_docs_render(tmp_path: Path) -> None:
     assert row["candidate"] == "fine-tuned" and row["occupancy_iou_uniform"] == 0.5 and row["occupancy_inputs"]
     assert row["first_grasp"]["full"]["scenes"] == 1
     text = "\n".join(weight_candidates(result))
-    assert "| shipped | 0.900 | 0.400 | 50.0 |" in text and "| fine-tuned | 0.910 | 0.500 | 100.0" in text
+    assert "| shipped | 0.900 | 0.400 | 100.0 |" in text and "| fine-tuned | 0.910 | 0.500 | 100.0" in text
+    assert main(["--candidate", "fine-tuned", str(cand), str(tmp_path / "w_cand"), "--reference", str(ref),
+                 "--reference-weights", str(tmp_path / "w_ref"), "--reference-label", "session 5", "--out",
+                 str(out)]) == 0
+    text = "\n".join(weight_candidates(json.loads(out.read_text())))
+    assert "| session 5 | 0.900 | 0.400 | 100.0 |" in text and "the reference (session 5)" in text
     with pytest.raises(SystemExit):
         main(["--candidate", "x", str(tmp_path / "missing"), str(tmp_path / "w_cand")])

@@ -62,7 +62,8 @@ class ScoredGrasp:
         log_ratio: log r(S=1 | h, o, P).
         log_prior: log p(h | o, P) up to a constant.
         approach_occupancy: the occupancy of the hand's swept volume, [0, 1] (0: not checked).
-        score: the ranking score, log_posterior - approach_weight x approach_occupancy.
+        score: the ranking score, log_posterior - approach_weight x approach_occupancy (and, with a miss_weight,
+            - miss_weight x (1 - the occupancy between the fingers)).
     """
 
     x_S: tuple[float, float, float]

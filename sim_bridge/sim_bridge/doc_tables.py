@@ -229,8 +229,9 @@ def _cell_row(c: dict) -> str:
 
 
 def first_grasp_readme(table: dict) -> list[str]:
-    """The shipped weights' first grasp against the previous weights' on the development scenes (scaling.json)."""
-    shipped = [r for r in table["rows"] if r["run"].startswith("shipped")]
+    """The shipped weights' first grasp against the previous weights' on the development scenes (scaling.json): the
+    rows labelled "shipped..." and "previously shipped...", then the reference."""
+    shipped = [r for r in table["rows"] if r["run"].startswith(("shipped", "previously shipped"))]
     ref = table.get("reference_shipped_weights")
     lines = [f"First grasp of the MAP on 100 packed development scenes (seeds {table['eval_seeds'][0]}-"
              f"{table['eval_seeds'][1]}; `docs/benchmarks/scaling.json`, measured {table['date']}):", "",

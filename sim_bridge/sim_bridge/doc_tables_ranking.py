@@ -87,15 +87,16 @@ def weight_candidates(result: dict) -> list[str]:
     """Candidate weights paired with the shipped ones on the same development scenes (weight_candidates.json)."""
     first, last = result["scene_seeds"]
     ref = result["reference"]
+    label = ref.get("label", "shipped")  # JSON from before the label: the reference was the shipped weights
     lines = [f"Measured {result['date']} on {result['machine']}: the first grasp on {last - first + 1} packed "
-             f"development scenes (seeds {first}-{last}), each candidate paired with the shipped weights on the same "
-             "scenes (the sign test is exact and two-sided).", "",
-             "| weights | test AUC | occupancy IoU | `full` first grasp % | only it / only shipped | p "
-             "| served ranking % | only it / only shipped | p |", "|---|---|---|---|---|---|---|---|---|"]
+             f"development scenes (seeds {first}-{last}), each candidate paired with the reference ({label}) on the "
+             "same scenes (the sign test is exact and two-sided).", "",
+             "| weights | test AUC | occupancy IoU | `full` first grasp % | only it / only reference | p "
+             "| served ranking % | only it / only reference | p |", "|---|---|---|---|---|---|---|---|---|"]
     ref_fg = result["rows"][0]["first_grasp"] if result["rows"] else {}
     ref_cells = [f"{100 * ref_fg[n]['reference_success_rate']:.1f} | - | -" if n in ref_fg else "- | - | -"
                  for n in ("full", "lambda_100")]
-    lines.append(f"| shipped | {_metric(ref['test_auc'])} | {_metric(ref['occupancy_iou_uniform'])} | "
+    lines.append(f"| {label} | {_metric(ref['test_auc'])} | {_metric(ref['occupancy_iou_uniform'])} | "
                  + " | ".join(ref_cells) + " |")
     for row in result["rows"]:
         cells = []

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from bayesgrasp_core.benchmarks.machine import machine_description
+from bayesgrasp_core.posterior import GraspModels
 from bayesgrasp_ros.bench_ros import RosBenchConfig, run_ros_benchmark
 from sim_bridge.doc_tables import heldout
 from sim_bridge.sim.benchmark import PUBLISHED, PUBLISHED_DIFFERENCES, add_arguments, run_simulation
@@ -245,7 +246,9 @@ def render_markdown(report: dict) -> str:
     """The report as markdown (every number from report's measured sections)."""
     meta = report["meta"]
     lines = ["# bayesgrasp benchmark report", "",
-             f"{meta['date']} on {meta['machine']}; weights `{meta['weights']}`; objects `{meta['objects']}`, "
+             f"{meta['date']} on {meta['machine']}; weights `{meta['weights']}`"
+             + (f" (fingerprint {meta['weights_fingerprint'][:12]})" if meta.get("weights_fingerprint") else "")
+             + f"; objects `{meta['objects']}`, "
              f"{meta['num_objects']} per scene, camera radius {meta['camera_radius_m']} m, polar "
              f"{meta['camera_polar_rad']:.3f} rad, azimuth {meta['camera_azimuth_rad']:.3f} rad, noise "
              f"{'off' if meta['no_noise'] else 'on'}, seed {meta['seed']}.", ""]
@@ -364,7 +367,8 @@ def main(argv: list[str] | None = None) -> int:
     report: dict = {"meta": {
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": machine_description(),
-        "weights": str(args.weights), "objects": args.objects, "num_objects": args.num_objects,
+        "weights": str(args.weights), "weights_fingerprint": GraspModels.load(args.weights).fingerprint(),
+        "objects": args.objects, "num_objects": args.num_objects,
         "camera_radius_m": camera.on_sphere.radius_m, "camera_polar_rad": camera.on_sphere.polar_rad,
         "camera_azimuth_rad": camera.on_sphere.azimuth_rad, "no_noise": not camera.noise.enabled, "seed": args.seed,
         "camera": camera.to_dict(), "camera_file": None if args.camera is None else str(args.camera),

@@ -26,8 +26,9 @@ class CandidateConfig:
 
 @dataclass(frozen=True)
 class Row:
-    """One candidate: h = (x, y, z, cos, sin), its posterior terms, the occupancy of its approach and its ranking
-    score log_posterior - approach_weight x approach_occupancy."""
+    """One candidate: h = (x, y, z, cos, sin), its posterior terms, the occupancy of its approach and between its
+    fingers, and its ranking score log_posterior - approach_weight x approach_occupancy - miss_weight x (1 -
+    closing_occupancy) (:mod:`bayesgrasp_core.plan_types`)."""
 
     h: tuple[float, ...]
     log_posterior: float
@@ -35,6 +36,7 @@ class Row:
     log_prior: float
     approach_occupancy: float = 0.0
     score: float = 0.0
+    closing_occupancy: float = 0.0
 
     @property
     def yaw(self) -> float:
@@ -48,30 +50,37 @@ def _same(a: Row, b: Row, cfg: CandidateConfig) -> bool:
 
 def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = CandidateConfig()) -> tuple[Row, list[Row]]:
     """(the best grasp, the ranked unique candidates with the MAP among them, at most max_candidates >= 1): the
-    samples of highest score fill the list; best is its first row, or the MAP when the plan's weight is 0."""
-    weight = float(result.approach_weight)
+    samples of highest score fill the list; best is its first row, or the MAP when the plan's weights are 0."""
+    weight, miss = float(result.approach_weight), float(result.miss_weight)
+
+    def scores(log_post: np.ndarray, swept: np.ndarray, closing: np.ndarray) -> np.ndarray:
+        return log_post - weight * swept - (miss * (1.0 - closing) if miss > 0.0 else 0.0)
+
+    map_score = float(scores(np.array([result.log_posterior_map]), np.array([result.approach_occupancy_map]),
+                             np.array([result.closing_occupancy_map]))[0])
     best = Row(tuple(float(v) for v in result.h_map), float(result.log_posterior_map), float(result.log_ratio_map),
-               float(result.log_prior_map), float(result.approach_occupancy_map),
-               float(result.log_posterior_map) - weight * float(result.approach_occupancy_map))
+               float(result.log_prior_map), float(result.approach_occupancy_map), map_score,
+               float(result.closing_occupancy_map))
     if len(result.samples):  # the posterior samples
-        h, lp, lr, occ = result.samples, result.sample_log_posterior, result.sample_log_ratio, \
-            result.sample_approach_occupancy
+        h, lp, lr = result.samples, result.sample_log_posterior, result.sample_log_ratio
+        occ, closing = result.sample_approach_occupancy, result.sample_closing_occupancy
     else:  # no posterior sampling: the prior samples
-        h, lp, lr, occ = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio, \
-            result.prior_approach_occupancy
+        h, lp, lr = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio
+        occ, closing = result.prior_approach_occupancy, result.prior_closing_occupancy
     lp = np.asarray(lp, dtype=float)
     occ = np.asarray(occ, dtype=float) if len(occ) == len(lp) else np.zeros(len(lp))
-    score = lp - weight * occ
+    closing = np.asarray(closing, dtype=float) if len(closing) == len(lp) else np.zeros(len(lp))
+    score = scores(lp, occ, closing)
     order = np.argsort(-score, kind="stable")
     kept = [best]
     for i in order:
         if len(kept) >= max(1, max_candidates):
             break
         row = Row(tuple(float(v) for v in h[i]), float(lp[i]), float(lr[i]), float(lp[i] - lr[i]), float(occ[i]),
-                  float(score[i]))
+                  float(score[i]), float(closing[i]))
         if not all(math.isfinite(v) for v in (*row.h, row.log_posterior, row.score)):
             continue
         if not any(_same(row, k, cfg) for k in kept):
             kept.append(row)
     ranked = sorted(kept, key=lambda r: r.score, reverse=True)
-    return (ranked[0] if weight > 0.0 else best), ranked
+    return (ranked[0] if weight > 0.0 or miss > 0.0 else best), ranked

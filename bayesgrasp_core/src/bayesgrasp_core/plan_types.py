@@ -15,6 +15,15 @@ the jaws; most failures of the MAP on packed scenes are fingers or the palm comi
 neighbour, which the occupancy over the whole swept volume sees better (docs/benchmarks.md, "Ranking the
 candidates by their approach"). With :math:`\lambda = 0` the ranking is the paper's and the best grasp is the MAP;
 with :math:`\lambda > 0` the best grasp is the candidate of highest :math:`s(h)`.
+
+With a miss weight :math:`\mu > 0` the score also pays for a grasp that would close on air:
+
+.. math:: s(h) = \log \hat p(h \mid S{=}1, o{=}1, P) - \lambda \max_{p \in V(h)} p(o{=}1 \mid p, P)
+          - \mu \bigl(1 - \max_{p \in C(h)} p(o{=}1 \mid p, P)\bigr),
+
+where :math:`C(h)` is the region between the open fingers at the grasp
+(:func:`bayesgrasp_core.approach_occupancy.closing_occupancy`). The swept-volume term alone favours candidates in
+empty space, and as a scene empties more of them close on nothing.
 """
 
 from __future__ import annotations
@@ -29,12 +38,14 @@ from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
-__all__ = ["APPROACH_WEIGHT", "PRIORS", "PlanConfig", "PlanResult"]
+__all__ = ["APPROACH_WEIGHT", "MISS_WEIGHT", "PRIORS", "PlanConfig", "PlanResult"]
 
 PRIORS = ("occupancy", "uniform")
 APPROACH_WEIGHT = 100.0
 """The serving lambda, chosen on development scenes (docs/benchmarks.md, "Ranking the candidates by their
 approach")."""
+MISS_WEIGHT = 0.0
+"""The serving mu of the miss term (see the module docstring)."""
 
 
 @dataclass
@@ -71,8 +82,11 @@ class PlanConfig:
     """lambda of the candidates' ranking score log p^ - lambda x (the swept volume's occupancy), nats per unit of
     probability (see the module docstring); 0 ranks by log p^ alone and keeps the MAP as the best grasp, as the paper
     does."""
+    miss_weight: float = MISS_WEIGHT
+    """mu of the ranking score's miss term, mu x (1 - the closing region's occupancy), nats per unit of probability
+    (see the module docstring); 0 leaves it out."""
     approach_check: OccupancyCheckConfig = field(default_factory=OccupancyCheckConfig)
-    """The grid of the swept volume the ranking reads."""
+    """The grids of the swept volume and of the closing region the ranking reads."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -80,6 +94,8 @@ class PlanConfig:
             raise ValueError(f"prior must be one of {PRIORS}, got {self.prior!r}")
         if not (math.isfinite(self.approach_weight) and self.approach_weight >= 0.0):
             raise ValueError(f"approach_weight must be finite and >= 0, got {self.approach_weight}")
+        if not (math.isfinite(self.miss_weight) and self.miss_weight >= 0.0):
+            raise ValueError(f"miss_weight must be finite and >= 0, got {self.miss_weight}")
 
     def samples_per_chain(self) -> int:
         """Posterior samples each gHMC chain keeps (its transitions after the burn-in, at least 1)."""
@@ -101,7 +117,8 @@ class PlanResult:
 
     The approach check (``approach_weight`` > 0 in the config, see the module docstring): the maximum occupancy in
     the hand's swept volume of the MAP, of every posterior sample (N,) and of every prior sample (P,), and the weight
-    the candidates are ranked with. Without the check the occupancies are zeros and the weight is 0."""
+    the candidates are ranked with. Without the check the occupancies are zeros and the weight is 0. The same for the
+    miss term (``miss_weight`` > 0): the closing region's maximum occupancy of each and the weight."""
 
     h_map: np.ndarray
     log_posterior_map: float
@@ -120,3 +137,7 @@ class PlanResult:
     approach_occupancy_map: float = 0.0
     sample_approach_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     prior_approach_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    miss_weight: float = 0.0
+    closing_occupancy_map: float = 0.0
+    sample_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    prior_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))

@@ -41,7 +41,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from bayesgrasp_core.approach_occupancy import approach_occupancy
+from bayesgrasp_core.approach_occupancy import candidate_occupancies
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
@@ -372,7 +372,10 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     with torch.no_grad():  # the MAP's terms and the samples' ratios in one batch
         log_r, log_p = post.log_terms(torch.cat([h_map[None], samples]))
     lr_map, lpr_map, sample_log_ratio = float(log_r[0]), float(log_p[0]), log_r[1:]
-    occ_map, occ_samples, occ_prior = _approach_occupancies(post, h_map, samples, h_prior)
+    n = len(samples)
+    h_all = torch.cat([h_map[None], samples, h_prior]).detach().numpy().astype(np.float64)
+    occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
+                                         approach=cfg.approach_weight > 0.0, closing=cfg.miss_weight > 0.0)
     lap("approach_check")
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
@@ -380,20 +383,7 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         sample_log_ratio=sample_log_ratio.numpy(),
         prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(),
         prior_log_ratio=prior_log_ratio.numpy(), num_object_points=n_valid, timings_ms=timings,
-        acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=occ_map,
-        sample_approach_occupancy=occ_samples, prior_approach_occupancy=occ_prior)
-
-
-def _approach_occupancies(post: GraspPosterior, h_map: Tensor, samples: Tensor,
-                          h_prior: Tensor) -> tuple[float, np.ndarray, np.ndarray]:
-    """The swept volume's maximum occupancy (:mod:`bayesgrasp_core.plan_types`) of the MAP (5,), the samples (N, 5)
-    and the prior samples (P, 5) on the posterior's planes; zeros when the config's approach_weight is 0."""
-    cfg = post.config
-    h = torch.cat([h_map[None], samples, h_prior]).detach().numpy().astype(np.float64)
-    if cfg.approach_weight == 0.0:
-        occ = np.zeros(len(h))
-    else:
-        occ = approach_occupancy(post.models.occupancy, post.planes, h[:, :3], np.arctan2(h[:, 4], h[:, 3]),
-                                 cfg.table_height_m, config=cfg.approach_check)
-    n = len(samples)
-    return float(occ[0]), occ[1:1 + n], occ[1 + n:]
+        acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=float(occ[0]),
+        sample_approach_occupancy=occ[1:1 + n], prior_approach_occupancy=occ[1 + n:], miss_weight=cfg.miss_weight,
+        closing_occupancy_map=float(closing[0]), sample_closing_occupancy=closing[1:1 + n],
+        prior_closing_occupancy=closing[1 + n:])

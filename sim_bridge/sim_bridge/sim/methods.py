@@ -39,7 +39,8 @@ from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, P
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
-__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
+__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "MODEL_FREE_METHODS", "UPPER_BOUNDS", "PosteriorPolicy",
+           "make_policy"]
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio",
            "best_sample", "random", "heuristic", "oracle")
@@ -48,6 +49,9 @@ CANDIDATE_METHODS: tuple[str, ...] = ()
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
 """The report's and the benchmark's default packed methods."""
+MODEL_FREE_METHODS = ("random", "heuristic", "oracle")
+"""Methods whose policy does not take the learned models (:func:`make_policy` ignores them): their rounds do not
+depend on the weights, so their runs record no fingerprint (:mod:`sim_bridge.sim.run_records`)."""
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
@@ -116,8 +120,14 @@ class PosteriorPolicy:
         return candidates[free[0] if len(free) else 0]
 
 
-def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
-    """The policy of a method name (see the module docstring)."""
+def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Policy:
+    """The policy of a method name (see the module docstring); models may be None for ``MODEL_FREE_METHODS``."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; one of {METHODS}")
+    if method in MODEL_FREE_METHODS:
+        return _model_free_policy(method, seed)
+    if models is None:
+        raise ValueError(f"method {method!r} needs the learned models")
     paper = PlanConfig(approach_weight=0.0, seed=seed)  # the paper's ranking: by log posterior, the MAP first
     map_only = replace(paper, posterior_chains=0)  # the MAP needs no gHMC samples
     if method == "full":
@@ -137,10 +147,13 @@ def make_policy(method: str, models: GraspModels, seed: int = 0) -> Policy:
         return PosteriorPolicy(models, paper, pick="robust")
     if method == "full_occupancy":
         return PosteriorPolicy(models, PlanConfig(seed=seed), pick="ranked")
+    raise AssertionError(f"{method!r} is in METHODS but has no policy here")
+
+
+def _model_free_policy(method: str, seed: int) -> Policy:
+    """The policies of ``MODEL_FREE_METHODS``: none reads the learned models."""
     if method == "random":
         return RandomPolicy(seed)
     if method == "heuristic":
         return HeuristicPolicy()
-    if method == "oracle":
-        return OraclePolicy(OracleConfig(seed=seed))
-    raise ValueError(f"unknown method {method!r}; one of {METHODS}")
+    return OraclePolicy(OracleConfig(seed=seed))

@@ -13,14 +13,13 @@ from pathlib import Path
 
 from bayesgrasp_core.posterior import GraspModels
 from sim_bridge.sim.harness import HarnessConfig
+from sim_bridge.sim.methods import MODEL_FREE_METHODS
 
-__all__ = ["LATER_HARNESS_FIELDS", "WEIGHTS_KEY", "MODEL_FREE_METHODS", "run_record", "check_run_config",
+__all__ = ["LATER_HARNESS_FIELDS", "WEIGHTS_KEY", "run_record", "check_run_config",
            "weights_record"]
 
 WEIGHTS_KEY = "weights_fingerprint"
 """The run record's entry for the models' fingerprint (:meth:`GraspModels.fingerprint`)."""
-MODEL_FREE_METHODS = ("random", "heuristic", "oracle")
-"""Methods whose rounds do not depend on the weights (their runs may be resumed under any weights)."""
 
 LATER_HARNESS_FIELDS = {"camera_pose_W": None, "depth_encoding": "32FC1"}
 """HarnessConfig fields added after results were first recorded: left out of the record at these defaults, so a

@@ -2,10 +2,11 @@ r"""Candidate weights against the shipped ones, paired on the same development s
 
 ``python -m sim_bridge.sim.weight_candidates --candidate "occupancy inputs" runs/s8/ar_occin runs/s8/occin/weights``
 ``[--candidate NAME RUNS WEIGHTS ...] [--reference runs/approach_ranking] [--reference-weights DIR]``
+``[--reference-label LABEL]``
 
 Each ``RUNS`` is an :mod:`sim_bridge.sim.approach_ranking` runs directory made with ``--model WEIGHTS`` (its
 ``full/`` run, the paper's MAP, and its ``lambda_<w>/`` runs, the served ranking); the reference is the one of the
-shipped weights. For every candidate and every run name it shares with the reference it reports the first-grasp
+shipped weights (or, with ``--reference-weights`` and ``--reference-label``, any earlier weights). For every candidate and every run name it shares with the reference it reports the first-grasp
 success (95 % Wilson interval) and, paired on the scenes both ran, the scenes only the candidate / only the
 reference succeeds on with the exact two-sided sign test. Beside them: the weights' test AUC and ECE
 (``ratio_metrics.json``) and the occupancy network's test IoU (``occupancy_metrics.json``), so that a candidate with
@@ -28,10 +29,12 @@ from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
 from bayesgrasp_core.train.common import save_json
 from sim_bridge.sim.approach_ranking import first_grasps, outcomes, paired
 
-__all__ = ["compare_runs", "weights_metrics", "summary_lines", "main"]
+__all__ = ["REFERENCE_LABEL", "compare_runs", "weights_metrics", "summary_lines", "main"]
 
 RUN_NAMES = ("full", "lambda_100")
 """The runs compared: the paper's MAP and the served ranking (lambda = 100)."""
+REFERENCE_LABEL = "shipped"
+"""The reference's name in the table when none is given (the shipped weights)."""
 
 
 def _harness(directory: Path) -> dict:
@@ -53,7 +56,9 @@ def compare_runs(reference: Path, candidate: Path, names: tuple[str, ...] = RUN_
             raise ValueError(f"{cand_dir} was run with other scene or hand settings than {ref_dir}")
         base, other = outcomes(first_grasps(ref_dir)), outcomes(first_grasps(cand_dir))
         row = paired(base, other)
-        row["reference_success_rate"] = paired(base, base)["success_rate"]
+        wins = round(row["success_rate"] * row["scenes"])
+        row["reference_success_rate"] = ((wins - row["only_this_succeeds"] + row["only_full_succeeds"])
+                                         / row["scenes"] if row["scenes"] else 0.0)  # on the shared scenes
         rows[name] = row
     if not rows:
         raise ValueError(f"{candidate} and {reference} share none of the runs {names}")
@@ -77,7 +82,7 @@ def weights_metrics(weights: Path) -> dict:
 def summary_lines(rows: list[dict]) -> list[str]:
     """One line per candidate and run: its first-grasp success against the reference's on the shared scenes."""
     return [f"{row['candidate']:>24} {name:>11}: {100 * r['success_rate']:.1f} % against "
-            f"{100 * r['reference_success_rate']:.1f} % on {r['scenes']} scenes, only it / only the shipped "
+            f"{100 * r['reference_success_rate']:.1f} % on {r['scenes']} scenes, only it / only the reference "
             f"{r['only_this_succeeds']} / {r['only_full_succeeds']}, p = {r['sign_test_p']:.2g}"
             for row in rows for name, r in row["first_grasp"].items()]
 
@@ -89,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", type=Path, default=Path("runs/approach_ranking"),
                         help="the shipped weights' approach_ranking runs directory")
     parser.add_argument("--reference-weights", type=Path, default=DEFAULT_WEIGHTS_DIR)
+    parser.add_argument("--reference-label", default=REFERENCE_LABEL, help="the reference's name in the table")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/weight_candidates.json"))
     args = parser.parse_args(argv)
     for _, runs, weights in args.candidate:
@@ -101,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
                      "first_grasp": compare_runs(args.reference, Path(runs))})
     seeds = sorted(first_grasps(args.reference / "full"))
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
-               "scene_seeds": [seeds[0], seeds[-1]], "reference": {"runs": str(args.reference),
+               "scene_seeds": [seeds[0], seeds[-1]], "reference": {"label": args.reference_label, "runs": str(args.reference),
                                                                    **weights_metrics(args.reference_weights)},
                "rows": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)

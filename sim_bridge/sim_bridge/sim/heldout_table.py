@@ -1,0 +1,80 @@
+"""The held-out shapes' table (``docs/benchmarks/heldout.json``) from benchmark run directories, one row each.
+
+``python -m sim_bridge.sim.heldout_table --row full runs/s9/heldout/packed/full --row "full, session-2 weights"
+runs/heldout/packed/full ... --weights TEXT --command TEXT``
+
+Each ``--row LABEL DIR`` is one method's clutter-removal run of :mod:`sim_bridge.sim.benchmark` made with
+``--objects heldout`` (its ``summary.json`` and ``run_config.json``). Every row must be of the same scenes (the
+harness record, the seeds and the round count), or the table is refused: a held-out figure compares like with like
+only on the same rounds. The first row must be ``full`` (the renderer names the round count from it).
+``python -m sim_bridge.doc_tables`` renders the JSON into ``docs/benchmarks.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import sys
+from pathlib import Path
+
+from bayesgrasp_core.benchmarks.machine import machine_description
+from bayesgrasp_core.train.common import save_json
+
+__all__ = ["ROW_KEYS", "heldout_table", "main"]
+
+ROW_KEYS = ("rounds", "grasps", "successes", "objects_placed", "objects_cleared", "success_rate",
+            "success_rate_ci95", "percent_cleared", "percent_cleared_ci95", "outcomes")
+"""The figures of a run's summary.json the table keeps."""
+
+
+def _scenes(directory: Path) -> dict:
+    """What makes two runs the same scenes: the harness record (the seed included) and the round count."""
+    harness = json.loads((directory / "run_config.json").read_text())["harness"]
+    return {"harness": harness, "rounds": json.loads((directory / "summary.json").read_text())["rounds"]}
+
+
+def heldout_table(rows: list[tuple[str, Path]]) -> dict:
+    """label -> the run's figures, with the scenes' seeds; ValueError when the runs are not of the same scenes."""
+    if not rows or rows[0][0] != "full":
+        raise ValueError("the first row must be labelled 'full'")
+    for label, directory in rows:
+        for name in ("summary.json", "run_config.json"):
+            if not (directory / name).is_file():
+                raise FileNotFoundError(f"row {label!r}: {directory / name} does not exist (not a finished run)")
+    first = _scenes(rows[0][1])
+    for label, directory in rows[1:]:
+        if _scenes(directory) != first:
+            raise ValueError(f"row {label!r}: {directory} is not of the same scenes as {rows[0][1]}")
+    if first["harness"]["scene"]["object_set"] != "heldout":
+        raise ValueError(f"{rows[0][1]} was not run on the held-out shapes (--objects heldout)")
+    seed = int(first["harness"]["seed"])
+    table = {label: {k: json.loads((d / "summary.json").read_text())[k] for k in ROW_KEYS} for label, d in rows}
+    return {"scene_seeds": [seed, seed + first["rounds"] - 1],
+            "scene_type": first["harness"]["scene"]["scene_type"], "rows": table}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--row", nargs=2, action="append", required=True, metavar=("LABEL", "DIR"),
+                        help="a row's label and its method's run directory (repeatable; the first is 'full')")
+    parser.add_argument("--weights", required=True, help="which weights made which rows (printed above the table)")
+    parser.add_argument("--command", required=True, help="the benchmark commands that made the runs")
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/heldout.json"))
+    args = parser.parse_args(argv)
+    try:
+        table = heldout_table([(label, Path(d)) for label, d in args.row])
+    except (ValueError, FileNotFoundError) as err:
+        parser.error(str(err))
+    payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(), "command": args.command,
+               "objects": "heldout (sim_bridge.sim.shapes.heldout_object_set: 100 compounds, never trained or tuned on)",
+               "weights": args.weights, **table}
+    save_json(args.out, payload)
+    for label, row in table["rows"].items():
+        print(f"{label:>32}: success {100 * row['success_rate']:.1f} %, cleared {row['percent_cleared']:.1f} %")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
