@@ -53,11 +53,11 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
     samples of highest score fill the list; best is its first row, or the MAP when the plan's weights are 0."""
     weight, miss = float(result.approach_weight), float(result.miss_weight)
 
-    def scores(log_post: np.ndarray, swept: np.ndarray, closing: np.ndarray) -> np.ndarray:
-        return log_post - weight * swept - (miss * (1.0 - closing) if miss > 0.0 else 0.0)
+    def scores(log_post, swept, closing):  # noqa: ANN001, ANN202 - floats or (N,) arrays alike
+        return log_post - weight * swept - miss * (1.0 - closing)
 
-    map_score = float(scores(np.array([result.log_posterior_map]), np.array([result.approach_occupancy_map]),
-                             np.array([result.closing_occupancy_map]))[0])
+    map_score = float(scores(float(result.log_posterior_map), float(result.approach_occupancy_map),
+                             float(result.closing_occupancy_map)))
     best = Row(tuple(float(v) for v in result.h_map), float(result.log_posterior_map), float(result.log_ratio_map),
                float(result.log_prior_map), float(result.approach_occupancy_map), map_score,
                float(result.closing_occupancy_map))

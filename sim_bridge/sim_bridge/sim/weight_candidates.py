@@ -56,9 +56,7 @@ def compare_runs(reference: Path, candidate: Path, names: tuple[str, ...] = RUN_
             raise ValueError(f"{cand_dir} was run with other scene or hand settings than {ref_dir}")
         base, other = outcomes(first_grasps(ref_dir)), outcomes(first_grasps(cand_dir))
         row = paired(base, other)
-        wins = round(row["success_rate"] * row["scenes"])
-        row["reference_success_rate"] = ((wins - row["only_this_succeeds"] + row["only_full_succeeds"])
-                                         / row["scenes"] if row["scenes"] else 0.0)  # on the shared scenes
+        row["reference_success_rate"] = paired(other, base)["success_rate"]  # on the scenes both ran
         rows[name] = row
     if not rows:
         raise ValueError(f"{candidate} and {reference} share none of the runs {names}")
