@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_bridge.sim.datagen import LABEL_PATHS, DataConfig, generate, load_shard, parse_mix
+from sim_bridge.sim.datagen import LABEL_PATHS, DataConfig, _config_json, generate, load_shard, parse_mix
 from sim_bridge.sim.engines import fan_out
 from sim_bridge.sim.fastlabel import FastTrial, LabelPath
 from sim_bridge.sim.geometry import camera_pose_on_sphere
@@ -18,7 +18,7 @@ from sim_bridge.sim.harness import HarnessConfig, run_benchmark
 from sim_bridge.sim.label_agreement import decide, measure_scene, summarize
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.proposals import PROPOSALS, ProposalMix, allocate, draw_grasps
-from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
+from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld, WorkspaceConfig
 
 FIXTURES = Path(__file__).parent / "fixtures" / "objects"
 
@@ -140,6 +140,39 @@ def test_generator_tags_every_trial_and_counts_positives(tmp_path: Path) -> None
     assert sum(totals["label_paths"].values()) == 48
     assert 0.0 < totals["positive_fraction"] < 1.0
     assert manifest["this_run"]["engine"] == "inline" and manifest["schema_version"] == 2
+
+
+def test_sparse_scenes_draw_their_object_count_and_old_data_sets_still_resume(tmp_path: Path) -> None:
+    sparse = DataConfig(grasps_per_scene=4, num_occupancy_queries=64, scenes_per_shard=1, seed=910040,
+                        scene=SceneConfig(object_set="train", num_objects=3), min_objects=1)
+    counts = [sparse.scene_for(910040 + k).num_objects for k in range(40)]
+    assert set(counts) == {1, 2, 3} and counts == [sparse.scene_for(910040 + k).num_objects for k in range(40)]
+    assert DataConfig().scene_for(7) == DataConfig().scene  # without min_objects: the fixed count
+    manifest = generate(tmp_path / "sparse", 2, sparse, workers=1, show_progress=False, engine="inline")
+    assert manifest["config"]["min_objects"] == 1
+    for k in range(2):  # a lone object may fall out of the workspace: never more than drawn
+        assert 1 <= load_shard(tmp_path / "sparse" / f"shard_{k:05d}.npz")["num_objects"][0] <= counts[k]
+    with pytest.raises(ValueError, match="another config"):
+        generate(tmp_path / "sparse", 2, replace(sparse, min_objects=2), workers=1, show_progress=False, engine="inline")
+    # a data set made before the field existed has no min_objects in its manifest and resumes with the default
+    assert "min_objects" not in _config_json(DataConfig())
+    with pytest.raises(ValueError, match="min_objects"):
+        DataConfig(scene=SceneConfig(num_objects=3), min_objects=4)
+
+
+def test_viewpoints_are_drawn_in_the_polar_range(tmp_path: Path) -> None:
+    side = DataConfig(grasps_per_scene=2, num_occupancy_queries=32, scenes_per_shard=2, seed=910050,
+                      scene=SceneConfig(object_set="train", num_objects=1), min_polar_rad=0.9, max_polar_rad=1.0)
+    manifest = generate(tmp_path, 2, side, workers=1, show_progress=False, engine="inline")
+    assert manifest["config"]["min_polar_rad"] == 0.9
+    shard = load_shard(tmp_path / "shard_00000.npz")
+    for T_WC, T_WS in zip(shard["T_WC"], shard["T_WS"]):
+        eye_S = (np.linalg.inv(T_WS) @ T_WC)[:3, 3] - WorkspaceConfig().centre_S  # from the bottom centre
+        polar = math.acos(eye_S[2] / np.linalg.norm(eye_S))
+        assert 0.9 - 1e-6 <= polar <= 1.0 + 1e-6
+    assert "min_polar_rad" not in _config_json(DataConfig())  # the default: old manifests still match
+    with pytest.raises(ValueError, match="min_polar_rad"):
+        DataConfig(min_polar_rad=1.2, max_polar_rad=1.0)
 
 
 @pytest.mark.slow

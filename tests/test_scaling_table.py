@@ -21,6 +21,7 @@ def _run(root: Path, name: str, crop_kind: str, occupancy: dict | None) -> Path:
     (run / "ratio_seed0.config.json").write_text(json.dumps({"model": model, "steps": 2000}))
     if occupancy is not None:
         (run / "occupancy_metrics.json").write_text(json.dumps(occupancy))
+        (run / "occupancy.config.json").write_text(json.dumps({"model": {"resolution": 64, "feature_dim": 16}}))
     full = run / "first_grasp" / "packed" / "full"
     full.mkdir(parents=True)
     (full / "summary.json").write_text(json.dumps({"success_rate": 0.6, "success_rate_ci95": [0.5, 0.7], "rounds": 100,
@@ -44,6 +45,7 @@ def test_extra_rows_carry_labels_views_occupancy_and_outcomes(tmp_path: Path) ->
     assert rows["c"]["occupancy_train_scenes"] is None and rows["c"]["members"] == 2
     assert rows["c"]["first_grasp_outcomes"]["collision_on_approach"] == 30
     text = "\n".join(scaling(table))
-    assert "| gripper grid | 640 | 64 | gripper grid 9 x 3 x 5 | 1,600 / 12,000 | 2 | 2000 |" in text
-    assert "| c | 640 | 64 | xy crop 0.10 m / 8 | 320 / 6,000 |" in text
+    assert rows["gripper grid"]["occupancy_resolution"] == 64 and rows["c"]["occupancy_resolution"] is None
+    assert "| gripper grid | 640 | 64 | gripper grid 9 x 3 x 5 | R 64, C 16; 1,600 / 12,000 | 2 | 2000 |" in text
+    assert "| c | 640 | 64 | xy crop 0.10 m / 8 | R 32, C 16; 320 / 6,000 |" in text
     assert "| 30 of 100 |" in text

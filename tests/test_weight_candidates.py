@@ -69,5 +69,13 @@ def test_the_command_writes_the_table_the_docs_render(tmp_path: Path) -> None:
                  str(out)]) == 0
     text = "\n".join(weight_candidates(json.loads(out.read_text())))
     assert "| session 5 | 0.900 | 0.400 | 100.0 |" in text and "the reference (session 5)" in text
+    assert "development scenes (seeds 30000-30001)" in text  # 5 objects or unrecorded: the benchmark's scenes
+    lone = tmp_path / "lone"
+    _run(lone / "full", {34000: "success"}, seed=34000, scene={"object_set": "test", "num_objects": 1})
+    _run(tmp_path / "lone_cand" / "full", {34000: "slipped"}, seed=34000, scene={"object_set": "test", "num_objects": 1})
+    assert main(["--candidate", "c", str(tmp_path / "lone_cand"), str(tmp_path / "w_cand"), "--reference", str(lone),
+                 "--reference-weights", str(tmp_path / "w_ref"), "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["objects_per_scene"] == 1
+    assert "development scenes of 1 object (seeds 34000-34000)" in "\n".join(weight_candidates(json.loads(out.read_text())))
     with pytest.raises(SystemExit):
         main(["--candidate", "x", str(tmp_path / "missing"), str(tmp_path / "w_cand")])

@@ -68,10 +68,10 @@ def _collisions(row: dict) -> str:
 
 
 def _occupancy(row: dict) -> str:
-    """The occupancy network a row's ratio was trained over: its training scenes and steps (the session-2 network
-    where a row predates the column)."""
+    """The occupancy network a row's ratio was trained over: plane resolution R and feature channels C, training
+    scenes and steps (R 32, C 16 and the session-2 network where a row predates the columns)."""
     scenes, steps = row.get("occupancy_train_scenes") or 320, row.get("occupancy_steps") or 6000
-    return f"{scenes:,} / {steps:,}"
+    return f"R {row.get('occupancy_resolution') or 32}, C {row.get('occupancy_feature_dim') or 16}; {scenes:,} / {steps:,}"
 
 
 def scaling(table: dict) -> list[str]:
@@ -79,7 +79,7 @@ def scaling(table: dict) -> list[str]:
     lines = [f"Measured {table['date']} on {table['machine']}; first grasp of the MAP on packed scenes with seeds "
              f"{table['eval_seeds'][0]}-{table['eval_seeds'][1]} (development range); `full_robust`: the robust "
              "decision among the same posterior's candidates.", "",
-             "| run | training trials | hidden | local view | occupancy (scenes / steps) | members | steps | test AUC | "
+             "| run | training trials | hidden | local view | occupancy (R, C; scenes / steps) | members | steps | test AUC | "
              "test ECE | first grasp, full % | of which collide on the approach | first grasp, full_robust % |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table["rows"]:
@@ -125,6 +125,26 @@ def heldout(result: dict) -> list[str]:
         name = f"{m} (the cell's ceiling)" if m == "oracle" else m
         lines.append(f"| {name} | {_ci(row['success_rate'], row['success_rate_ci95'], 100.0)} | "
                      f"{_ci(row['percent_cleared'], row['percent_cleared_ci95'])} | {row['grasps']} |")
+    return lines
+
+
+def objects_left(result: dict) -> list[str]:
+    """Each grasp's success by the objects left in its scene, and the training sets' scenes by object count
+    (docs/benchmarks/objects_left.json)."""
+    counts = sorted({int(k) for run in result["runs"].values() for k in run["by_objects_left"]}, reverse=True)
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['what']} (`docs/benchmarks/objects_left.json`). "
+             "Success % of the grasps made with that many objects left (grasps).", "",
+             "| run | " + " | ".join(f"{k} left" for k in counts) + " |", "|---|" + "---|" * len(counts)]
+    for label, run in result["runs"].items():
+        cells = [run["by_objects_left"].get(str(k)) for k in counts]
+        lines.append(f"| {label} ({run['rounds']} rounds) | " + " | ".join(
+            f"{100 * c['success_rate']:.0f} ({c['grasps']})" if c else "-" for c in cells) + " |")
+    if result.get("datasets"):
+        sizes = range(1, max(int(k) for d in result["datasets"].values() for k in d) + 1)
+        lines += ["", "| training set | " + " | ".join(f"scenes of {k}" for k in sizes) + " |",
+                  "|---|" + "---|" * len(sizes)]
+        for name, d in result["datasets"].items():
+            lines.append(f"| `{name}` | " + " | ".join(f"{d.get(str(k), 0):,}" for k in sizes) + " |")
     return lines
 
 
@@ -262,6 +282,7 @@ BLOCKS = (
     Block("latency", "docs/benchmarks.md", "docs/benchmarks/latency.json", latency),
     Block("latency_readme", "README.md", "docs/benchmarks/latency.json", latency),
     Block("heldout", "docs/benchmarks.md", "docs/benchmarks/heldout.json", heldout),
+    Block("objects_left", "docs/benchmarks.md", "docs/benchmarks/objects_left.json", objects_left),
     Block("stability", "docs/benchmarks.md", "docs/benchmarks/stability.json", stability),
     Block("plan_latency", "docs/benchmarks.md", "docs/benchmarks/plan_latency.json", plan_latency),
     Block("cell", "docs/benchmarks.md", "docs/benchmarks/cell.json", cell),
@@ -272,6 +293,10 @@ BLOCKS = (
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
     Block("weight_candidates", "docs/training.md", "docs/benchmarks/weight_candidates.json", weight_candidates),
     Block("weight_candidates_fresh", "docs/training.md", "docs/benchmarks/weight_candidates_fresh.json",
+          weight_candidates),
+    Block("weight_candidates_lone", "docs/training.md", "docs/benchmarks/weight_candidates_lone.json",
+          weight_candidates),
+    Block("weight_candidates_shipped", "docs/training.md", "docs/benchmarks/weight_candidates_shipped.json",
           weight_candidates),
 )
 

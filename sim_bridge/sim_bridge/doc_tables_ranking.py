@@ -88,8 +88,10 @@ def weight_candidates(result: dict) -> list[str]:
     first, last = result["scene_seeds"]
     ref = result["reference"]
     label = ref.get("label", "shipped")  # JSON from before the label: the reference was the shipped weights
+    objects = result.get("objects_per_scene")  # JSON from before the key: 5-object scenes, as the benchmark
+    of = "" if objects in (None, 5) else f" of {objects} object{'s' if objects != 1 else ''}"
     lines = [f"Measured {result['date']} on {result['machine']}: the first grasp on {last - first + 1} packed "
-             f"development scenes (seeds {first}-{last}), each candidate paired with the reference ({label}) on the "
+             f"development scenes{of} (seeds {first}-{last}), each candidate paired with the reference ({label}) on the "
              "same scenes (the sign test is exact and two-sided).", "",
              "| weights | test AUC | occupancy IoU | `full` first grasp % | only it / only reference | p "
              "| served ranking % | only it / only reference | p |", "|---|---|---|---|---|---|---|---|---|"]

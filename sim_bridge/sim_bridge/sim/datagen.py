@@ -2,18 +2,20 @@
 
 ``python -m sim_bridge.sim.datagen --out data/train --scenes 1000 [--engine process|ray|inline] [--workers 2]
 [--ray-address ADDR] [--seed 0] [--objects train] [--grasps-per-scene 128] [--labels fast|dynamic]
-[--mix near_surface=0.3,informed=0.6,uniform=0.1] [--posterior-weights DIR]``
+[--mix near_surface=0.3,informed=0.6,uniform=0.1] [--posterior-weights DIR] [--num-objects 5]
+[--min-objects N] [--polar-range MIN MAX]``
 
-Each scene (seed = base seed + scene index, so any scene can be regenerated alone, by any engine and worker): a
-packed (or pile) scene of N objects, settled further until every object is slower than ``settle_max_speed_m_s``
-(at most ``settle_extra_s``: objects still creeping would move between the frame and the trials); one depth frame
-from a random viewpoint on the camera sphere (radius 0.6 m, polar angle ~ U(0, pi/3), azimuth ~ U(0, 2 pi)) with
-the dex noise; the object cloud P in S from the noisy depth under the ground-truth mask, subsampled to 2048 points
-(uniformly without replacement; with replacement when fewer pixels are valid, flagged); occupancy queries (half
-uniform in the workspace, half near the object surfaces: surface samples plus N(0, 1 cm)), labelled exactly
-(:mod:`sim_bridge.sim.objects`); grasp trials h = (x, yaw) from the proposal mix of :mod:`sim_bridge.sim.proposals`,
-each labelled from the same settled state (a pybullet snapshot) by the fast labeller of
-:mod:`sim_bridge.sim.fastlabel` (default) or the full dynamic trial (``--labels dynamic``).
+Each scene (seed = base seed + scene index, so any scene can be regenerated alone, by any engine and worker): a packed
+(or pile) scene of N objects (``--num-objects``; with ``--min-objects``, N ~ U{min, ..., num-objects} per scene: the
+sparse scenes that clutter removal reaches, which 5-object scenes never show), settled further until every object is
+slower than ``settle_max_speed_m_s`` (at most ``settle_extra_s``: objects still creeping would move between the frame
+and the trials); one depth frame from a random viewpoint on the camera sphere (radius 0.6 m, polar angle ~ U(0, pi/3),
+or U(``--polar-range``), azimuth ~ U(0, 2 pi)) with the dex noise; the object cloud P in S from the noisy depth under
+the ground-truth mask, subsampled to 2048 points (uniformly without replacement; with replacement when fewer pixels
+are valid, flagged); occupancy queries (half uniform in the workspace, half near the object surfaces: surface samples
+plus N(0, 1 cm)), labelled exactly (:mod:`sim_bridge.sim.objects`); grasp trials h = (x, yaw) from the proposal mix of
+:mod:`sim_bridge.sim.proposals`, each labelled from the same settled state (a pybullet snapshot) by the fast labeller
+of :mod:`sim_bridge.sim.fastlabel` (default) or the full dynamic trial (``--labels dynamic``).
 
 Output: ``shard_00000.npz``, ... (``scenes_per_shard`` scenes each; written atomically, so an interrupted run
 resumes by skipping finished shards) and ``manifest.json`` (schema, config, counts, throughput, the engine, the
@@ -52,7 +54,7 @@ import os
 import sys
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +74,10 @@ READABLE_SCHEMAS = (1, 2)
 OUTCOMES = [o.value for o in GraspOutcome]
 DYNAMIC_TRIAL = "dynamic_trial"
 LABEL_PATHS = [DYNAMIC_TRIAL] + [p.value for p in LabelPath]
+OBJECT_COUNT_STREAM = 1
+"""Second word of the seed of the generator that draws a scene's object count (``DataConfig.min_objects``)."""
+ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0}
+"""DataConfig fields newer than some data sets, with the value those sets were made with."""
 """How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 
 
@@ -89,6 +95,9 @@ class DataConfig:
     fast_label: FastLabelConfig = field(default_factory=FastLabelConfig)
     camera_radius_m: float = 0.6
     max_polar_rad: float = math.pi / 3
+    min_polar_rad: float = 0.0
+    """The viewpoint's polar angle (from the vertical) is drawn uniformly in [min_polar_rad, max_polar_rad]; the
+    benchmark's fixed camera sits at pi/3, the top of the default range."""
     num_points: int = 2048
     num_occupancy_queries: int = 8192
     grasps_per_scene: int = 128
@@ -99,17 +108,35 @@ class DataConfig:
     occupancy_surface_sigma_m: float = 0.01
     scenes_per_shard: int = 4
     seed: int = 0
+    min_objects: int | None = None
+    """None: every scene places ``scene.num_objects``; n: each scene places a count drawn uniformly in
+    [n, scene.num_objects] from its own seed (the sparse scenes clutter removal reaches once objects are gone)."""
 
     def __post_init__(self) -> None:
         if self.labels not in ("fast", "dynamic"):
             raise ValueError(f"labels must be 'fast' or 'dynamic', got {self.labels!r}")
         if self.grasps_per_scene < 1 or self.scenes_per_shard < 1:
             raise ValueError("grasps_per_scene and scenes_per_shard must be >= 1")
+        if not 0.0 <= self.min_polar_rad <= self.max_polar_rad <= math.pi / 2:
+            raise ValueError(f"need 0 <= min_polar_rad <= max_polar_rad <= pi/2, got [{self.min_polar_rad}, "
+                             f"{self.max_polar_rad}]")
+        if self.min_objects is not None and not 1 <= self.min_objects <= self.scene.num_objects:
+            raise ValueError(f"min_objects must be in [1, num_objects = {self.scene.num_objects}], "
+                             f"got {self.min_objects}")
+
+    def scene_for(self, scene_seed: int) -> SceneConfig:
+        """The scene config of one scene: ``scene`` with its object count drawn when ``min_objects`` is set (from a
+        generator of its own, so the scene's other draws are those of a fixed-count scene of that size)."""
+        if self.min_objects is None:
+            return self.scene
+        count = np.random.default_rng([scene_seed, OBJECT_COUNT_STREAM]).integers(self.min_objects,
+                                                                                 self.scene.num_objects + 1)
+        return replace(self.scene, num_objects=int(count))
 
 
 def _observe(world: SimWorld, cfg: DataConfig, rng: np.random.Generator):  # noqa: ANN202  (DepthFrame, cloud)
     ws = world.workspace
-    T_WC = camera_pose_on_sphere(ws, cfg.camera_radius_m, float(rng.uniform(0.0, cfg.max_polar_rad)),
+    T_WC = camera_pose_on_sphere(ws, cfg.camera_radius_m, float(rng.uniform(cfg.min_polar_rad, cfg.max_polar_rad)),
                                  float(rng.uniform(0.0, 2.0 * math.pi)))
     frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
     T_SC = invert_transform(ws.T_WS) @ T_WC
@@ -157,7 +184,7 @@ def _label(world: SimWorld, cfg: DataConfig, h: np.ndarray) -> tuple[np.ndarray,
 def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[str, np.ndarray]:
     """Build, observe, label and grasp one scene; arrays without the scene axis."""
     rng = np.random.default_rng(scene_seed)
-    world.new_scene(cfg.scene, seed=scene_seed)
+    world.new_scene(cfg.scene_for(scene_seed), seed=scene_seed)
     world.settle(cfg.settle_extra_s, cfg.settle_max_speed_m_s)
     world.remove_outside_workspace()
     frame, cloud = _observe(world, cfg, rng)
@@ -230,7 +257,13 @@ def load_shard(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def _config_json(cfg: DataConfig) -> dict:
-    return json.loads(json.dumps(asdict(cfg), default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
+    """The manifest's config; fields added after data sets were made are left out while at the value those sets were
+    made with (:data:`ADDED_FIELDS`), so an old data set still resumes."""
+    config = json.loads(json.dumps(asdict(cfg), default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
+    for name, old_value in ADDED_FIELDS.items():
+        if config.get(name) == old_value:
+            config.pop(name)
+    return config
 
 
 def _totals(out: Path) -> dict:
@@ -325,7 +358,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ray-address", default=None, help='a Ray cluster ("auto", "ray://host:10001"); default: local')
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--objects", default="train", help='"train", "test", a .urdf, or a file listing URDFs')
-    parser.add_argument("--num-objects", type=int, default=5)
+    parser.add_argument("--num-objects", type=int, default=5, help="objects per scene (the most, with --min-objects)")
+    parser.add_argument("--min-objects", type=int, default=None,
+                        help="draw each scene's object count uniformly in [this, --num-objects] (sparse scenes, as "
+                             "clutter removal leaves them)")
     parser.add_argument("--scene-type", choices=["packed", "pile"], default="packed")
     parser.add_argument("--grasps-per-scene", type=int, default=DataConfig.grasps_per_scene)
     parser.add_argument("--labels", choices=["fast", "dynamic"], default="fast")
@@ -339,13 +375,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--settle-extra", type=float, default=DataConfig.settle_extra_s,
                         help="s of extra settling at most (0: the protocol's settling only, as schema-1 data)")
     parser.add_argument("--no-noise", action="store_true")
+    parser.add_argument("--polar-range", type=float, nargs=2, default=(0.0, DataConfig.max_polar_rad),
+                        metavar=("MIN", "MAX"), help="the viewpoint's polar angle range, rad from the vertical "
+                        "(default 0 to pi/3; the benchmark's camera is at pi/3)")
     args = parser.parse_args(argv)
-    cfg = DataConfig(
-        scene=SceneConfig(scene_type=args.scene_type, num_objects=args.num_objects, object_set=args.objects),
-        noise=NoiseConfig(enabled=not args.no_noise), grasps_per_scene=args.grasps_per_scene,
-        proposals=parse_mix(args.mix, args.posterior_weights, args.posterior_pick), labels=args.labels,
-        num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
-        settle_extra_s=args.settle_extra)
+    try:
+        cfg = DataConfig(
+            scene=SceneConfig(scene_type=args.scene_type, num_objects=args.num_objects, object_set=args.objects),
+            noise=NoiseConfig(enabled=not args.no_noise), grasps_per_scene=args.grasps_per_scene,
+            proposals=parse_mix(args.mix, args.posterior_weights, args.posterior_pick), labels=args.labels,
+            num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
+            settle_extra_s=args.settle_extra, min_objects=args.min_objects, min_polar_rad=args.polar_range[0],
+            max_polar_rad=args.polar_range[1])
+    except ValueError as err:
+        parser.error(str(err))
     manifest = generate(args.out, args.scenes, cfg, args.workers, engine=args.engine, ray_address=args.ray_address)
     run, totals = manifest["this_run"], manifest["totals"]
     if run["scenes"]:

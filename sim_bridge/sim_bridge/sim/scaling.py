@@ -109,12 +109,15 @@ def _row(run: Path, label: str) -> dict:
     size = sum(p.stat().st_size for p in (run / "weights").glob("*.safetensors"))
     occ_path = run / "occupancy_metrics.json"
     occupancy = json.loads(occ_path.read_text()) if occ_path.exists() else {}
+    occ_config = run / "occupancy.config.json"
+    occ_model = json.loads(occ_config.read_text())["model"] if occ_config.exists() else {}
     row = {"run": label, "train_scenes": metrics.get("train_scenes"), "train_trials": metrics["train_trials"],
            "hidden_dim": config["model"]["hidden_dim"], "crop_size_m": config["model"]["crop_size_m"],
            "crop_cells": config["model"]["crop_cells"], "crop_kind": config["model"].get("crop_kind", "xy"),
            "gripper_cells": config["model"].get("gripper_cells"), "members": len(metrics["members"]),
            "steps": config["steps"], "occupancy_train_scenes": occupancy.get("train_scenes"),
-           "occupancy_steps": occupancy.get("steps"),
+           "occupancy_steps": occupancy.get("steps"), "occupancy_resolution": occ_model.get("resolution"),
+           "occupancy_feature_dim": occ_model.get("feature_dim"),
            "test_auc": metrics["ensemble"]["auc"], "test_ece": metrics["ensemble"]["ece"], "weights_mb": size / 1e6,
            **_summary(run / "first_grasp")}
     robust = run / "first_grasp_robust"
@@ -167,8 +170,11 @@ def plot(table: dict, path: Path) -> None:
                [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"]) for r in rows]]
         ax1.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"hidden {hidden}")
         ax2.plot(x, [r["test_auc"] for r in rows], marker="o", label=f"hidden {hidden}")
-    for r in (r for r in table["rows"] if not r["run"].startswith("scenes")):  # the extra runs: single points
+    extras = [r for r in table["rows"] if not r["run"].startswith("scenes")]  # the extra runs: single points
+    colours = plt.get_cmap("tab20")  # 20 distinct colours: the default cycle repeats after 10
+    for k, r in enumerate(extras):
         line = ax1.errorbar([r["train_trials"]], [100 * r["first_grasp_success"]], marker="s", capsize=3, ls="none",
+                            color=colours(k % colours.N),
                             yerr=[[100 * (r["first_grasp_success"] - r["first_grasp_ci95"][0])],
                                   [100 * (r["first_grasp_ci95"][1] - r["first_grasp_success"])]],
                             label=f"{r['run']} ({r['members']} members, {r['steps']} steps)")

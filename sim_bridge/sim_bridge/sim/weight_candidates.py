@@ -104,8 +104,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"candidate": label, "runs": runs, **weights_metrics(Path(weights)),
                      "first_grasp": compare_runs(args.reference, Path(runs))})
     seeds = sorted(first_grasps(args.reference / "full"))
+    harness = json.loads((args.reference / "full" / "run_config.json").read_text())["harness"]
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
-               "scene_seeds": [seeds[0], seeds[-1]], "reference": {"label": args.reference_label, "runs": str(args.reference),
+               "scene_seeds": [seeds[0], seeds[-1]], "objects_per_scene": harness["scene"].get("num_objects"),
+               "reference": {"label": args.reference_label, "runs": str(args.reference),
                                                                    **weights_metrics(args.reference_weights)},
                "rows": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,99 @@
+"""Where a round of clutter removal loses: each grasp's outcome by the number of objects still in the scene, from
+benchmark run directories; and, beside them, how many objects the training sets' scenes hold.
+
+``python -m sim_bridge.sim.objects_left --run full runs/report/sim/packed/full --run oracle DIR ...
+[--dataset data/train_v2 ...] --out docs/benchmarks/objects_left.json``
+
+A round starts with ``objects_placed`` objects and loses one with every success, so the k-th grasp of a round is made
+with ``objects_placed - (successes before it)`` objects left (an object that falls out of the workspace between
+grasps is not counted, so the figure is an upper bound on the objects in view; the summaries report such falls as
+``objects_fell_out``, rare on packed scenes). Per count: grasps, successes, the outcome counts and the success rate
+with its Wilson 95 % interval. Later grasps meet the objects earlier ones left behind, so a falling curve mixes two
+things: scenes unlike the training scenes (a lone object fills the 2048-point cloud alone) and the harder objects
+that remain; the training sets' counts (``num_objects`` of every scene, read from the shards) say how far the first
+reaches. ``python -m sim_bridge.doc_tables`` renders the JSON into ``docs/benchmarks.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from bayesgrasp_core.benchmarks.machine import machine_description
+from bayesgrasp_core.metrics import wilson_interval
+from bayesgrasp_core.train.common import save_json
+
+__all__ = ["by_objects_left", "dataset_object_counts", "main"]
+
+
+def by_objects_left(rounds: list[dict]) -> dict[int, dict]:
+    """objects left -> {grasps, successes, success_rate, success_rate_ci95, outcomes} over the rounds' attempts
+    (rounds as in a run's rounds.jsonl)."""
+    outcomes: dict[int, Counter] = {}
+    for r in rounds:
+        left = int(r["objects_placed"])
+        for attempt in r["attempts"]:
+            outcomes.setdefault(left, Counter())[attempt["outcome"]] += 1
+            left -= bool(attempt["success"])
+    table = {}
+    for left in sorted(outcomes, reverse=True):
+        counts = outcomes[left]
+        grasps, successes = sum(counts.values()), counts["success"]
+        table[left] = {"grasps": grasps, "successes": successes, "success_rate": successes / grasps,
+                       "success_rate_ci95": list(wilson_interval(successes, grasps)), "outcomes": dict(counts)}
+    return table
+
+
+def dataset_object_counts(directory: Path) -> dict[int, int]:
+    """objects in the workspace after settling -> scenes, over every shard of a data set."""
+    shards = sorted(directory.glob("shard_*.npz"))
+    if not shards:
+        raise FileNotFoundError(f"{directory} holds no shard_*.npz (not a data set)")
+    counts: Counter = Counter()
+    for shard in shards:
+        with np.load(shard) as data:
+            counts.update(int(n) for n in data["num_objects"])
+    return dict(sorted(counts.items()))
+
+
+def _rounds(directory: Path) -> list[dict]:
+    path = directory / "rounds.jsonl"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist (not a benchmark run directory)")
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", nargs=2, action="append", required=True, metavar=("LABEL", "DIR"),
+                        help="a row's label and a method's run directory (rounds.jsonl; repeatable)")
+    parser.add_argument("--dataset", type=Path, action="append", default=[], help="a training set (repeatable)")
+    parser.add_argument("--what", required=True, help="which runs these are (weights, scenes), printed above the table")
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/objects_left.json"))
+    args = parser.parse_args(argv)
+    try:
+        runs = {label: {"dir": d, "rounds": len(rs := _rounds(Path(d))), "by_objects_left": by_objects_left(rs)}
+                for label, d in args.run}
+        datasets = {str(d): dataset_object_counts(d) for d in args.dataset}
+    except (FileNotFoundError, KeyError, ValueError) as err:
+        parser.error(str(err))
+    save_json(args.out, {"date": datetime.date.today().isoformat(), "machine": machine_description(),
+                         "what": args.what, "runs": runs, "datasets": datasets})
+    for label, run in runs.items():
+        cells = ", ".join(f"{k} left {100 * v['success_rate']:.0f} % of {v['grasps']}"
+                          for k, v in run["by_objects_left"].items())
+        print(f"{label}: {cells}")
+    for name, counts in datasets.items():
+        print(f"{name}: scenes by objects {counts}")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,59 @@
+"""sim_bridge.sim.objects_left: each grasp's outcome by the objects left, and the training sets' object counts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim_bridge.doc_tables import objects_left
+from sim_bridge.sim.objects_left import by_objects_left, dataset_object_counts, main
+
+
+def _attempt(outcome: str) -> dict:
+    return {"x_S": [0.1, 0.1, 0.07], "yaw_rad": 0.0, "success": outcome == "success", "outcome": outcome}
+
+
+ROUNDS = [  # 3 objects: success, miss, success, collision, success (cleared); 2 objects: collision, collision
+    {"objects_placed": 3, "attempts": [_attempt(o) for o in
+                                       ("success", "missed", "success", "collision_on_approach", "success")]},
+    {"objects_placed": 2, "attempts": [_attempt("collision_on_approach"), _attempt("collision_on_approach")]},
+]
+
+
+def test_each_grasp_counts_against_the_objects_left_before_it() -> None:
+    table = by_objects_left(ROUNDS)
+    assert list(table) == [3, 2, 1]
+    assert (table[3]["grasps"], table[3]["successes"]) == (1, 1)
+    assert (table[2]["grasps"], table[2]["successes"]) == (4, 1)  # a miss, a success, then the second round's two
+    assert table[2]["outcomes"] == {"missed": 1, "success": 1, "collision_on_approach": 2}
+    assert (table[1]["grasps"], table[1]["successes"]) == (2, 1) and table[1]["success_rate"] == 0.5
+    low, high = table[1]["success_rate_ci95"]
+    assert 0.0 < low < 0.5 < high < 1.0
+
+
+def test_the_command_writes_the_json_the_docs_render(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "rounds.jsonl").write_text("\n".join(json.dumps(r) for r in ROUNDS) + "\n")
+    data = tmp_path / "data"
+    data.mkdir()
+    np.savez(data / "shard_00000.npz", num_objects=np.array([5, 4, 5], np.int32))
+    np.savez(data / "shard_00001.npz", num_objects=np.array([1], np.int32))
+    assert dataset_object_counts(data) == {1: 1, 4: 1, 5: 2}
+    out = tmp_path / "objects_left.json"
+    assert main(["--run", "full", str(run), "--dataset", str(data), "--what", "two rounds", "--out", str(out)]) == 0
+    text = "\n".join(objects_left(json.loads(out.read_text())))
+    assert "two rounds" in text and "| run | 3 left | 2 left | 1 left |" in text
+    assert "| full (2 rounds) | 100 (1) | 25 (4) | 50 (2) |" in text
+    assert f"| `{data}` | 1 | 0 | 0 | 1 | 2 |" in text
+
+
+def test_what_is_not_a_run_or_a_data_set_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit):
+        main(["--run", "full", str(tmp_path / "missing"), "--what", "x", "--out", str(tmp_path / "o.json")])
+    with pytest.raises(FileNotFoundError, match="no shard"):
+        dataset_object_counts(tmp_path)
+    assert not (tmp_path / "o.json").exists()
