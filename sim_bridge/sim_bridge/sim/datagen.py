@@ -74,11 +74,11 @@ READABLE_SCHEMAS = (1, 2)
 OUTCOMES = [o.value for o in GraspOutcome]
 DYNAMIC_TRIAL = "dynamic_trial"
 LABEL_PATHS = [DYNAMIC_TRIAL] + [p.value for p in LabelPath]
+"""How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 OBJECT_COUNT_STREAM = 1
 """Second word of the seed of the generator that draws a scene's object count (``DataConfig.min_objects``)."""
 ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0}
 """DataConfig fields newer than some data sets, with the value those sets were made with."""
-"""How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 
 
 @dataclass
