@@ -28,10 +28,9 @@ ROW_KEYS = ("rounds", "grasps", "successes", "objects_placed", "objects_cleared"
 """The figures of a run's summary.json the table keeps."""
 
 
-def _scenes(directory: Path) -> dict:
+def _scenes(directory: Path, summary: dict) -> dict:
     """What makes two runs the same scenes: the harness record (the seed included) and the round count."""
-    harness = json.loads((directory / "run_config.json").read_text())["harness"]
-    return {"harness": harness, "rounds": json.loads((directory / "summary.json").read_text())["rounds"]}
+    return {"harness": json.loads((directory / "run_config.json").read_text())["harness"], "rounds": summary["rounds"]}
 
 
 def heldout_table(rows: list[tuple[str, Path]]) -> dict:
@@ -42,14 +41,15 @@ def heldout_table(rows: list[tuple[str, Path]]) -> dict:
         for name in ("summary.json", "run_config.json"):
             if not (directory / name).is_file():
                 raise FileNotFoundError(f"row {label!r}: {directory / name} does not exist (not a finished run)")
-    first = _scenes(rows[0][1])
+    summaries = {label: json.loads((d / "summary.json").read_text()) for label, d in rows}
+    first = _scenes(rows[0][1], summaries[rows[0][0]])
     for label, directory in rows[1:]:
-        if _scenes(directory) != first:
+        if _scenes(directory, summaries[label]) != first:
             raise ValueError(f"row {label!r}: {directory} is not of the same scenes as {rows[0][1]}")
     if first["harness"]["scene"]["object_set"] != "heldout":
         raise ValueError(f"{rows[0][1]} was not run on the held-out shapes (--objects heldout)")
     seed = int(first["harness"]["seed"])
-    table = {label: {k: json.loads((d / "summary.json").read_text())[k] for k in ROW_KEYS} for label, d in rows}
+    table = {label: {k: summaries[label][k] for k in ROW_KEYS} for label, _ in rows}
     return {"scene_seeds": [seed, seed + first["rounds"] - 1],
             "scene_type": first["harness"]["scene"]["scene_type"], "rows": table}
 

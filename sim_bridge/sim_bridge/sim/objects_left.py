@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import json
 import sys
 from collections import Counter
 from pathlib import Path
@@ -28,6 +27,7 @@ import numpy as np
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.train.common import save_json
+from sim_bridge.sim.harness import read_jsonl
 
 __all__ = ["by_objects_left", "dataset_object_counts", "main"]
 
@@ -66,7 +66,7 @@ def _rounds(directory: Path) -> list[dict]:
     path = directory / "rounds.jsonl"
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist (not a benchmark run directory)")
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return read_jsonl(path)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"candidate": label, "runs": runs, **weights_metrics(Path(weights)),
                      "first_grasp": compare_runs(args.reference, Path(runs))})
     seeds = sorted(first_grasps(args.reference / "full"))
-    harness = json.loads((args.reference / "full" / "run_config.json").read_text())["harness"]
+    harness = _harness(args.reference / "full")
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
                "scene_seeds": [seeds[0], seeds[-1]], "objects_per_scene": harness["scene"].get("num_objects"),
                "reference": {"label": args.reference_label, "runs": str(args.reference),
