@@ -72,3 +72,17 @@ def test_fine_tuned_occupancy_and_a_ratio_that_reads_it(tmp_path: Path) -> None:
     bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.occupancy", *split, "--out", str(tmp_path / "x"),
                           "--init-from", str(tmp_path / "missing.pt")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "no such checkpoint" in bad.stderr
+    # the decoder alone, with the hidden queries weighted: the encoder (the planes the ratio reads) stays the start's
+    dec = tmp_path / "dec"
+    _run("bayesgrasp_core.train.occupancy", *split, "--out", str(dec), "--steps", "2", "--init-from",
+         str(base / "occupancy.pt"), "--decoder-only", "--occluded-weight", "4")
+    import torch
+
+    start, tuned = (torch.load(d / "occupancy.pt", weights_only=True)["model"] for d in (base, dec))
+    assert all(torch.equal(start[k], tuned[k]) for k in start if not k.startswith("dec_"))
+    assert any(not torch.equal(start[k], tuned[k]) for k in start if k.startswith("dec_"))
+    metrics = json.loads((dec / "occupancy_metrics.json").read_text())
+    assert 0.0 <= metrics["iou_hidden_queries"] <= 1.0 and 0.0 <= metrics["iou_seen_queries"] <= 1.0
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.occupancy", *split, "--out", str(tmp_path / "y"),
+                          "--decoder-only"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "decoder_only needs init_from" in bad.stderr

@@ -19,15 +19,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim_bridge.doc_tables_ranking import approach_ranking, candidate_coverage, ci_text, opt_percent, weight_candidates
+from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, ci_text, opt_percent, ratio_calibration,
+                                          weight_candidates)
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 
 ROOT = Path(__file__).resolve().parents[1].parent
 """The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
 
-METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
-                "heuristic", "oracle")
+METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "uniform_prior", "prior_only",
+                "one_ratio", "best_sample", "random", "heuristic", "oracle")
 
 
 _ci = ci_text
@@ -291,6 +292,7 @@ BLOCKS = (
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
+    Block("ratio_calibration", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration.json", ratio_calibration),
     Block("weight_candidates", "docs/training.md", "docs/benchmarks/weight_candidates.json", weight_candidates),
     Block("weight_candidates_fresh", "docs/training.md", "docs/benchmarks/weight_candidates_fresh.json",
           weight_candidates),

@@ -109,3 +109,46 @@ def weight_candidates(result: dict) -> list[str]:
         lines.append(f"| {row['candidate']} | {_metric(row['test_auc'])} | {_metric(row['occupancy_iou_uniform'])} | "
                      + " | ".join(cells) + " |")
     return lines
+
+
+CALIBRATION_GROUPS = {"map_and_samples": "MAP and gHMC samples", "informed": "informed proposal (privileged)",
+                      "near_surface": "near-surface proposal", "uniform": "uniform proposal"}
+POOLS = {"map_and_samples": "the MAP and gHMC samples", "mix": "the proposal mix", "all": "all of them"}
+
+
+def ratio_calibration(result: dict) -> list[str]:
+    """The posterior's own candidates against privileged ones, all labelled (ratio_calibration.json)."""
+    groups = [g for g in CALIBRATION_GROUPS if g in result["calibration"]]
+    edges = result["calibration"][groups[0]]["bins"]
+    def edge(b: dict) -> str:
+        lo, hi = b["log_ratio"]
+        return f"< {hi}" if lo is None else (f">= {lo}" if hi is None else f"[{lo}, {hi})")
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['scenes']} development scenes of "
+             f"{result['num_objects']} object(s) (seeds {result['seeds'][0]}-{result['seeds'][1]}); per scene the MAP, "
+             f"{result['samples']} gHMC samples and {result['mix_grasps']} grasps of the data engine's mix, each labelled "
+             "on the true state (`docs/benchmarks/ratio_calibration.json`). Success % per bin of the ensemble's mean "
+             "log r (candidates):", "",
+             "| drawn by | all | " + " | ".join(f"log r {edge(b)}" for b in edges) + " |",
+             "|---|---|" + "---|" * len(edges)]
+    for g in groups:
+        c = result["calibration"][g]
+        cells = [f"{opt_percent(b['success_rate'])} ({b['candidates']})" if b["candidates"] else "-" for b in c["bins"]]
+        lines.append(f"| {CALIBRATION_GROUPS[g]} | {opt_percent(c['success_rate'])} ({c['candidates']}) | "
+                     + " | ".join(cells) + " |")
+    ch = result["choices"]
+    lines += ["", f"The MAP succeeds on {opt_percent(ch['map'])} of the scenes. The top candidate of each pool:", "",
+              "| among | by log r | by log r + log p (the MAP's objective) | within-scene AUC of log r |",
+              "|---|---|---|---|"]
+    lines += [f"| {POOLS[k]} | {opt_percent(ch[k]['top_log_ratio'])} | {opt_percent(ch[k]['top_log_posterior'])} | "
+              f"{ch[k]['auc_log_ratio']:.3f} |" for k in POOLS]
+    off = result["offsets"]
+    lines += ["", "Where the posterior's candidates sit against the centre of their object's box: "
+              + "; ".join(f"{k.replace('map', 'the MAP').replace('sample', 'the samples')} "
+                          f"{1000 * v['toward_camera_m']:+.1f} mm towards the camera, {1000 * v['across_m']:+.1f} mm across"
+                          for k, v in off.items()) + "."]
+    back = result.get("map_moved_back_mm", {})
+    if len(back) > 1:
+        lines += ["", "| the MAP moved away from the camera by | " + " | ".join(f"{k} mm" for k in back) + " |",
+                  "|---|" + "---|" * len(back),
+                  "| success % | " + " | ".join(opt_percent(v) for v in back.values()) + " |"]
+    return lines

@@ -25,16 +25,17 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as pb
 
 from sim_bridge.sim.geometry import grasp_pose_S, make_transform, matrix_to_quat_xyzw, transform_points
-from sim_bridge.sim.gripper import EarlyStop, FrankaHand, GraspOutcome, GraspResult
+from sim_bridge.sim.gripper import EarlyStop, FrankaHand, GraspOutcome, GraspResult, GripperConfig
 from sim_bridge.sim.world import SimWorld
 
-__all__ = ["FastLabelConfig", "LabelPath", "FastResult", "FastTrial"]
+__all__ = ["FastLabelConfig", "LabelPath", "FastResult", "FastTrial", "labels_on_snapshot"]
 
 
 @dataclass
@@ -235,3 +236,27 @@ class FastTrial:
             return self.hand.close_and_lift(self.config.early)
         finally:
             pb.setPhysicsEngineParameter(numSolverIterations=default, physicsClientId=c)
+
+
+HAND_PARK_S = (0.15, 0.15, 1.5)
+"""Where a labeller's own hand waits (S, metres): apart from the harness's hand."""
+
+
+def labels_on_snapshot(world: SimWorld, h: np.ndarray, config: FastLabelConfig | None = None,
+                       gripper: GripperConfig | None = None,
+                       park_S: tuple[float, float, float] = HAND_PARK_S) -> Iterator[FastResult]:
+    """Fast labels of grasps h (N, 4) = (x, y, z, yaw) in S (metres, radians), each from the world's current state
+    (restored before every trial and after the last), with a hand and probe of its own that are removed at the end.
+    Lazy: a caller may stop at the first success (wrap it in ``contextlib.closing`` to clean up at once)."""
+    hand = FrankaHand(world, gripper if gripper is not None else GripperConfig(), park_S=np.array(park_S))
+    fast = FastTrial(world, hand, config)
+    hand.park()
+    state = world.save_state()
+    try:
+        for row in h:
+            world.restore_state(state)
+            yield fast.run(row[:3], float(row[3]))
+    finally:
+        world.restore_state(state)
+        fast.close()
+        hand.close()

@@ -14,12 +14,13 @@ observation.
 
 from __future__ import annotations
 
+from contextlib import closing
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial
-from sim_bridge.sim.gripper import FrankaHand, GripperConfig
+from sim_bridge.sim.fastlabel import HAND_PARK_S, FastLabelConfig, labels_on_snapshot
+from sim_bridge.sim.gripper import GripperConfig
 from sim_bridge.sim.policies import Grasp, Observation
 from sim_bridge.sim.proposals import ProposalMix, draw_grasps
 from sim_bridge.sim.world import SimWorld
@@ -36,7 +37,7 @@ class OracleConfig:
     mix: ProposalMix = field(default_factory=ProposalMix)
     labels: FastLabelConfig = field(default_factory=FastLabelConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
-    park_S: tuple[float, float, float] = (0.15, 0.15, 1.5)
+    park_S: tuple[float, float, float] = HAND_PARK_S
     """Where the oracle's own hand waits (S, metres): apart from the harness's hand."""
     seed: int = 0
 
@@ -62,21 +63,12 @@ class OraclePolicy:
         if not world.objects:
             return None
         h, _ = draw_grasps(world, None, cfg.max_candidates, cfg.mix, self.rng)
-        hand = FrankaHand(world, cfg.gripper, park_S=np.array(cfg.park_S))
-        fast = FastTrial(world, hand, cfg.labels)
-        hand.park()
-        state = world.save_state()
         chosen = None
-        try:
-            for i in range(len(h)):
-                world.restore_state(state)
-                if fast.run(h[i, :3], float(h[i, 3])).result.success:
+        with closing(labels_on_snapshot(world, h, cfg.labels, cfg.gripper, cfg.park_S)) as labels:
+            for i, label in enumerate(labels):
+                if label.result.success:
                     chosen = i
                     break
-        finally:
-            world.restore_state(state)
-            fast.close()
-            hand.close()
         self.simulated.append(len(h) if chosen is None else chosen + 1)
         if chosen is None:
             return None

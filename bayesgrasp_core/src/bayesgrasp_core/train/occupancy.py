@@ -8,6 +8,12 @@ binary cross-entropy on the occupancy logits; Adam. Metric: IoU of {p(o=1 | x, P
 over all test queries, and the same restricted to the uniform half (the volumetric IoU of VGN/GIGA). Checkpoints
 every 50 steps; re-running resumes.
 
+Where the view hides the shape: ``--occluded-weight W`` multiplies the loss of the queries the scene's frame did not
+see (behind the observed surface, :mod:`bayesgrasp_core.train.visibility`) by W (the weights are normalised to mean 1
+in each batch). ``--decoder-only`` trains the decoder alone and keeps the encoder, hence the planes the ratio reads,
+as the start checkpoint left them: the grasp prior p(o = 1 | x, P) changes and a ratio trained over the start
+checkpoint stays valid.
+
 Fine-tuning: ``--init-from CHECKPOINT`` starts from another run's weights (same architecture) with a fresh optimiser,
 usually with a lower ``--learning-rate`` and a larger ``--batch-size`` (``scripts/train_scaled.sh`` step 6). A
 resumed run continues from its own checkpoint, not from the start weights.
@@ -26,6 +32,7 @@ from torch.nn import functional as F
 
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
 from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, load_scenes, run_steps, save_json
+from bayesgrasp_core.train.visibility import occluded_queries_of
 
 __all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou"]
 
@@ -41,10 +48,23 @@ class OccTrainConfig:
     checkpoint_every: int = 50
     init_from: str | None = None
     """an occupancy checkpoint (occupancy.pt) of the same architecture to start from (fine-tuning); None: random"""
+    occluded_weight: float = 1.0
+    """loss weight of the queries the scene's frame did not see, against 1 for the others (1: unweighted)"""
+    decoder_only: bool = False
+    """train the decoder (``dec_*`` parameters) alone; the encoder stays as init_from left it"""
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.occluded_weight) and self.occluded_weight > 0):
+            raise ValueError(f"occluded_weight must be finite and > 0, got {self.occluded_weight}")
+        if self.decoder_only and self.init_from is None:
+            raise ValueError("decoder_only needs init_from: a random encoder would be frozen")
 
 
-def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labels: np.ndarray) -> dict[str, float]:
-    """IoU over all queries and over the uniform half (the first half of each scene's queries)."""
+def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labels: np.ndarray,
+                  hidden: np.ndarray | None = None) -> dict[str, float]:
+    """IoU over all queries and over the uniform half (the first half of each scene's queries); with hidden (S, Q)
+    bool (the queries the frames did not see, :mod:`bayesgrasp_core.train.visibility`), also over the hidden and the
+    seen queries apart."""
     preds = []
     with torch.no_grad():
         for i in range(len(points)):
@@ -56,8 +76,12 @@ def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labe
     def iou(p: np.ndarray, g: np.ndarray) -> float:
         return float((p & g).sum() / max((p | g).sum(), 1))
 
-    return {"iou_all_queries": iou(pred, labels), "iou_uniform_queries": iou(pred[:, :half], labels[:, :half]),
-            "accuracy": float((pred == labels).mean())}
+    metrics = {"iou_all_queries": iou(pred, labels), "iou_uniform_queries": iou(pred[:, :half], labels[:, :half]),
+               "accuracy": float((pred == labels).mean())}
+    if hidden is not None:
+        metrics.update({"iou_hidden_queries": iou(pred[hidden], labels[hidden]),
+                        "iou_seen_queries": iou(pred[~hidden], labels[~hidden])})
+    return metrics
 
 
 def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
@@ -67,8 +91,13 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
     model = ConvONet(cfg.model)
     if cfg.init_from is not None:
         model.load_state_dict(torch.load(cfg.init_from, weights_only=True)["model"])  # refused if shapes differ
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+    trained = [p for name, p in model.named_parameters() if name.startswith("dec_") or not cfg.decoder_only]
+    for p in set(model.parameters()) - set(trained):
+        p.requires_grad_(False)
+    opt = torch.optim.Adam(trained, lr=cfg.learning_rate)
     n_scenes, n_queries = data["occ_labels"].shape
+    dirs = [train_dir] if isinstance(train_dir, (str, Path)) else list(train_dir)
+    hidden = occluded_queries_of(dirs) if cfg.occluded_weight != 1.0 else None
 
     def loss_fn(rng: np.random.Generator) -> torch.Tensor:
         scenes = rng.integers(0, n_scenes, cfg.batch_size)
@@ -76,12 +105,17 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
         pts = torch.from_numpy(data["points_S"][scenes])
         xq = torch.from_numpy(np.take_along_axis(data["occ_points_S"][scenes], q[..., None], axis=1))
         y = torch.from_numpy(np.take_along_axis(data["occ_labels"][scenes], q, axis=1).astype(np.float32))
-        return F.binary_cross_entropy_with_logits(model(pts, xq), y)
+        if hidden is None:
+            return F.binary_cross_entropy_with_logits(model(pts, xq), y)
+        weight = np.where(np.take_along_axis(hidden[scenes], q, axis=1), cfg.occluded_weight, 1.0)
+        weight = torch.from_numpy((weight / weight.mean()).astype(np.float32))
+        return F.binary_cross_entropy_with_logits(model(pts, xq), y, weight=weight)
 
     step, wall = run_steps("occupancy", model, opt, Checkpoint(out / "occupancy.pt", cfg), cfg.steps,
                            cfg.checkpoint_every, loss_fn, cfg.seed, show_progress)
     test = load_scenes(test_dir, keys)
-    metrics = occupancy_iou(model, test["points_S"], test["occ_points_S"], test["occ_labels"])
+    metrics = occupancy_iou(model, test["points_S"], test["occ_points_S"], test["occ_labels"],
+                            occluded_queries_of([test_dir]))
     metrics.update({"test_scenes": len(test["points_S"]), "train_scenes": n_scenes, "steps": step,
                     "train_wall_s": wall, "params": sum(p.numel() for p in model.parameters()),
                     "seconds_per_step": wall / max(step, 1)})
@@ -113,6 +147,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch-size", type=int, default=OccTrainConfig.batch_size, help="scenes per step")
     parser.add_argument("--init-from", type=Path, default=None,
                         help="start from this occupancy checkpoint (same --resolution and --feature-dim): fine-tuning")
+    parser.add_argument("--occluded-weight", type=float, default=OccTrainConfig.occluded_weight,
+                        help="loss weight of the queries the frame did not see (1: unweighted)")
+    parser.add_argument("--decoder-only", action="store_true",
+                        help="train the decoder alone (needs --init-from; the planes the ratio reads stay)")
     args = parser.parse_args(argv)
     if args.threads is not None:
         torch.set_num_threads(args.threads)
@@ -120,9 +158,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--init-from {args.init_from}: no such checkpoint")
     if not (args.learning_rate > 0 and args.batch_size >= 1 and args.steps >= 0):
         parser.error("--learning-rate must be > 0, --batch-size >= 1 and --steps >= 0")
-    cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim), steps=args.steps,
-                         learning_rate=args.learning_rate, batch_size=args.batch_size,
-                         init_from=None if args.init_from is None else str(args.init_from))
+    try:
+        cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim),
+                             steps=args.steps, learning_rate=args.learning_rate, batch_size=args.batch_size,
+                             init_from=None if args.init_from is None else str(args.init_from),
+                             occluded_weight=args.occluded_weight, decoder_only=args.decoder_only)
+    except ValueError as e:
+        parser.error(str(e))
     _, m = train_occupancy(args.train, args.test, args.out, cfg)
     print(f"occupancy: test IoU {m['iou_uniform_queries']:.3f} (uniform queries), {m['iou_all_queries']:.3f} (all), "
           f"accuracy {m['accuracy']:.3f} ({m['steps']} steps, {m['train_wall_s']:.0f} s)")
