@@ -11,7 +11,7 @@ import pytest
 
 from sim_bridge.doc_tables import ratio_calibration
 from sim_bridge.sim.fastlabel import labels_on_snapshot
-from sim_bridge.sim.ratio_calibration import _read, summarize
+from sim_bridge.sim.ratio_calibration import _keep_complete_lines, _read, summarize
 
 
 def _record(seed: int, rows: list[tuple[str, str, float, float]], centre=(0.15, 0.15, 0.06)) -> dict:
@@ -69,11 +69,15 @@ def test_offsets_split_into_towards_the_camera_and_across() -> None:
     assert offsets["sample"]["candidates"] == 2
 
 
-def test_resume_reads_the_wanted_seeds_and_skips_a_half_written_line(tmp_path: Path) -> None:
+def test_resume_reads_the_wanted_seeds_and_drops_a_half_written_line(tmp_path: Path) -> None:
     lines = tmp_path / "scenes.jsonl"
     lines.write_text(json.dumps(RECORDS[0]) + "\n" + json.dumps(RECORDS[1]) + "\n" + '{"seed": 2, "h"')
     assert [r["seed"] for r in _read(lines, range(0, 3))] == [0, 1]
     assert [r["seed"] for r in _read(lines, range(1, 2))] == [1]
+    _keep_complete_lines(lines)  # what a resumed run does before it appends
+    with lines.open("a") as f:
+        f.write(json.dumps({**RECORDS[0], "seed": 2}) + "\n")
+    assert [r["seed"] for r in _read(lines, range(0, 3))] == [0, 1, 2]
     assert _read(tmp_path / "absent.jsonl", range(3)) == []
 
 

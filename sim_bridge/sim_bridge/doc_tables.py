@@ -27,8 +27,8 @@ __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 ROOT = Path(__file__).resolve().parents[1].parent
 """The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
 
-METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "uniform_prior", "prior_only",
-                "one_ratio", "best_sample", "random", "heuristic", "oracle")
+METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
+                "heuristic", "oracle")
 
 
 _ci = ci_text

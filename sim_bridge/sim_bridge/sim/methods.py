@@ -9,10 +9,6 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
 * ``one_ratio``: the first ensemble member instead of the six;
 * ``best_sample``: the gHMC sample of highest posterior density instead of the MAP;
-* ``full_likeliest``: the full method's candidates (the MAP and the gHMC samples), the one of highest ensemble log
-  ratio, i.e. the likeliest to succeed by the ratio's own estimate, the prior left out of the choice (it still drew
-  the candidates); not the paper's, which executes the mode of the posterior (a candidate method: measured on
-  development seeds, ``docs/benchmarks.md``, "Where the search goes wrong");
 * ``full_robust``: the full method's candidates (the MAP and the gHMC samples), the one of highest robust score
   (the members' lower estimate averaged over small pose errors, :mod:`bayesgrasp_core.decision`); not the paper's;
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
@@ -46,9 +42,9 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "MODEL_FREE_METHODS", "UPPER_BOUNDS", "PosteriorPolicy",
            "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "uniform_prior", "prior_only",
-           "one_ratio", "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest",)
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio",
+           "best_sample", "random", "heuristic", "oracle")
+CANDIDATE_METHODS: tuple[str, ...] = ()
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -64,7 +60,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
     grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None) -> None:
@@ -91,8 +87,6 @@ class PosteriorPolicy:
             h = self._most_robust(observation, np.vstack([result.h_map[None], result.samples]))
         elif self.pick == "ranked":
             h = self._top_ranked(result)
-        elif self.pick == "likeliest":
-            h = self._likeliest(result)
         else:
             h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
@@ -102,12 +96,6 @@ class PosteriorPolicy:
         best, _ = robust_choice(GraspPosterior(self.models, self._object_cloud_S(observation), self.config),
                                 candidates)
         return candidates[best]
-
-    @staticmethod
-    def _likeliest(result: PlanResult) -> np.ndarray:
-        """The candidate (5,) of highest ensemble log ratio among the MAP and the gHMC samples (the MAP wins ties)."""
-        log_ratios = np.concatenate([[result.log_ratio_map], result.sample_log_ratio])
-        return np.vstack([result.h_map[None], result.samples])[int(np.argmax(log_ratios))]
 
     @staticmethod
     def _top_ranked(result: PlanResult) -> np.ndarray:
@@ -157,8 +145,6 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="checked")
     if method == "full_robust":
         return PosteriorPolicy(models, paper, pick="robust")
-    if method == "full_likeliest":
-        return PosteriorPolicy(models, paper, pick="likeliest")
     if method == "full_occupancy":
         return PosteriorPolicy(models, PlanConfig(seed=seed), pick="ranked")
     raise AssertionError(f"{method!r} is in METHODS but has no policy here")

@@ -44,7 +44,7 @@ from bayesgrasp_core.perception import PerceptionError
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, plan
 from sim_bridge.sim.benchmark import add_arguments, harness_config
 from sim_bridge.sim.fastlabel import labels_on_snapshot
-from sim_bridge.sim.harness import HarnessConfig, camera_pose_W, observe
+from sim_bridge.sim.harness import HarnessConfig, camera_pose_W, observe, read_jsonl
 from sim_bridge.sim.methods import PosteriorPolicy
 from sim_bridge.sim.policies import Observation
 from sim_bridge.sim.proposals import PROPOSALS, ProposalMix, draw_grasps
@@ -192,17 +192,18 @@ def summarize(records: list[dict]) -> dict:
 
 
 def _read(path: Path, seeds: range) -> list[dict]:
+    """The records of the wanted seeds, in seed order, up to a half-written last line (:func:`harness.read_jsonl`)."""
     if not path.exists():
         return []
-    wanted, records = set(seeds), {}
-    for line in path.read_text().splitlines():
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:  # a half-written last line: measured again
-            continue
-        if record.get("seed") in wanted:
-            records[record["seed"]] = record
+    wanted = set(seeds)
+    records = {r["seed"]: r for r in read_jsonl(path) if r.get("seed") in wanted}
     return [records[s] for s in sorted(records)]
+
+
+def _keep_complete_lines(path: Path) -> None:
+    """Drop a half-written last line (a killed run's) before appending, so the lines after it stay readable."""
+    if path.exists():
+        path.write_text("".join(json.dumps(r) + "\n" for r in read_jsonl(path)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -233,6 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = range(args.seed, args.seed + args.scenes)
     args.runs.mkdir(parents=True, exist_ok=True)
     lines = args.runs / "scenes.jsonl"
+    _keep_complete_lines(lines)
     done = {r["seed"] for r in _read(lines, seeds)}
     world = SimWorld(seed=0)
     with lines.open("a") as f:
