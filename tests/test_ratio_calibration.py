@@ -24,10 +24,10 @@ def _record(seed: int, rows: list[tuple[str, str, float, float]], centre=(0.15, 
 
 RECORDS = [
     # the MAP has the highest log r and fails; an informed grasp at a lower log r succeeds; the prior prefers the MAP
-    _record(0, [("map", "collision_approach", 0.5, 0.0), ("sample", "success", 0.4, -0.5),
+    _record(0, [("map", "collision_on_approach", 0.5, 0.0), ("sample", "success", 0.4, -0.5),
                 ("informed", "success", 0.3, -2.0), ("uniform", "missed", -3.0, -5.0)]),
     _record(1, [("map", "success", 0.45, -0.1), ("sample", "slipped", 0.3, -0.2),
-                ("informed", "collision_approach", 0.35, -1.0), ("informed", "success", 0.2, -0.5),
+                ("informed", "collision_on_approach", 0.35, -1.0), ("informed", "success", 0.2, -0.5),
                 ("map_back_5mm", "success", 0.9, 0.0), ("map_back_10mm", "missed", 0.9, 0.0)]),
 ]
 
@@ -57,7 +57,10 @@ def test_calibration_bins_each_source_group_by_log_ratio() -> None:
 
 def test_the_moved_back_maps_count_apart_from_every_pool() -> None:
     summary = summarize(RECORDS)
-    assert summary["map_moved_back_mm"] == {"0": 0.5, "5": 1.0, "10": 0.0}
+    back = summary["map_moved_back_mm"]
+    assert back["0"] == {"scenes": 2, "success_rate": 0.5}
+    assert back["5"]["success_rate"] == 1.0 and back["5"]["scenes"] == 1  # scene 1 only
+    assert (back["10"]["only_this_succeeds"], back["10"]["only_full_succeeds"]) == (0, 1)  # scene 1's MAP works
     assert summary["choices"]["all"]["top_log_ratio"] == 0.5  # their log r of 0.9 would win a pool they were in
     assert "map_back_5mm" not in summary["calibration"]
 
@@ -88,6 +91,7 @@ def test_the_docs_render_the_summary() -> None:
     assert "test machine" in text and "| MAP and gHMC samples |" in text
     assert "The MAP succeeds on 50 %" in text
     assert "| the MAP moved away from the camera by | 0 mm | 5 mm | 10 mm |" in text
+    assert "| only moved / only the MAP succeeds (sign test p) | - | 0 / 0 (1) | 0 / 1 (1) |" in text
 
 
 @pytest.mark.slow

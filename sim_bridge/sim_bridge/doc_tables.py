@@ -293,6 +293,8 @@ BLOCKS = (
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
     Block("ratio_calibration", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration.json", ratio_calibration),
+    Block("ratio_calibration_packed", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration_packed.json",
+          ratio_calibration),
     Block("weight_candidates", "docs/training.md", "docs/benchmarks/weight_candidates.json", weight_candidates),
     Block("weight_candidates_fresh", "docs/training.md", "docs/benchmarks/weight_candidates_fresh.json",
           weight_candidates),

@@ -148,7 +148,11 @@ def ratio_calibration(result: dict) -> list[str]:
                           for k, v in off.items()) + "."]
     back = result.get("map_moved_back_mm", {})
     if len(back) > 1:
+        moved = [v for k, v in back.items() if k != "0"]
         lines += ["", "| the MAP moved away from the camera by | " + " | ".join(f"{k} mm" for k in back) + " |",
                   "|---|" + "---|" * len(back),
-                  "| success % | " + " | ".join(opt_percent(v) for v in back.values()) + " |"]
+                  "| success % | " + " | ".join(opt_percent(v["success_rate"]) for v in back.values()) + " |",
+                  "| only moved / only the MAP succeeds (sign test p) | - | " + " | ".join(
+                      f"{v['only_this_succeeds']} / {v['only_full_succeeds']} ({v['sign_test_p']:.2g})"
+                      for v in moved) + " |"]
     return lines

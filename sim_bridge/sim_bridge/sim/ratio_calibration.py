@@ -42,6 +42,7 @@ import torch
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.perception import PerceptionError
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, plan
+from sim_bridge.sim.approach_ranking import SUCCESS, paired
 from sim_bridge.sim.benchmark import add_arguments, harness_config
 from sim_bridge.sim.fastlabel import labels_on_snapshot
 from sim_bridge.sim.harness import HarnessConfig, camera_pose_W, observe, read_jsonl
@@ -94,7 +95,7 @@ def measure_scene(world: SimWorld, cfg: HarnessConfig, models: GraspModels, plan
     h = np.vstack([np.column_stack([posterior[:, :3], np.arctan2(posterior[:, 4], posterior[:, 3])]), h_mix, h_back])
     sources = (["map"] + ["sample"] * (len(posterior) - 1) + [PROPOSALS[int(t)] for t in tags]
                + list(SHIFT_SOURCES))
-    outcomes = [label.result.outcome.name.lower() for label in labels_on_snapshot(world, h)]
+    outcomes = [label.result.outcome.value for label in labels_on_snapshot(world, h)]
     cloud_S = PosteriorPolicy(models, plan_config)._object_cloud_S(observation)
     model = GraspPosterior(models, cloud_S, plan_config)
     h5 = torch.tensor(np.column_stack([h[:, :3], np.cos(h[:, 3]), np.sin(h[:, 3])]), dtype=model.dtype)[None]
@@ -122,7 +123,7 @@ def _calibration(records: list[dict]) -> dict:
     out = {}
     for group, names in groups.items():
         lr = np.array([v for r in records for v, s in zip(r["log_ratio"], r["source"]) if s in names])
-        ok = np.array([o == "success" for r in records for o, s in zip(r["outcome"], r["source"]) if s in names])
+        ok = np.array([o == SUCCESS for r in records for o, s in zip(r["outcome"], r["source"]) if s in names])
         if len(lr) == 0:
             continue
         rows = []
@@ -143,7 +144,7 @@ def _choices(records: list[dict]) -> dict:
         top_r, top_post, aucs = [], [], []
         for r in records:
             idx = [i for i, s in enumerate(r["source"]) if keep(s)]
-            ok = np.array([r["outcome"][i] == "success" for i in idx])
+            ok = np.array([r["outcome"][i] == SUCCESS for i in idx])
             lr, lp = np.array(r["log_ratio"])[idx], np.array(r["log_prior"])[idx]
             top_r.append(ok[np.argmax(lr)])
             top_post.append(ok[np.argmax(lr + lp)])
@@ -151,7 +152,7 @@ def _choices(records: list[dict]) -> dict:
                 aucs.append(auc)
         out[pool] = {"top_log_ratio": float(np.mean(top_r)), "top_log_posterior": float(np.mean(top_post)),
                      "auc_log_ratio": float(np.mean(aucs)) if aucs else None, "auc_scenes": len(aucs)}
-    out["map"] = float(np.mean([r["outcome"][0] == "success" for r in records]))
+    out["map"] = float(np.mean([r["outcome"][0] == SUCCESS for r in records]))
     return out
 
 
@@ -176,12 +177,14 @@ def _offsets(records: list[dict]) -> dict:
 
 
 def _moved_back(records: list[dict]) -> dict:
-    """The MAP's success moved away from the camera by each shift (0: the MAP itself), over the scenes."""
-    out = {"0": float(np.mean([r["outcome"][0] == "success" for r in records]))}
+    """The MAP's success moved away from the camera by each shift, paired with the MAP's on the same scenes
+    (:func:`sim_bridge.sim.approach_ranking.paired`: discordant scenes and the sign test); key "0": the MAP itself."""
+    the_map = {r["seed"]: r["outcome"][0] for r in records}
+    out = {"0": {"scenes": len(records), "success_rate": float(np.mean([o == SUCCESS for o in the_map.values()]))}}
     for d, name in zip(BACK_SHIFTS_M, SHIFT_SOURCES):
-        ok = [o == "success" for r in records for o, s in zip(r["outcome"], r["source"]) if s == name]
-        if ok:
-            out[str(round(1000 * d))] = float(np.mean(ok))
+        moved = {r["seed"]: r["outcome"][r["source"].index(name)] for r in records if name in r["source"]}
+        if moved:
+            out[str(round(1000 * d))] = paired(the_map, moved)
     return out
 
 
