@@ -302,6 +302,8 @@ BLOCKS = (
           weight_candidates),
     Block("weight_candidates_shipped", "docs/training.md", "docs/benchmarks/weight_candidates_shipped.json",
           weight_candidates),
+    Block("weight_candidates_fresh_candidate", "docs/training.md", "docs/benchmarks/weight_candidates_fresh_candidate.json",
+          weight_candidates),
 )
 
 
