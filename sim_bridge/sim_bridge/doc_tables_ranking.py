@@ -126,7 +126,8 @@ def ratio_calibration(result: dict) -> list[str]:
     lines = [f"Measured {result['date']} on {result['machine']}: {result['scenes']} development scenes of "
              f"{result['num_objects']} object(s) (seeds {result['seeds'][0]}-{result['seeds'][1]}); per scene the MAP, "
              f"{result['samples']} gHMC samples and {result['mix_grasps']} grasps of the data engine's mix, each labelled "
-             "on the true state (`docs/benchmarks/ratio_calibration.json`). Success % per bin of the ensemble's mean "
+             f"on the true state (`{result.get('out', 'docs/benchmarks/ratio_calibration.json')}`). Success % per bin of "
+             "the ensemble's mean "
              "log r (candidates):", "",
              "| drawn by | all | " + " | ".join(f"log r {edge(b)}" for b in edges) + " |",
              "|---|---|" + "---|" * len(edges)]

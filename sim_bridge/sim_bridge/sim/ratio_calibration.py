@@ -251,6 +251,7 @@ def main(argv: list[str] | None = None) -> int:
                "weights": str(args.weights), "seeds": [seeds.start, seeds.stop - 1], "num_objects": args.num_objects,
                "samples": args.samples, "mix_grasps": args.mix_grasps, **summarize(_read(lines, seeds))}
     out = args.out if args.out is not None else args.runs / "summary.json"
+    summary["out"] = str(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary, indent=1) + "\n")
     c = summary["choices"]
