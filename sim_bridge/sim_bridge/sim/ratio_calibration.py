@@ -42,6 +42,7 @@ import torch
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.perception import PerceptionError
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, plan
+from bayesgrasp_core.train.common import binary_auc
 from sim_bridge.sim.approach_ranking import SUCCESS, paired
 from sim_bridge.sim.benchmark import add_arguments, harness_config
 from sim_bridge.sim.fastlabel import labels_on_snapshot
@@ -110,13 +111,6 @@ def measure_scene(world: SimWorld, cfg: HarnessConfig, models: GraspModels, plan
             "log_prior": log_prior.tolist(), "object_centre_S": nearest.tolist(), "camera_S": camera_S.tolist()}
 
 
-def _auc(score: np.ndarray, label: np.ndarray) -> float | None:
-    if label.all() or not label.any():
-        return None
-    pos, neg = score[label], score[~label]
-    return float((pos[:, None] > neg[None]).mean() + 0.5 * (pos[:, None] == neg[None]).mean())
-
-
 def _calibration(records: list[dict]) -> dict:
     """Observed success per log-r bin, per source group."""
     groups = {"map_and_samples": POSTERIOR_SOURCES, **{name: (name,) for name in PROPOSALS}}
@@ -148,8 +142,8 @@ def _choices(records: list[dict]) -> dict:
             lr, lp = np.array(r["log_ratio"])[idx], np.array(r["log_prior"])[idx]
             top_r.append(ok[np.argmax(lr)])
             top_post.append(ok[np.argmax(lr + lp)])
-            if (auc := _auc(lr, ok)) is not None:
-                aucs.append(auc)
+            if ok.any() and not ok.all():  # the AUC needs both outcomes in the scene
+                aucs.append(binary_auc(lr, ok))
         out[pool] = {"top_log_ratio": float(np.mean(top_r)), "top_log_posterior": float(np.mean(top_post)),
                      "auc_log_ratio": float(np.mean(aucs)) if aucs else None, "auc_scenes": len(aucs)}
     out["map"] = float(np.mean([r["outcome"][0] == SUCCESS for r in records]))
