@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The candidate of session 11 (weights/candidate; CPU only; resumable: every step skips or resumes what exists). It
+# The weights shipped since 2026-12-17 (weights/default; session 11's candidate, promoted in session 12; CPU only;
+# resumable: every step skips or resumes what exists). It
 # builds on scripts/train_scaled.sh's outputs: data/train_v2, train_v3, test_v2 and round1, the session-5 ensemble
 # ($SCALED/final/weights, the posterior of rounds 2-3) and the shipped occupancy network's checkpoint
-# ($SCALED/occupancy_ft2/occupancy.pt); rounds 4, 5 and 7 draw from the weights shipped since 2026-12-16 ($SHIPPED).
+# ($SCALED/occupancy_ft2/occupancy.pt); rounds 4, 5 and 7 draw from the weights shipped from 2026-12-16 to 2026-12-17 ($SHIPPED;
+# taken out of commit 3ab4cce when it does not exist).
 #   1. rounds 2-7 of the data engine (sequential rounds and the sets of sessions 6-11, docs/training.md):
 #      round2 (120 scenes) and round3 (1,000): half their trials from the session-5 posterior; round4 (800): a quarter
 #      the shipped MAP's own top-ranked grasps; round5_sparse (1,000 scenes of 1-3 objects, half from the shipped
@@ -14,8 +16,8 @@
 #   3. six gripper-grid ratio members over it on train_v2 + train_v3 + round1 + round5_sparse + round7_sparse_top
 #      (shares 0.25 0.35 0.05 0.15 0.20 of the drawn scenes), exported to $WEIGHTS with this script in its card.
 # One ratio process at a time: over R = 64 planes each holds ~9 GB of cached planes (two OOM on 24 GB).
-#   WEIGHTS=bayesgrasp_core/src/bayesgrasp_core/weights/candidate scripts/train_candidate.sh
-# Environment overrides: DATA, RUNS, SCALED, WEIGHTS, WORKERS.
+#   WEIGHTS=runs/train_candidate/weights scripts/train_candidate.sh   # the default $WEIGHTS
+# Environment overrides: DATA, RUNS, SCALED, SHIPPED, WEIGHTS, WORKERS.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -24,7 +26,13 @@ RUNS="${RUNS:-runs/train_candidate}"
 SCALED="${SCALED:-runs/train_scaled}"
 WEIGHTS="${WEIGHTS:-$RUNS/weights}"
 WORKERS="${WORKERS:-$(nproc)}"
-SHIPPED=bayesgrasp_core/src/bayesgrasp_core/weights/default
+SHIPPED="${SHIPPED:-runs/weights/shipped_1216}"
+SHIPPED_COMMIT=3ab4cce  # the last commit whose weights/default are the weights shipped from 2026-12-16
+if [[ ! -f "$SHIPPED/configs.json" ]]; then
+  mkdir -p "$SHIPPED"
+  git archive "$SHIPPED_COMMIT" bayesgrasp_core/src/bayesgrasp_core/weights/default \
+    | tar -x -C "$SHIPPED" --strip-components=5
+fi
 SESSION5="$SCALED/final/weights"
 for need in "$DATA/train_v2" "$DATA/train_v3" "$DATA/test_v2" "$DATA/round1" "$SESSION5/configs.json" \
             "$SCALED/occupancy_ft2/occupancy.pt"; do

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from sim_bridge.doc_tables import heldout
-from sim_bridge.sim.heldout_table import heldout_table, main
+from sim_bridge.sim.heldout_table import heldout_table, keep_rows, main
 
 HARNESS = {"scene": {"object_set": "heldout", "scene_type": "packed"}, "seed": 5000}
 
@@ -51,3 +51,25 @@ def test_runs_of_other_scenes_or_unfinished_runs_are_refused(tmp_path: Path) -> 
         heldout_table([("full", full), ("missing", tmp_path / "missing")])
     with pytest.raises(SystemExit):
         main(["--row", "full", str(tmp_path / "missing"), "--weights", "w", "--command", "c"])
+
+
+def test_rows_of_an_earlier_table_of_the_same_scenes_are_kept_under_new_labels(tmp_path: Path) -> None:
+    out = tmp_path / "heldout.json"
+    first = _run(tmp_path / "a" / "full", 7)
+    assert main(["--row", "full", str(first), "--weights", "w", "--command", "c", "--out", str(out)]) == 0
+    second = _run(tmp_path / "b" / "full", 9)
+    assert main(["--row", "full", str(second), "--keep", "full", "full, older weights", "--weights", "w2",
+                 "--command", "c2", "--out", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert list(rows) == ["full", "full, older weights"]
+    assert rows["full"]["successes"] == 9 and rows["full, older weights"]["successes"] == 7
+    table = heldout_table([("full", second)])
+    with pytest.raises(ValueError, match="other scenes"):
+        keep_rows(table, {**json.loads(out.read_text()), "scene_seeds": [6000, 6001]}, [("full", "old")])
+    with pytest.raises(ValueError, match="no row"):
+        keep_rows(table, json.loads(out.read_text()), [("oracle", "old")])
+    with pytest.raises(ValueError, match="there already"):
+        keep_rows(table, json.loads(out.read_text()), [("full, older weights", "full")])
+    with pytest.raises(SystemExit):
+        main(["--row", "full", str(second), "--keep", "full", "x", "--keep-from", str(tmp_path / "none.json"),
+              "--weights", "w", "--command", "c", "--out", str(out)])

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, ci_text, opt_percent, ratio_calibration,
                                           weight_candidates)
+from sim_bridge.sim.report_progress import render as report_progress
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 
@@ -278,6 +279,7 @@ class Block:
 
 BLOCKS = (
     Block("headline", "README.md", "docs/report/report.json", headline),
+    Block("report_progress", "README.md", "docs/benchmarks/report_progress.json", report_progress),
     Block("report_headline", "docs/benchmarks.md", "docs/report/report.json", headline),
     Block("scaling", "docs/training.md", "docs/benchmarks/scaling.json", scaling),
     Block("latency", "docs/benchmarks.md", "docs/benchmarks/latency.json", latency),

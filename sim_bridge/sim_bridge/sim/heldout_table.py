@@ -7,7 +7,10 @@ Each ``--row LABEL DIR`` is one method's clutter-removal run of :mod:`sim_bridge
 ``--objects heldout`` (its ``summary.json`` and ``run_config.json``). Every row must be of the same scenes (the
 harness record, the seeds and the round count), or the table is refused: a held-out figure compares like with like
 only on the same rounds. The first row must be ``full`` (the renderer names the round count from it).
-``python -m sim_bridge.doc_tables`` renders the JSON into ``docs/benchmarks.md``.
+``--keep LABEL NEW_LABEL`` carries a row over from an earlier table (``--keep-from``, by default the ``--out`` file
+being replaced) under a new label, so rows whose runs were made on another machine survive a re-measurement; it is
+refused unless the earlier table is of the same scene seeds and scene type. ``python -m sim_bridge.doc_tables``
+renders the JSON into ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from pathlib import Path
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.train.common import save_json
 
-__all__ = ["ROW_KEYS", "heldout_table", "main"]
+__all__ = ["ROW_KEYS", "heldout_table", "keep_rows", "main"]
 
 ROW_KEYS = ("rounds", "grasps", "successes", "objects_placed", "objects_cleared", "success_rate",
             "success_rate_ci95", "percent_cleared", "percent_cleared_ci95", "outcomes")
@@ -54,16 +57,42 @@ def heldout_table(rows: list[tuple[str, Path]]) -> dict:
             "scene_type": first["harness"]["scene"]["scene_type"], "rows": table}
 
 
+def keep_rows(table: dict, earlier: dict, keeps: list[tuple[str, str]]) -> dict:
+    """``table`` with the rows ``keeps`` names (earlier label, new label) appended from ``earlier``.
+
+    ValueError when the earlier table is of other scenes, lacks a label, or a new label is taken already.
+    """
+    for key in ("scene_seeds", "scene_type"):
+        if earlier.get(key) != table[key]:
+            raise ValueError(f"the earlier table's {key} {earlier.get(key)!r} is not {table[key]!r}: other scenes")
+    rows = dict(table["rows"])
+    for label, new_label in keeps:
+        if label not in earlier.get("rows", {}):
+            raise ValueError(f"the earlier table has no row {label!r} (it has {', '.join(earlier.get('rows', {}))})")
+        if new_label in rows:
+            raise ValueError(f"row {new_label!r} is there already")
+        rows[new_label] = earlier["rows"][label]
+    return {**table, "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--row", nargs=2, action="append", required=True, metavar=("LABEL", "DIR"),
                         help="a row's label and its method's run directory (repeatable; the first is 'full')")
     parser.add_argument("--weights", required=True, help="which weights made which rows (printed above the table)")
     parser.add_argument("--command", required=True, help="the benchmark commands that made the runs")
+    parser.add_argument("--keep", nargs=2, action="append", default=[], metavar=("LABEL", "NEW_LABEL"),
+                        help="carry the earlier table's row LABEL over as NEW_LABEL (repeatable)")
+    parser.add_argument("--keep-from", type=Path, default=None, help="the earlier table (default: --out)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/heldout.json"))
     args = parser.parse_args(argv)
     try:
         table = heldout_table([(label, Path(d)) for label, d in args.row])
+        if args.keep:
+            earlier = args.keep_from or args.out
+            if not earlier.is_file():
+                raise FileNotFoundError(f"--keep: the earlier table {earlier} does not exist")
+            table = keep_rows(table, json.loads(earlier.read_text()), [tuple(k) for k in args.keep])
     except (ValueError, FileNotFoundError) as err:
         parser.error(str(err))
     payload = {"date": datetime.date.today().isoformat(), "machine": machine_description(), "command": args.command,

@@ -33,7 +33,7 @@ from pathlib import Path
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
 
-__all__ = ["run_study", "collect", "plot", "occupancy_checkpoint", "main"]
+__all__ = ["run_study", "collect", "plot", "occupancy_checkpoint", "first_grasp", "table_row", "main"]
 
 
 def _run(args: list[str], log: Path) -> None:
@@ -47,7 +47,9 @@ def _run(args: list[str], log: Path) -> None:
         raise RuntimeError(f"python -m {' '.join(args)} failed (exit {done.returncode}); see {log}")
 
 
-def _first_grasp(weights: Path, out: Path, rounds: int, seed: int, log: Path) -> None:
+def first_grasp(weights: Path, out: Path, rounds: int, seed: int, log: Path) -> None:
+    """The full method's first grasp (``--max-attempts 1``) on ``rounds`` packed scenes from ``seed`` into ``out``,
+    unless that run is there already."""
     if not (out / "packed" / "full" / "summary.json").exists():
         _run(["sim_bridge.sim.benchmark", "--rounds", str(rounds), "--methods", "full", "--pile-rounds", "0",
               "--efficiency-scenes", "0", "--max-attempts", "1", "--seed", str(seed), "--weights", str(weights),
@@ -77,7 +79,7 @@ def run_study(args: argparse.Namespace) -> None:
     if not (occ / "occupancy_metrics.json").exists():
         _run(["bayesgrasp_core.train.occupancy", "--train", str(args.train), "--test", str(args.test), "--out", str(occ),
               "--steps", str(args.occupancy_steps)], log)
-    _first_grasp(args.reference, out / "reference" / "first_grasp", args.eval_rounds, args.eval_seed, log)
+    first_grasp(args.reference, out / "reference" / "first_grasp", args.eval_rounds, args.eval_seed, log)
     for scenes in args.scenes:
         for hidden in args.hidden:
             run = out / f"scenes{scenes}_hidden{hidden}"
@@ -92,7 +94,7 @@ def run_study(args: argparse.Namespace) -> None:
                 _run(["bayesgrasp_core.train.export", "--runs", str(run), "--to", str(weights), "--members",
                       str(args.members), "--segmenter-from", str(args.reference), "--train-data", str(args.train),
                       "--test-data", str(args.test)], log)
-            _first_grasp(weights, run / "first_grasp", args.eval_rounds, args.eval_seed, log)
+            first_grasp(weights, run / "first_grasp", args.eval_rounds, args.eval_seed, log)
 
 
 def _summary(path: Path, method: str = "full") -> dict:
@@ -101,7 +103,7 @@ def _summary(path: Path, method: str = "full") -> dict:
             "grasps": s["grasps"], "first_grasp_outcomes": s.get("outcomes", {})}
 
 
-def _row(run: Path, label: str) -> dict:
+def table_row(run: Path, label: str) -> dict:
     """One table row from a run directory: its ratio's metrics and config, weights, first-grasp results (the full
     method's, and the robust decision's where ``first_grasp_robust`` exists)."""
     metrics = json.loads((run / "ratio_metrics.json").read_text())
@@ -135,12 +137,12 @@ def collect(args: argparse.Namespace) -> dict:
         for hidden in args.hidden:
             run = out / f"scenes{scenes}_hidden{hidden}"
             if (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
-                rows.append({**_row(run, run.name), "train_scenes": scenes})
+                rows.append({**table_row(run, run.name), "train_scenes": scenes})
     for spec in args.extra:
         path, _, label = str(spec).partition("=")
         run = Path(path)
         if (run / "first_grasp" / "packed" / "full" / "summary.json").exists():
-            rows.append(_row(run, label or run.name))
+            rows.append(table_row(run, label or run.name))
     occupancy = json.loads((out / "occupancy" / "occupancy_metrics.json").read_text())
     reference = out / "reference" / "first_grasp"
     return {"date": datetime.date.today().isoformat(),
