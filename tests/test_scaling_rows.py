@@ -47,6 +47,7 @@ def test_a_weights_directory_becomes_a_row_of_the_table_the_readme_renders(tmp_p
     new = table["rows"][1]
     assert new["occupancy_resolution"] == 64 and new["occupancy_train_scenes"] == 6000 and new["members"] == 6
     assert new["test_auc"] == 0.93 and new["weights_mb"] == pytest.approx(0.002)
+    assert table["date"] == "2026-12-16" and table["machine"] == "m" and set(new["measured"]) == {"date", "machine"}
     text = "\n".join(first_grasp_readme(table))
     assert "| shipped: new (1,280 training trials, gripper grid 9 x 3 x 5) | 80.0 [71.0, 87.0] | 12 of 100 |" in text
     assert "| previously shipped: old (640 training trials" in text and "| session 2 | 54.0" in text

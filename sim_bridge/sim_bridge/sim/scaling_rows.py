@@ -61,14 +61,15 @@ def relabel(table: dict, renames: list[tuple[str, str]]) -> dict:
 
 
 def add_rows(table: dict, rows: list[dict]) -> dict:
-    """``table`` with ``rows`` appended (date and machine of this measurement); ValueError on a label taken."""
+    """``table`` with ``rows`` appended, each with the date and machine of its measurement (``measured``; the
+    table's own date and machine stay those of the study); ValueError on a label taken."""
     taken = {r["run"] for r in table["rows"]}
     for row in rows:
         if row["run"] in taken:
             raise ValueError(f"row {row['run']!r} exists already")
         taken.add(row["run"])
-    return {**table, "date": datetime.date.today().isoformat(), "machine": machine_description(),
-            "rows": [*table["rows"], *rows]}
+    measured = {"date": datetime.date.today().isoformat(), "machine": machine_description()}
+    return {**table, "rows": [*table["rows"], *({**row, "measured": measured} for row in rows)]}
 
 
 def main(argv: list[str] | None = None) -> int:
