@@ -79,7 +79,9 @@ def test_replay_gives_grasps_on_objects_and_the_same_grasp_twice() -> None:
         while time.monotonic() < deadline and (probe.count_subscribers("/camera/depth/image_raw") < 2
                                                or probe.count_subscribers("/bayesgrasp/mask") < 1):
             time.sleep(0.1)
-        player = subprocess.run(["ros2", "run", "bayesgrasp_ros", "play_bag", "--bag", str(BAG), "--period", "1.5",
+        # 3 s between frames: infer_node plans every frame even on a machine where torch is slow (the MAP-only topic
+        # path took 0.74 s p50 on 2 AMD EPYC vCPUs, docs/benchmarks/latency.json); this test is about determinism
+        player = subprocess.run(["ros2", "run", "bayesgrasp_ros", "play_bag", "--bag", str(BAG), "--period", "3.0",
                                  "--loop", "2"], env=dict(os.environ), capture_output=True, text=True, timeout=300)
         assert player.returncode == 0, player.stderr
         assert f"played {2 * FRAMES_IN_BAG} frames" in player.stdout
