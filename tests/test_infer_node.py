@@ -148,7 +148,12 @@ def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
     resp = camera.request()
     assert resp.success, resp.message
     assert resp.message.startswith("ok:")
-    assert 1 <= len(resp.candidates) <= 5 and resp.best == resp.candidates[0]
+    assert 1 <= len(resp.candidates) <= 5 and resp.best in resp.candidates
+    if PlanConfig().approach_weight > 0.0:
+        assert resp.best == resp.candidates[0]
+    else:  # the served ranking is the paper's: best is the MAP, which a posterior sample may outrank
+        map_lp = float(resp.message.split("MAP log posterior ")[1].split(",")[0])
+        assert resp.best.log_posterior == pytest.approx(map_lp, abs=0.006)
     scores = [c.score for c in resp.candidates]
     assert scores == sorted(scores, reverse=True)  # ranked by log posterior - approach_weight x approach occupancy
     for c in resp.candidates:

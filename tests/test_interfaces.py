@@ -112,3 +112,17 @@ def test_cloud_and_mask_conversions_round_trip() -> None:
         bad = mask_to_image(mask, Header())
         bad.encoding = "rgb8"
         image_to_mask(bad)
+
+
+def test_the_cell_hands_the_best_grasp_to_the_planner_first() -> None:
+    """With approach_weight 0 a posterior sample can outrank the MAP in candidates; the cell still tries best first."""
+    from bayesgrasp_ros.cell import best_first
+
+    def grasp(x: float, log_posterior: float) -> GraspCandidate:
+        return GraspCandidate(yaw=0.1 * x, log_posterior=log_posterior, score=log_posterior)
+
+    the_map, sample, other = grasp(1.0, -2.0), grasp(2.0, -1.5), grasp(3.0, -3.0)
+    answer = RequestGrasp.Response(success=True, best=the_map, candidates=[sample, the_map, other])
+    assert [c.yaw for c in best_first(answer)] == [the_map.yaw, sample.yaw, other.yaw]
+    ranked = RequestGrasp.Response(success=True, best=sample, candidates=[sample, the_map, other])
+    assert best_first(ranked) == [sample, the_map, other]  # best is first already: the order is kept

@@ -31,6 +31,7 @@ from bayesgrasp_core.perception import (
     depth_to_cloud_S,
 )
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, Segmenter, WeightsError
+from bayesgrasp_core.plan_types import OCCUPANCY_RANKING_WEIGHT
 
 
 def _models(seed: int = 0, members: int = 2) -> GraspModels:
@@ -274,7 +275,8 @@ def test_plan_on_a_fixture_scene_returns_a_grasp_on_an_object() -> None:
     frame = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
     depth = frame["depth_mm"].astype(np.float32) / 1000.0
     models = GraspModels.load(DEFAULT_WEIGHTS_DIR)
-    result = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3))
+    ranked = PlanConfig(seed=3, approach_weight=OCCUPANCY_RANKING_WEIGHT)  # the occupancy ranking (full_occupancy)
+    result = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, ranked)
     assert result.h_map.shape == (5,) and abs(np.linalg.norm(result.h_map[3:]) - 1.0) < 1e-5
     assert result.samples.shape[1] == 5 and np.all(np.diff(result.sample_log_posterior) <= 1e-6)
     assert result.log_posterior_map >= result.prior_log_posterior.max() - 1e-4  # the ascent only climbs from its starts
@@ -282,18 +284,19 @@ def test_plan_on_a_fixture_scene_returns_a_grasp_on_an_object() -> None:
     xy_gap = np.linalg.norm(truth[:, :2] - result.h_map[:2], axis=1).min()
     assert xy_gap < 0.015, xy_gap  # above an object, by the true mask
     assert 0.05 < result.h_map[2] < truth[:, 2].max() + 0.02
-    again = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3))
+    again = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, ranked)
     assert np.allclose(again.h_map, result.h_map)  # seeded
     assert set(result.timings_ms) == {"segmentation", "cloud", "encoding", "prior_sampling", "map", "frame_to_map",
                                       "posterior_sampling", "approach_check"}
     # the approach check: an occupancy in [0, 1] for the MAP, every sample and every prior sample
-    assert result.approach_weight == PlanConfig().approach_weight > 0.0
+    assert result.approach_weight == OCCUPANCY_RANKING_WEIGHT > 0.0
     assert result.sample_approach_occupancy.shape == (len(result.samples),)
     assert result.prior_approach_occupancy.shape == (len(result.prior_samples),)
     occupancies = np.concatenate([[result.approach_occupancy_map], result.sample_approach_occupancy,
                                   result.prior_approach_occupancy])
     assert np.all((occupancies >= 0.0) & (occupancies <= 1.0)) and occupancies.max() > 0.0
-    paper = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3, approach_weight=0.0))
+    paper = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3))  # served: the paper's
+    assert PlanConfig().approach_weight == 0.0
     assert np.allclose(paper.h_map, result.h_map)  # the weight ranks the candidates, it does not move the MAP
     assert paper.approach_weight == 0.0 and not paper.sample_approach_occupancy.any()
 

@@ -57,3 +57,35 @@ def test_what_is_not_a_run_or_a_data_set_is_refused(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="no shard"):
         dataset_object_counts(tmp_path)
     assert not (tmp_path / "o.json").exists()
+
+
+def test_rows_and_training_sets_of_an_earlier_table_are_kept_with_where_they_were_measured(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "rounds.jsonl").write_text("\n".join(json.dumps(r) for r in ROUNDS) + "\n")
+    earlier = tmp_path / "earlier.json"
+    earlier.write_text(json.dumps({"date": "2026-01-02", "machine": "the old box", "what": "old", "datasets":
+                                   {"data/a": {"5": 3}}, "runs": {"full": {"dir": "gone", "rounds": 9,
+                                                                           "by_objects_left": {"1": {
+                                                                               "grasps": 4, "successes": 1,
+                                                                               "success_rate": 0.25}}}}}))
+    out = tmp_path / "objects_left.json"
+    assert main(["--run", "full, new", str(run), "--keep", "full", "full, old", "--keep-from", str(earlier),
+                 "--keep-datasets", "--what", "both", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert list(result["runs"]) == ["full, new", "full, old"]
+    assert result["runs"]["full, old"]["measured"] == {"date": "2026-01-02", "machine": "the old box"}
+    assert result["datasets"] == {"data/a": {"5": 3}}
+    text = "\n".join(objects_left(result))
+    assert "| full, old (9 rounds; measured 2026-01-02 on the old box) | - | - | 25 (4) |" in text
+    # kept again, the mark stays the first measurement's
+    again = tmp_path / "again.json"
+    assert main(["--run", "full, newer", str(run), "--keep", "full, old", "full, oldest", "--keep-from", str(out),
+                 "--what", "again", "--out", str(again)]) == 0
+    assert json.loads(again.read_text())["runs"]["full, oldest"]["measured"]["date"] == "2026-01-02"
+    for bad in (["--keep", "nothing", "x", "--keep-from", str(earlier)],       # no such row
+                ["--keep", "full", "full, new", "--keep-from", str(earlier)],  # label taken
+                ["--keep", "full", "x", "--keep-from", str(tmp_path / "missing.json")]):
+        with pytest.raises(SystemExit):
+            main(["--run", "full, new", str(run), *bad, "--what", "x", "--out", str(tmp_path / "o.json")])
+    assert not (tmp_path / "o.json").exists()

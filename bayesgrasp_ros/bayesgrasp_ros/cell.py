@@ -70,6 +70,12 @@ PHASE_NAMES = {ExecuteGrasp.Feedback.PHASE_PLANNING: "planning", ExecuteGrasp.Fe
                ExecuteGrasp.Feedback.PHASE_LIFT: "lift", ExecuteGrasp.Feedback.PHASE_RETREAT: "retreat"}
 
 
+def best_first(answer: RequestGrasp.Response) -> list:
+    """The candidates handed to ExecuteGrasp: the answer's ``best`` first (the MAP with infer_node's approach_weight
+    0, the paper's grasp, which a posterior sample may outrank in ``candidates``), then the others in their order."""
+    return [answer.best] + [c for c in answer.candidates if c != answer.best]
+
+
 def _config_file(package: str, name: str) -> str | None:
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
         path = Path(prefix) / "share" / package / "config" / name
@@ -204,7 +210,8 @@ class CellDriver:
                 break
             # never sent twice: a planner killed during the motion may have closed the gripper already; the
             # simulator's grasp counter says whether it did (then the grasp counts once), else plan anew
-            motion = self.execute_grasp(answer.candidates)
+            order = best_first(answer)
+            motion = self.execute_grasp(order)
             if motion is None:
                 after = self.call(self.status, SceneStatus.Request())
                 if after.grasps_attempted == status.grasps_attempted:
@@ -221,7 +228,7 @@ class CellDriver:
             successes += held
             failures = 0 if held else failures + 1
             approach_failures += APPROACH_FAILURE in motion.message
-            g = msg_to_scored_grasp(answer.candidates[motion.chosen])
+            g = msg_to_scored_grasp(order[motion.chosen])
             print(f"  grasp {grasps}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
                   f"{math.degrees(g.yaw_rad):.0f} deg, log p {g.log_posterior:.2f} -> "
                   f"{'held ' + after.last_grasp_object if held else 'failed'} ({motion.message[:80]}) "

@@ -15,7 +15,7 @@ infer_node:
     max_image_pixels: 1310720        # depth images / CameraInfo / masks with more pixels (1280x1024) are dropped, logged
     dedup_position_m: 0.0001         # two candidates closer than this (per axis) and ...
     dedup_yaw_rad: 0.001             # ... this in yaw are one (listed once)
-    approach_weight: 100.0           # ranking: log posterior - this x occupancy of the hand's swept volume; 0: the paper's (MAP first)
+    approach_weight: 0.0             # ranking: log posterior - this x occupancy of the hand's swept volume; 0: the paper's (MAP first)
     miss_weight: 0.0                 # ranking: also - this x (1 - occupancy between the open fingers); 0: off
     seed: 0
     torch_threads: 1                 # torch intra-op threads: 1 per node (2 cores shared with segmentation_node)

@@ -19,8 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, ci_text, opt_percent, ratio_calibration,
-                                          weight_candidates)
+from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, ci_text, opt_percent, paired_rounds,
+                                          ratio_calibration, weight_candidates)
 from sim_bridge.sim.report_progress import render as report_progress
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
@@ -139,7 +139,8 @@ def objects_left(result: dict) -> list[str]:
              "| run | " + " | ".join(f"{k} left" for k in counts) + " |", "|---|" + "---|" * len(counts)]
     for label, run in result["runs"].items():
         cells = [run["by_objects_left"].get(str(k)) for k in counts]
-        lines.append(f"| {label} ({run['rounds']} rounds) | " + " | ".join(
+        kept = f"; measured {run['measured']['date']} on {run['measured']['machine']}" if run.get("measured") else ""
+        lines.append(f"| {label} ({run['rounds']} rounds{kept}) | " + " | ".join(
             f"{100 * c['success_rate']:.0f} ({c['grasps']})" if c else "-" for c in cells) + " |")
     if result.get("datasets"):
         sizes = range(1, max(int(k) for d in result["datasets"].values() for k in d) + 1)
@@ -294,6 +295,7 @@ BLOCKS = (
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
+    Block("served_clutter_dev", "docs/benchmarks.md", "docs/benchmarks/served_clutter_dev.json", paired_rounds),
     Block("ratio_calibration", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration.json", ratio_calibration),
     Block("ratio_calibration_packed", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration_packed.json",
           ratio_calibration),

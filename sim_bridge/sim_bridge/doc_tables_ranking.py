@@ -4,7 +4,7 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 
 from __future__ import annotations
 
-__all__ = ["candidate_coverage", "approach_ranking", "weight_candidates", "ci_text", "opt_percent"]
+__all__ = ["candidate_coverage", "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -74,8 +74,8 @@ def approach_ranking(result: dict) -> list[str]:
         "What the hand met first on those collisions (the replayed approach's contacts; the target is the object "
         "nearest the grasp point): " + ", ".join(f"{k} {v}" for k, v in full.get("approach_contacts", {}).items())
         + ".", "",
-        f"infer_node serves lambda = {result['serving_approach_weight']:g} (`PlanConfig.approach_weight`, the "
-        "`approach_weight` parameter)."]
+        f"When this was measured, infer_node served lambda = {result['serving_approach_weight']:g} "
+        "(`PlanConfig.approach_weight`, the `approach_weight` parameter)."]
     return lines
 
 
@@ -94,7 +94,7 @@ def weight_candidates(result: dict) -> list[str]:
              f"development scenes{of} (seeds {first}-{last}), each candidate paired with the reference ({label}) on the "
              "same scenes (the sign test is exact and two-sided).", "",
              "| weights | test AUC | occupancy IoU | `full` first grasp % | only it / only reference | p "
-             "| served ranking % | only it / only reference | p |", "|---|---|---|---|---|---|---|---|---|"]
+             "| ranking at lambda = 100 % | only it / only reference | p |", "|---|---|---|---|---|---|---|---|---|"]
     ref_fg = result["rows"][0]["first_grasp"] if result["rows"] else {}
     ref_cells = [f"{100 * ref_fg[n]['reference_success_rate']:.1f} | - | -" if n in ref_fg else "- | - | -"
                  for n in ("full", "lambda_100")]
@@ -156,4 +156,26 @@ def ratio_calibration(result: dict) -> list[str]:
                   "| only moved / only the MAP succeeds (sign test p) | - | " + " | ".join(
                       f"{v['only_this_succeeds']} / {v['only_full_succeeds']} ({v['sign_test_p']:.2g})"
                       for v in moved) + " |"]
+    return lines
+
+
+def paired_rounds(result: dict) -> list[str]:
+    """Two methods' clutter-removal rounds on the same scenes, side by side and paired (sim_bridge.sim.paired_rounds;
+    its JSON is named in the block)."""
+    p = result["paired"]
+    weights = sorted({(side["weights_fingerprint"] or "?")[:12] for side in result["sides"].values()})
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['scenes']} packed rounds on scene seeds "
+             f"{result['scene_seeds'][0]}-{result['scene_seeds'][1]}, weights " + ", ".join(f"`{w}...`" for w in weights)
+             + " (95 % Wilson intervals; the sign test is paired on the rounds, on the objects each cleared).", "",
+             "| method | grasps | success % | cleared % | rounds it cleared more of |", "|---|---|---|---|---|"]
+    more = {p["a"]: p["rounds_a_cleared_more"], p["b"]: p["rounds_b_cleared_more"]}
+    for label, side in result["sides"].items():
+        lines.append(f"| `{label}` | {side['grasps']} | {ci_text(side['success_rate'], side['success_rate_ci95'], 100.0)} "
+                     f"| {ci_text(side['percent_cleared'], side['percent_cleared_ci95'])} | {more[label]} |")
+    lines += ["", f"Level in {p['rounds_level']} rounds; sign test p = {p['sign_test_p']:.2g}; `{p['a']}` cleared "
+              f"{p['mean_cleared_difference_a_minus_b']:+.2f} objects per round more than `{p['b']}` on average. "
+              "The grasps that failed: " + "; ".join(
+                  f"`{label}` " + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in sorted(
+                      side["outcomes"].items(), key=lambda kv: -kv[1]) if k != "success")
+                  for label, side in result["sides"].items()) + "."]
     return lines

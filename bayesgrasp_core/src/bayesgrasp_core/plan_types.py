@@ -38,12 +38,17 @@ from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
-__all__ = ["APPROACH_WEIGHT", "MISS_WEIGHT", "PRIORS", "PlanConfig", "PlanResult"]
+__all__ = ["APPROACH_WEIGHT", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT", "PRIORS", "PlanConfig", "PlanResult"]
 
 PRIORS = ("occupancy", "uniform")
-APPROACH_WEIGHT = 100.0
-"""The serving lambda, chosen on development scenes (docs/benchmarks.md, "Ranking the candidates by their
+OCCUPANCY_RANKING_WEIGHT = 100.0
+"""The lambda of the occupancy ranking (the benchmark's ``full_occupancy`` row), chosen on development scenes for
+the weights shipped until 2026-12-17 and served with them (docs/benchmarks.md, "Ranking the candidates by their
 approach")."""
+APPROACH_WEIGHT = 0.0
+"""The serving lambda: 0, the paper's ranking (the MAP first), since 2026-12-17. On the weights shipped since then
+the occupancy ranking loses to the MAP in clutter removal on development scenes (docs/benchmarks.md, "Ranking the
+candidates by their approach")."""
 MISS_WEIGHT = 0.0
 """The serving mu of the miss term (see the module docstring)."""
 

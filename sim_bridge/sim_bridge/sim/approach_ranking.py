@@ -10,14 +10,15 @@ it executes free-hand
   :math:`s(h) = \log \hat p(h) - \lambda \max_{V(h)} p(o{=}1)`, :mod:`bayesgrasp_core.plan_types`): the
   ``full_occupancy`` method at that weight, and for each ``--map-only-weights`` lambda the same without posterior
   sampling (what a ``map_only`` request answers: the MAP and the prior samples ranked), and for each
-  ``--sample-counts`` N the served ranking with N posterior samples (a request's ``num_samples``; the default is
-  320): how few samples keep the gain,
+  ``--sample-counts`` N the occupancy ranking (``OCCUPANCY_RANKING_WEIGHT``) with N posterior samples (a request's
+  ``num_samples``; the default is 320): how few samples keep the gain,
 
 and reports the first-grasp success with 95 % Wilson intervals, the outcomes (the failures by cause) and, paired on
 the scenes, the scenes only one of the two succeeds on with the exact two-sided sign test's p-value; for ``full``'s
 first grasps that collided on the approach, what the hand met (:mod:`sim_bridge.sim.approach_contacts`).
-``PlanConfig.approach_weight`` (what infer_node serves) is chosen from this table on these development seeds; the
-committed report checks it on its own range.
+``PlanConfig.approach_weight`` (what infer_node serves) is chosen on these development seeds from this table and
+from clutter removal (:mod:`sim_bridge.sim.paired_rounds`: a first grasp is not a round); the committed report
+checks it on its own range.
 
 Resumable: each run keeps its rounds under ``--runs`` (``full/``, ``lambda_<weight>/``) and resumes them; a
 directory made with other settings is refused. Writes ``--out`` (JSON, with the date and the machine).
@@ -38,7 +39,7 @@ import numpy as np
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
-from bayesgrasp_core.plan_types import APPROACH_WEIGHT
+from bayesgrasp_core.plan_types import APPROACH_WEIGHT, OCCUPANCY_RANKING_WEIGHT
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig
 from sim_bridge.sim.run_records import check_run_config, run_record, weights_record
 from sim_bridge.sim.gripper import GraspOutcome
@@ -141,9 +142,9 @@ def main(argv: list[str] | None = None) -> int:
         [(f"map_only_lambda_{w:g}", PlanConfig(seed=cfg.seed, approach_weight=w, posterior_chains=0),
           {"posterior_chains": 0}) for w in args.map_only_weights]
     for n in args.sample_counts:
-        plan_cfg = PlanConfig(seed=cfg.seed, approach_weight=APPROACH_WEIGHT)
+        plan_cfg = PlanConfig(seed=cfg.seed, approach_weight=OCCUPANCY_RANKING_WEIGHT)
         plan_cfg.set_num_samples(n)
-        ranked.append((f"samples_{n}_lambda_{APPROACH_WEIGHT:g}", plan_cfg,
+        ranked.append((f"samples_{n}_lambda_{OCCUPANCY_RANKING_WEIGHT:g}", plan_cfg,
                        {"num_samples": n, "posterior_chains": plan_cfg.posterior_chains}))
     for name, plan_cfg, extra in ranked:
         first = _run(name, lambda c=plan_cfg: PosteriorPolicy(models, c, pick="ranked"), cfg, args.rounds,

@@ -7,8 +7,9 @@ ROS) writes the cell's totals; then
 
 runs a benchmark method on the free hand (no arm, no ROS) on the same scene seeds, objects and scene type, and writes
 both side by side with the difference in success rate and percent cleared (percentage points). ``--method``
-(default ``full_occupancy``: infer_node's served ranking, the candidates the cell executes) names it; ``full`` (the
-paper's MAP) is run too and recorded as ``free_hand_full``.
+(default: what infer_node serves, the candidates the cell executes: ``full``, the paper's MAP first, with the
+serving ``approach_weight`` 0, else ``full_occupancy``, the occupancy ranking) names it; ``full`` is run too and
+recorded as ``free_hand_full``.
 ``--other-cell SUMMARY`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``, the arm
 without its contact stop) as rows of their own. A summary without ``abort_on_contact`` comes from a cell that had no
 contact stop (before 2026-12-16) and is recorded with ``abort_on_contact: false``.
@@ -23,6 +24,7 @@ import sys
 from pathlib import Path
 
 from bayesgrasp_core.benchmarks.machine import machine_description
+from bayesgrasp_core.plan_types import APPROACH_WEIGHT
 from sim_bridge.sim.benchmark import add_arguments, run_simulation
 
 __all__ = ["compare", "main"]
@@ -34,6 +36,8 @@ SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "sce
                 "percent_cleared", "grasps")
 """What a cell summary (``cell --summary``) must hold to be compared."""
 FREE_HAND_METHODS = ("full_occupancy", "full")
+SERVED_METHOD = "full" if APPROACH_WEIGHT == 0.0 else "full_occupancy"
+"""The free-hand method of what infer_node serves (its default ``approach_weight``)."""
 """What the cell can be compared with: infer_node's served ranking, or the paper's MAP."""
 APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
@@ -88,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=Path("runs/cell_comparison"), help="the benchmark's run files")
     parser.add_argument("--other-cell", type=Path, action="append", default=[],
                         help="a cell summary of another setting on the same scenes (repeatable)")
-    parser.add_argument("--method", choices=FREE_HAND_METHODS, default="full_occupancy",
+    parser.add_argument("--method", choices=FREE_HAND_METHODS, default=SERVED_METHOD,
                         help="the free-hand method the cell is compared with (what its infer_node serves)")
     args = parser.parse_args(argv)
     cell = _read_summary(parser, args.cell_summary)

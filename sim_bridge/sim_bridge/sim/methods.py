@@ -14,8 +14,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
   top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
   the ROS cell's planner does with the arm, not part of the paper's method;
-* ``full_occupancy``: what infer_node serves: the full method's candidates (the MAP and the gHMC samples) ranked by
-  log posterior minus ``PlanConfig.approach_weight`` x the occupancy network's maximum in the hand's swept volume
+* ``full_occupancy``: the occupancy ranking (what infer_node served until 2026-12-17; it serves ``full``'s ranking
+  since): the full method's candidates (the MAP and the gHMC samples) ranked by log posterior minus
+  ``OCCUPANCY_RANKING_WEIGHT`` (lambda = 100) x the occupancy network's maximum in the hand's swept volume
   (:mod:`bayesgrasp_core.plan_types`), the first of them; not part of the paper's method;
 * ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
 * ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
@@ -36,6 +37,7 @@ from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, PlanResult, plan
+from bayesgrasp_core.plan_types import OCCUPANCY_RANKING_WEIGHT
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
@@ -146,7 +148,7 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
     if method == "full_robust":
         return PosteriorPolicy(models, paper, pick="robust")
     if method == "full_occupancy":
-        return PosteriorPolicy(models, PlanConfig(seed=seed), pick="ranked")
+        return PosteriorPolicy(models, PlanConfig(seed=seed, approach_weight=OCCUPANCY_RANKING_WEIGHT), pick="ranked")
     raise AssertionError(f"{method!r} is in METHODS but has no policy here")
 
 

@@ -2,7 +2,11 @@
 benchmark run directories; and, beside them, how many objects the training sets' scenes hold.
 
 ``python -m sim_bridge.sim.objects_left --run full runs/report/sim/packed/full --run oracle DIR ...
-[--dataset data/train_v2 ...] --out docs/benchmarks/objects_left.json``
+[--dataset data/train_v2 ...] [--keep LABEL NEW_LABEL ...] [--keep-datasets] --out docs/benchmarks/objects_left.json``
+
+``--keep`` carries a row of an earlier table over (``--keep-from``, by default the ``--out`` file) under a new label
+(its run directory may be on another machine by now), with the date and machine it was measured on;
+``--keep-datasets`` carries the earlier table's training-set counts over (the shards need not be here).
 
 A round starts with ``objects_placed`` objects and loses one with every success, so the k-th grasp of a round is made
 with ``objects_placed - (successes before it)`` objects left (an object that falls out of the workspace between
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import sys
 from collections import Counter
 from pathlib import Path
@@ -29,7 +34,7 @@ from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.train.common import save_json
 from sim_bridge.sim.harness import read_jsonl
 
-__all__ = ["by_objects_left", "dataset_object_counts", "main"]
+__all__ = ["by_objects_left", "dataset_object_counts", "keep_runs", "main"]
 
 
 def by_objects_left(rounds: list[dict]) -> dict[int, dict]:
@@ -62,6 +67,25 @@ def dataset_object_counts(directory: Path) -> dict[int, int]:
     return dict(sorted(counts.items()))
 
 
+def keep_runs(runs: dict, earlier: dict, keeps: list[tuple[str, str]]) -> dict:
+    """``runs`` with the rows ``keeps`` names (earlier label, new label) appended from the ``earlier`` table, each
+    marked with where it was measured (a row kept before keeps its own mark).
+
+    ValueError when the earlier table lacks a label or a new label is taken already.
+    """
+    runs = dict(runs)
+    earlier_runs = earlier.get("runs", {})
+    for label, new_label in keeps:
+        if label not in earlier_runs:
+            raise ValueError(f"the earlier table has no row {label!r} (it has {', '.join(earlier_runs)})")
+        if new_label in runs:
+            raise ValueError(f"row {new_label!r} is there already")
+        measured = earlier_runs[label].get("measured") or {"date": earlier.get("date"),
+                                                           "machine": earlier.get("machine")}
+        runs[new_label] = {**earlier_runs[label], "measured": measured}
+    return runs
+
+
 def _rounds(directory: Path) -> list[dict]:
     path = directory / "rounds.jsonl"
     if not path.is_file():
@@ -74,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run", nargs=2, action="append", required=True, metavar=("LABEL", "DIR"),
                         help="a row's label and a method's run directory (rounds.jsonl; repeatable)")
     parser.add_argument("--dataset", type=Path, action="append", default=[], help="a training set (repeatable)")
+    parser.add_argument("--keep", nargs=2, action="append", default=[], metavar=("LABEL", "NEW_LABEL"),
+                        help="carry an earlier table's row over under a new label (repeatable)")
+    parser.add_argument("--keep-datasets", action="store_true", help="carry the earlier table's training sets over")
+    parser.add_argument("--keep-from", type=Path, default=None, help="the earlier table (default: --out)")
     parser.add_argument("--what", required=True, help="which runs these are (weights, scenes), printed above the table")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/objects_left.json"))
     args = parser.parse_args(argv)
@@ -81,7 +109,15 @@ def main(argv: list[str] | None = None) -> int:
         runs = {label: {"dir": d, "rounds": len(rs := _rounds(Path(d))), "by_objects_left": by_objects_left(rs)}
                 for label, d in args.run}
         datasets = {str(d): dataset_object_counts(d) for d in args.dataset}
-    except (FileNotFoundError, KeyError, ValueError) as err:
+        if args.keep or args.keep_datasets:
+            earlier_path = args.keep_from or args.out
+            if not earlier_path.is_file():
+                raise FileNotFoundError(f"--keep: the earlier table {earlier_path} does not exist")
+            earlier = json.loads(earlier_path.read_text())
+            runs = keep_runs(runs, earlier, [tuple(k) for k in args.keep])
+            if args.keep_datasets:
+                datasets = {**earlier.get("datasets", {}), **datasets}
+    except (FileNotFoundError, KeyError, ValueError, json.JSONDecodeError) as err:
         parser.error(str(err))
     save_json(args.out, {"date": datetime.date.today().isoformat(), "machine": machine_description(),
                          "what": args.what, "runs": runs, "datasets": datasets})

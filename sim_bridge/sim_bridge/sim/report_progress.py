@@ -96,14 +96,16 @@ def archive(sim: Path, path: Path) -> int:
 
 
 def render(result: dict) -> list[str]:
-    """The finished methods beside the committed report's (docs/benchmarks/report_progress.json)."""
+    """The finished methods beside the previous report's (docs/benchmarks/report_progress.json): the committed
+    report while the run is under way, the report it replaced once it is committed."""
     short = (result["weights_fingerprint"] or "?")[:12]
-    lines = [f"Measured {result['date']} on {result['machine']}: the report's re-run on the weights `{short}...` "
+    which = "its finished methods" if result["running"] else "every method"
+    lines = [f"Measured {result['date']} on {result['machine']}: the report's run on the weights `{short}...` "
              f"(scene seeds {result['seeds'][0]}-{result['seeds'][1]}, {result['rounds']['packed']} packed / "
-             f"{result['rounds']['pile']} pile rounds), its finished methods beside the committed report's "
+             f"{result['rounds']['pile']} pile rounds), {which} beside the previous report's "
              f"(`{(result['report_weights_fingerprint'] or '?')[:12]}...`, {result['report_date']}) on the same "
              "scenes (`docs/benchmarks/report_progress.json`; 95 % Wilson intervals).", "",
-             "| scenes | method | success %: re-run | success %: report | cleared %: re-run | cleared %: report |",
+             "| scenes | method | success %: now | success %: before | cleared %: now | cleared %: before |",
              "|---|---|---|---|---|---|"]
     for r in result["rows"]:
         now, rep = r["now"], r["report"]

@@ -32,7 +32,7 @@ from sim_bridge.sim.approach_ranking import first_grasps, outcomes, paired
 __all__ = ["REFERENCE_LABEL", "compare_runs", "weights_metrics", "summary_lines", "main"]
 
 RUN_NAMES = ("full", "lambda_100")
-"""The runs compared: the paper's MAP and the served ranking (lambda = 100)."""
+"""The runs compared: the paper's MAP and the occupancy ranking (lambda = 100, served until 2026-12-17)."""
 REFERENCE_LABEL = "shipped"
 """The reference's name in the table when none is given (the shipped weights)."""
 
