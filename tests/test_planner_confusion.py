@@ -85,6 +85,23 @@ def test_cell_comparison_reports_the_difference_in_points() -> None:
     assert other["difference_points"] == pytest.approx({"success_rate": 10.0, "percent_cleared": 20.0})
 
 
+def test_the_cell_table_names_each_other_cells_setting() -> None:
+    from sim_bridge.doc_tables import cell as render
+    from sim_bridge.sim.cell_comparison import compare
+
+    figures = {"success_rate": 0.5, "success_rate_ci95": [0.4, 0.6], "percent_cleared": 40.0,
+               "percent_cleared_ci95": [30.0, 50.0], "grasps": 8}
+    main_cell = {**figures, "rounds_requested": 2, "num_samples": 320, "max_candidates": 20, "abort_on_contact": True}
+    ranked = {**figures, "success_rate": 0.75, "abort_on_contact": True, "setting": "lambda = 100"}
+    free = {**figures, "rounds": 2, "objects_placed": 10, "outcomes": {}}
+    result = {**compare(main_cell, free, [ranked]), "free_hand_method": "full", "date": "d", "machine": "m",
+              "scene_type": "packed", "objects": "test", "scene_seeds": [0, 1]}
+    text = "\n".join(render(result))
+    assert "| the main command's cell (arm, ROS, planner; contact stop) | 50.0 [40.0, 60.0] |" in text
+    assert "| the main command's cell (arm, ROS, planner; contact stop; lambda = 100) | 75.0 [40.0, 60.0] |" in text
+    assert "Contact stop; lambda = 100: +25.0 / +0.0 points." in text
+
+
 def test_cell_comparison_refuses_summaries_it_cannot_compare(tmp_path, capsys) -> None:  # noqa: ANN001
     from sim_bridge.sim.cell_comparison import main
 
@@ -103,6 +120,10 @@ def test_cell_comparison_refuses_summaries_it_cannot_compare(tmp_path, capsys) -
         with pytest.raises(SystemExit) as err:
             main([*argv, "--out", str(tmp_path / "out.json"), "--runs", str(tmp_path / "runs")])
         assert err.value.code == 2 and reason in capsys.readouterr().err, name
+    with pytest.raises(SystemExit):
+        main(["--cell-summary", str(tmp_path / "good.json"), "--other-cell", str(tmp_path / "good.json"), "two",
+              "words", "--out", str(tmp_path / "out.json"), "--runs", str(tmp_path / "runs")])
+    assert "at most one SETTING" in capsys.readouterr().err
     assert not (tmp_path / "out.json").exists()
 
 

@@ -231,7 +231,8 @@ def cell(result: dict) -> list[str]:
              f"success, {d['percent_cleared']:+.1f} points cleared."]
     for o in result.get("other_cells", []):
         od = o["difference_points"]
-        lines[-1] += (f" Without the contact stop: {od['success_rate']:+.1f} / {od['percent_cleared']:+.1f} points.")
+        lines[-1] += (f" {_setting(o)[0].upper() + _setting(o)[1:]}: {od['success_rate']:+.1f} / "
+                      f"{od['percent_cleared']:+.1f} points.")
     if "approach_failure_percent" in result:
         a = result["approach_failure_percent"]
         lines[-1] += (f" Grasps that failed in the approach: {a['cell']:.1f} % in the cell, {a['free_hand']:.1f} % "
@@ -244,9 +245,14 @@ def _hand_row(method: str, f: dict) -> str:
             f"{_ci(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |")
 
 
-def _cell_row(c: dict) -> str:
+def _setting(c: dict) -> str:
+    """A cell run's setting in words: its contact stop, and what ``cell_comparison --other-cell`` named."""
     stop = "contact stop" if c.get("abort_on_contact", False) else "no contact stop: the arm pushes through"
-    return (f"| the main command's cell (arm, ROS, planner; {stop}) | "
+    return f"{stop}; {c['setting']}" if c.get("setting") else stop
+
+
+def _cell_row(c: dict) -> str:
+    return (f"| the main command's cell (arm, ROS, planner; {_setting(c)}) | "
             f"{_ci(c['success_rate'], c['success_rate_ci95'], 100.0)} | "
             f"{_ci(c['percent_cleared'], c['percent_cleared_ci95'])} | {c['grasps']} |")
 

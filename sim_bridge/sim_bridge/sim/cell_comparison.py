@@ -10,8 +10,9 @@ both side by side with the difference in success rate and percent cleared (perce
 (default: what infer_node serves, the candidates the cell executes: ``full``, the paper's MAP first, with the
 serving ``approach_weight`` 0, else ``full_occupancy``, the occupancy ranking) names it; ``full`` is run too and
 recorded as ``free_hand_full``.
-``--other-cell SUMMARY`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``, the arm
-without its contact stop) as rows of their own. A summary without ``abort_on_contact`` comes from a cell that had no
+``--other-cell SUMMARY [SETTING]`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``,
+the arm without its contact stop, or a run with other infer_node parameters) as rows of their own, SETTING naming
+it in the table. A summary without ``abort_on_contact`` comes from a cell that had no
 contact stop (before 2026-12-16) and is recorded with ``abort_on_contact: false``.
 """
 
@@ -90,15 +91,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cell-summary", type=Path, required=True, help="the cell's --summary JSON")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/cell.json"))
     parser.add_argument("--runs", type=Path, default=Path("runs/cell_comparison"), help="the benchmark's run files")
-    parser.add_argument("--other-cell", type=Path, action="append", default=[],
-                        help="a cell summary of another setting on the same scenes (repeatable)")
+    parser.add_argument("--other-cell", nargs="+", action="append", default=[], metavar=("SUMMARY", "SETTING"),
+                        help="a cell summary of another setting on the same scenes, and optionally words naming the "
+                             "setting for the table (repeatable)")
     parser.add_argument("--method", choices=FREE_HAND_METHODS, default=SERVED_METHOD,
                         help="the free-hand method the cell is compared with (what its infer_node serves)")
     args = parser.parse_args(argv)
     cell = _read_summary(parser, args.cell_summary)
     scenes = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type")
-    others = [_read_summary(parser, path) for path in args.other_cell]
-    for path, other in zip(args.other_cell, others):
+    if any(len(o) > 2 for o in args.other_cell):
+        parser.error("--other-cell takes a summary and at most one SETTING (quote its words)")
+    paths = [Path(o[0]) for o in args.other_cell]
+    others = [{**_read_summary(parser, Path(o[0])), **({"setting": o[1]} if len(o) == 2 else {})}
+              for o in args.other_cell]
+    for path, other in zip(paths, others):
         if any(other[k] != cell[k] for k in scenes):
             parser.error(f"{path}: not the same scenes as {args.cell_summary} ({', '.join(scenes)})")
     rounds, seed = int(cell["rounds_requested"]), int(cell["first_seed"])
