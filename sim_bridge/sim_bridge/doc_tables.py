@@ -286,7 +286,7 @@ class Block:
 
 BLOCKS = (
     Block("headline", "README.md", "docs/report/report.json", headline),
-    Block("report_progress", "README.md", "docs/benchmarks/report_progress.json", report_progress),
+    Block("report_progress", "docs/benchmarks.md", "docs/benchmarks/report_progress.json", report_progress),
     Block("report_headline", "docs/benchmarks.md", "docs/report/report.json", headline),
     Block("scaling", "docs/training.md", "docs/benchmarks/scaling.json", scaling),
     Block("latency", "docs/benchmarks.md", "docs/benchmarks/latency.json", latency),
