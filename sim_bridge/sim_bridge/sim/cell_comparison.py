@@ -37,9 +37,9 @@ SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "sce
                 "percent_cleared", "grasps")
 """What a cell summary (``cell --summary``) must hold to be compared."""
 FREE_HAND_METHODS = ("full_occupancy", "full")
+"""What the cell can be compared with: the occupancy ranking, or the paper's MAP."""
 SERVED_METHOD = "full" if APPROACH_WEIGHT == 0.0 else "full_occupancy"
 """The free-hand method of what infer_node serves (its default ``approach_weight``)."""
-"""What the cell can be compared with: infer_node's served ranking, or the paper's MAP."""
 APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
 
