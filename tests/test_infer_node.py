@@ -35,6 +35,7 @@ from bayesgrasp_ros.conversions import (  # noqa: E402
     seconds_to_duration,
 )
 from bayesgrasp_ros.qos import LATCHED, SENSOR  # noqa: E402
+from helpers.answers import assert_best_is_served  # noqa: E402
 from helpers.nodes import wait_until  # noqa: E402
 
 FIXTURE = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
@@ -148,12 +149,8 @@ def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
     resp = camera.request()
     assert resp.success, resp.message
     assert resp.message.startswith("ok:")
-    assert 1 <= len(resp.candidates) <= 5 and resp.best in resp.candidates
-    if PlanConfig().approach_weight > 0.0:
-        assert resp.best == resp.candidates[0]
-    else:  # the served ranking is the paper's: best is the MAP, which a posterior sample may outrank
-        map_lp = float(resp.message.split("MAP log posterior ")[1].split(",")[0])
-        assert resp.best.log_posterior == pytest.approx(map_lp, abs=0.006)
+    assert 1 <= len(resp.candidates) <= 5
+    assert_best_is_served(resp)
     scores = [c.score for c in resp.candidates]
     assert scores == sorted(scores, reverse=True)  # ranked by log posterior - approach_weight x approach occupancy
     for c in resp.candidates:

@@ -22,7 +22,6 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField  # noqa: 
 from std_msgs.msg import Header  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
-from bayesgrasp_core.plan_types import PlanConfig  # noqa: E402
 from bayesgrasp_interfaces.msg import GraspCandidate  # noqa: E402
 from bayesgrasp_interfaces.srv import ExecuteGrasp, NewScene, RequestGrasp, SceneStatus  # noqa: E402
 from bayesgrasp_ros.conversions import (  # noqa: E402
@@ -33,6 +32,7 @@ from bayesgrasp_ros.conversions import (  # noqa: E402
     seconds_to_duration,
 )
 from bayesgrasp_ros.qos import LATCHED, SENSOR  # noqa: E402
+from helpers.answers import assert_best_is_served, map_log_posterior  # noqa: E402
 from helpers.nodes import (  # noqa: E402
     ARM_JOINTS,
     CAMERA_FRAME,
@@ -145,12 +145,8 @@ def test_item9_best_is_the_first_ranked_and_candidates_are_unique(probe, infer):
         answer = probe.call(client, RequestGrasp.Request(map_only=map_only, num_samples=64, max_candidates=10,
                                                          timeout=seconds_to_duration(30.0)), 90.0)
         assert answer is not None and answer.success, answer and answer.message
-        map_lp = float(answer.message.split("MAP log posterior ")[1].split(",")[0])
-        assert answer.best in answer.candidates
-        if PlanConfig().approach_weight > 0.0:  # the ranking's first
-            assert answer.best == answer.candidates[0]
-        else:  # the paper's: the MAP, which a posterior sample may outrank in candidates
-            assert answer.best.log_posterior == pytest.approx(map_lp, abs=0.006)
+        map_lp = map_log_posterior(answer)
+        assert_best_is_served(answer)
         assert any(c.log_posterior == pytest.approx(map_lp, abs=0.006) for c in answer.candidates)
         keys = [(round(c.pose.pose.position.x, 4), round(c.pose.pose.position.y, 4), round(c.pose.pose.position.z, 4),
                  round(c.yaw, 3)) for c in answer.candidates]

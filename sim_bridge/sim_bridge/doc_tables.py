@@ -230,8 +230,8 @@ def cell(result: dict) -> list[str]:
              f"Cell minus free hand (`{result.get('free_hand_method', 'full')}`): {d['success_rate']:+.1f} points of "
              f"success, {d['percent_cleared']:+.1f} points cleared."]
     for o in result.get("other_cells", []):
-        od = o["difference_points"]
-        lines[-1] += (f" {_setting(o)[0].upper() + _setting(o)[1:]}: {od['success_rate']:+.1f} / "
+        od, setting = o["difference_points"], _setting(o)
+        lines[-1] += (f" {setting[0].upper() + setting[1:]}: {od['success_rate']:+.1f} / "
                       f"{od['percent_cleared']:+.1f} points.")
     if "approach_failure_percent" in result:
         a = result["approach_failure_percent"]

@@ -20,6 +20,7 @@ import argparse
 import datetime
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from bayesgrasp_core.benchmarks.machine import machine_description
@@ -34,13 +35,16 @@ SUMMARY_KEYS = ("rounds", "grasps", "success_rate", "success_rate_ci95", "percen
 """The figures of each side's summary the comparison keeps."""
 
 
+@dataclass(frozen=True)
 class Side:
     """One method's rounds by scene seed, with what made them (method, weights, scenes)."""
 
-    def __init__(self, label: str, rounds: dict[int, dict], method: str, weights: str | None, scenes: dict,
-                 dirs: list[str]):
-        self.label, self.rounds, self.method, self.weights, self.scenes, self.dirs = (
-            label, rounds, method, weights, scenes, dirs)
+    label: str
+    rounds: dict[int, dict]
+    method: str
+    weights: str | None
+    scenes: dict
+    dirs: list[str]
 
 
 def _scenes(harness: dict) -> dict:
