@@ -221,6 +221,8 @@ def test_generator_writes_resumes_and_reads_back(tmp_path: Path) -> None:
     after = load_shard(second_path)
     for key in ("depth_mm", "points_S", "occ_labels", "grasp_h", "grasp_success"):
         assert np.array_equal(before[key], after[key]), key
+    # a resume with every shard made keeps the record of the run that made them (the model card cites its time)
+    assert generate(tmp_path, 2, cfg, workers=1, show_progress=False)["this_run"] == again["this_run"]
     with pytest.raises(ValueError, match="another config"):
         generate(tmp_path, 2, DataConfig(seed=12, scenes_per_shard=1), workers=1, show_progress=False)
 

@@ -44,3 +44,34 @@ def test_shares_are_what_the_draws_give() -> None:
 def test_wrong_shares_are_refused_with_a_reason(shares: tuple[float, ...], reason: str) -> None:
     with pytest.raises(ValueError, match=reason):
         scene_probabilities(np.array([0, 0, 1]), shares)
+
+
+def test_keep_trials_selects_a_proposal_by_each_directorys_names(tmp_path: Path) -> None:
+    """--trial-proposals: the trials of the named proposal only, mapped through each directory's manifest (the two
+    directories number their proposals differently here), the same count per scene, in trial order."""
+    import json
+
+    from bayesgrasp_core.train.ratio import keep_trials
+
+    dirs = [tmp_path / "a", tmp_path / "b"]
+    for d, names in zip(dirs, (["near_surface", "posterior"], ["posterior", "uniform", "near_surface"])):
+        d.mkdir()
+        (d / "manifest.json").write_text(json.dumps({"proposals": names}))
+    proposal = np.array([[0, 1, 1, 0, 1], [2, 1, 0, 0, 2]])  # scene 0 in a (posterior = 1), scene 1 in b (= 0)
+    scenes = {SOURCE_KEY: np.array([0, 1]), "grasp_proposal": proposal,
+              "grasp_success": np.arange(10).reshape(2, 5) % 2 == 0,
+              "grasp_h": np.arange(50, dtype=np.float32).reshape(2, 5, 5), "points_S": np.zeros((2, 3, 3))}
+    kept = keep_trials(scenes, dirs, ["posterior"])
+    # scene 0 keeps trials 1, 2 (and 4: cut to the fewest any scene has, 2); scene 1 keeps trials 2, 3
+    np.testing.assert_array_equal(kept["grasp_h"][:, :, 0], [[5, 10], [35, 40]])
+    np.testing.assert_array_equal(kept["grasp_success"], [[False, True], [False, True]])
+    assert kept["points_S"].shape == (2, 3, 3) and kept["grasp_proposal"].shape == (2, 2)
+    with pytest.raises(ValueError, match="no proposal"):
+        keep_trials(scenes, dirs, ["informed"])
+    # a scene without the proposal's trials is left out (b's near_surface, 2, is not in scene 0's row)
+    both_in_b = dict(scenes, **{SOURCE_KEY: np.array([1, 1])})
+    kept = keep_trials(both_in_b, dirs, ["near_surface"])
+    np.testing.assert_array_equal(kept["grasp_h"][:, :, 0], [[25, 45]])
+    np.testing.assert_array_equal(kept[SOURCE_KEY], [1])
+    with pytest.raises(ValueError, match="no scene has a trial"):
+        keep_trials(dict(both_in_b, grasp_proposal=np.zeros((2, 5), int)), dirs, ["near_surface"])

@@ -43,6 +43,50 @@ def test_train_commands_end_to_end(tmp_path: Path) -> None:
     assert len(models.ratio.members) == 2
     card = (weights / "MODEL_CARD.md").read_text()
     assert "## Metrics (test split)" in card and "segmentation IoU" in card
+    _fine_tune_from(weights, common, tmp_path)
+
+
+def _fine_tune_from(weights: Path, common: list[str], tmp_path: Path) -> None:
+    """A sequential round fine-tunes the exported members (--init-from) over their own occupancy network and exports
+    them with it (--occupancy-from); capacity options beside --init-from are refused."""
+    import torch
+
+    from bayesgrasp_core.posterior import GraspModels
+
+    data = Path(common[1]).parent
+    ft = tmp_path / "ft_runs"
+    split = common[:4]  # --train DIR --test DIR
+    _run("bayesgrasp_core.train.ratio", *split, "--out", str(ft), "--init-from", str(weights), "--members", "2",
+         "--steps", "2", "--learning-rate", "1e-4")
+    config = json.loads((ft / "ratio_seed1.config.json").read_text())
+    assert config["init_from"] == str(weights) and config["learning_rate"] == 1e-4
+    start = torch.load(ft / "ratio_seed0.pt", weights_only=True)["model"]
+    shipped = GraspModels.load(weights).ratio.members[0].state_dict()
+    # two small steps from the shipped member: close to it, not a fresh initialisation, and not unchanged
+    gap = max(float((start[k] - shipped[k]).abs().max()) for k in shipped)
+    assert 0.0 < gap < 0.01
+    tuned = tmp_path / "tuned"
+    _run("bayesgrasp_core.train.export", "--runs", str(ft), "--to", str(tuned), "--members", "2", "--segmenter-from",
+         str(weights), "--occupancy-from", str(weights), "--train-data", str(data / "train"), "--test-data",
+         str(data / "test"))
+    models = GraspModels.load(tuned)
+    same = GraspModels.load(weights).occupancy.state_dict()
+    assert all(torch.equal(t, same[k]) for k, t in models.occupancy.state_dict().items())
+    assert "fine-tuned from the members of" in (tuned / "MODEL_CARD.md").read_text()
+    # the trials of one proposal only (here the informed one; a round's posterior trials in use)
+    out = _run("bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "informed"), "--init-from", str(weights),
+               "--members", "1", "--steps", "1", "--trial-proposals", "informed")
+    assert "--trial-proposals informed: (2, " in out and "ratio ensemble (1)" in out
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "w"),
+                          "--init-from", str(weights), "--trial-proposals", "posterior"], capture_output=True, text=True,
+                         timeout=120)
+    assert bad.returncode == 2 and "no scene has a trial of ['posterior']" in bad.stderr
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "z"),
+                          "--init-from", str(weights), "--hidden-dim", "8"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "drop --hidden-dim" in bad.stderr
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "z"),
+                          "--init-from", str(tmp_path / "nothing")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "not a bayesgrasp weights directory" in bad.stderr
 
 
 def test_fine_tuned_occupancy_and_a_ratio_that_reads_it(tmp_path: Path) -> None:

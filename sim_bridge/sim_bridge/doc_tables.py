@@ -19,8 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, ci_text, opt_percent, paired_rounds,
-                                          ratio_calibration, weight_candidates)
+from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text, opt_percent,
+                                          paired_rounds, ratio_calibration, weight_candidates)
 from sim_bridge.sim.report_progress import render as report_progress
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
@@ -314,6 +314,9 @@ BLOCKS = (
           weight_candidates),
     Block("weight_candidates_fresh_candidate", "docs/training.md", "docs/benchmarks/weight_candidates_fresh_candidate.json",
           weight_candidates),
+    Block("round8_clutter_dev", "docs/training.md", "docs/benchmarks/round8_clutter_dev.json", paired_rounds),
+    Block("round8_lone_dev", "docs/training.md", "docs/benchmarks/round8_lone_dev.json", paired_rounds),
+    Block("candidate_picks", "docs/training.md", "docs/benchmarks/candidate_picks.json", candidate_picks),
 )
 
 

@@ -4,7 +4,8 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 
 from __future__ import annotations
 
-__all__ = ["candidate_coverage", "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent"]
+__all__ = ["candidate_coverage", "candidate_picks", "approach_ranking", "weight_candidates", "paired_rounds", "ci_text",
+           "opt_percent"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -178,4 +179,27 @@ def paired_rounds(result: dict) -> list[str]:
                   f"`{label}` " + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in sorted(
                       side["outcomes"].items(), key=lambda kv: -kv[1]) if k != "success")
                   for label, side in result["sides"].items()) + "."]
+    return lines
+
+
+def candidate_picks(result: dict) -> list[str]:
+    """Which labelled candidate each set of weights picks among the posterior's own executed ones
+    (sim_bridge.sim.candidate_picks)."""
+    first, ceiling = result["first"], result["any"]
+    lines = [f"Measured {result['date']} on {result['machine']}: {first['scenes']} held-out scenes of `{result['data']}`, "
+             f"the first {result['top']} executed candidates of each (the MAP, then the best-ranked gHMC samples), "
+             "labelled in simulation (95 % Wilson intervals; the sign test pairs each pick with the MAP's outcome).", "",
+             "| weights | pick: max log r % | only it / only the MAP | p | pick: max log posterior % | AUC pooled | "
+             "AUC within a scene |", "|---|---|---|---|---|---|---|"]
+    for name, row in result["weights"].items():
+        ratio, post = row["max_log_ratio"], row["max_log_posterior"]
+        within = f"{row['auc_within_scene']:.3f}" if row["auc_within_scene"] is not None else "-"
+        lines.append(f"| {name} (`{result['weights_fingerprints'][name][:12]}...`) | "
+                     f"{ci_text(ratio['success_rate'], ratio['success_rate_ci95'], 100.0)} | "
+                     f"{ratio['only_it']} / {ratio['only_first']} | {ratio['sign_test_p']:.2g} | "
+                     f"{ci_text(post['success_rate'], post['success_rate_ci95'], 100.0)} | {row['auc_pooled']:.3f} | "
+                     f"{within} |")
+    lines += ["", f"The MAP (the first candidate) succeeds in "
+                  f"{ci_text(first['success_rate'], first['success_rate_ci95'], 100.0)} % of the scenes; one of the "
+                  f"{result['top']} in {ci_text(ceiling['success_rate'], ceiling['success_rate_ci95'], 100.0)} %."]
     return lines

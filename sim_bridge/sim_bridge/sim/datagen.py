@@ -297,6 +297,7 @@ def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show
     out.mkdir(parents=True, exist_ok=True)
     manifest_path = out / "manifest.json"
     config_json = _config_json(cfg)
+    previous: dict = {}
     if manifest_path.exists():
         previous = json.loads(manifest_path.read_text())
         if previous["config"] != config_json:
@@ -321,12 +322,13 @@ def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show
     bar.close()
     wall = time.perf_counter() - t0
     sizes = [p.stat().st_size for p in out.glob("shard_*.npz")]
+    run = {"scenes": scenes, "grasp_trials": trials, "wall_s": wall, "engine": engine, "workers": workers,
+           "ray_address": ray_address, "scenes_per_s": scenes / wall if scenes else None,
+           "grasp_trials_per_s": trials / wall if trials else None, "worker_cpu_s": cpu_s,
+           "grasp_trials_per_worker_cpu_s": trials / cpu_s if cpu_s else None}
     manifest.update({
-        "this_run": {"scenes": scenes, "grasp_trials": trials, "wall_s": wall, "engine": engine,
-                     "workers": workers, "ray_address": ray_address,
-                     "scenes_per_s": scenes / wall if scenes else None,
-                     "grasp_trials_per_s": trials / wall if trials else None,
-                     "worker_cpu_s": cpu_s, "grasp_trials_per_worker_cpu_s": trials / cpu_s if cpu_s else None},
+        # a resume that found every shard made keeps the record of the run that made them
+        "this_run": previous["this_run"] if not scenes and "this_run" in previous else run,
         "totals": _totals(out),
         "bytes_per_scene": sum(sizes) / max(1, num_scenes),
     })

@@ -27,16 +27,20 @@ def _config(path: Path) -> dict:
     return json.loads(path.with_suffix(".config.json").read_text())
 
 
-def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = None) -> GraspModels:
+def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = None,
+           occupancy_from: Path | None = None) -> GraspModels:
     """Build GraspModels from the checkpoints in runs and save them into to; with segmenter_from, the segmenter of
-    that weights directory instead of runs/segmenter.pt (ratio and occupancy runs that keep the shipped U-Net)."""
+    that weights directory instead of runs/segmenter.pt (ratio and occupancy runs that keep the shipped U-Net); with
+    occupancy_from, that directory's occupancy network instead of runs/occupancy.pt (a ratio fine-tuned over it:
+    ``train.ratio --init-from``)."""
     if segmenter_from is not None:
         segmenter = GraspModels.load(segmenter_from).segmenter
     else:
         seg_cfg = _config(runs / "segmenter.pt")["model"]
         segmenter = Segmenter(SegmenterConfig(**seg_cfg))
         segmenter.load_state_dict(torch.load(runs / "segmenter.pt", weights_only=True)["model"])
-    occupancy = load_occupancy_checkpoint(runs / "occupancy.pt")
+    occupancy = (GraspModels.load(occupancy_from).occupancy if occupancy_from is not None
+                 else load_occupancy_checkpoint(runs / "occupancy.pt"))
     ratio_members = []
     for k in range(members):
         path = runs / f"ratio_seed{k}.pt"
@@ -51,10 +55,11 @@ def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = Non
     for name in ("segmenter", "occupancy", "ratio_seed0"):
         if (runs / f"{name}.config.json").exists():
             shutil.copy(runs / f"{name}.config.json", to / f"train_{name}.config.json")
-    if segmenter_from is not None:
-        for name in ("segmenter_metrics.json", "train_segmenter.config.json"):
-            if (segmenter_from / name).exists() and not (to / name).exists():
-                shutil.copy(segmenter_from / name, to / name)
+    for source, names in ((segmenter_from, ("segmenter_metrics.json", "train_segmenter.config.json")),
+                          (occupancy_from, ("occupancy_metrics.json", "train_occupancy.config.json"))):
+        for name in names if source is not None else ():
+            if (source / name).exists() and not (to / name).exists():
+                shutil.copy(source / name, to / name)
     return models
 
 
@@ -79,7 +84,7 @@ def _data_line(name: str, directory: Path) -> str:
 
 def _generation_time(run: dict) -> str:
     """How long the data set's (last) datagen run took, from its manifest ("" where not recorded)."""
-    if "wall_s" not in run:
+    if "wall_s" not in run or not run.get("scenes"):  # not recorded, or a resume that found every shard made
         return ""
     return (f"; generated in {run['wall_s'] / 60:.0f} min ({run.get('grasp_trials', '?')} trials by that run, "
             f"{run.get('workers', '?')} workers, engine `{run.get('engine', '?')}`, "
@@ -101,6 +106,9 @@ def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, not
     occ_train = load("train_occupancy.config.json")  # the occupancy run's training config, when the runs kept it
     occ_start = (f", starting from `{occ_train['init_from']}` (fine-tuning; see the recipe)"
                  if occ_train.get("init_from") else "")
+    ratio_train = load("train_ratio_seed0.config.json")
+    ratio_start = (f", fine-tuned from the members of `{ratio_train['init_from']}` (see the recipe)"
+                   if ratio_train.get("init_from") else "")
     train_dirs = [train_dir] if isinstance(train_dir, Path) else list(train_dir)
     ratio_wall = sum(r["train_wall_s"] for r in ratio.get("training", []))
     members = ratio.get("members", [])
@@ -146,7 +154,7 @@ def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, not
         " 120k iterations at batch 32 (GPU).",
         f"- ratio: {cfgs.get('ratio_members', '?')} members {json.dumps(cfgs.get('ratio', {}))}, NRE with outcomes rolled"
         f" within each scene, frozen occupancy planes, {ratio.get('training', [{}])[0].get('steps', '?')} steps of 8 scenes each,"
-        f" {ratio_wall:.0f} s for all members; ensemble = mean of log ratios.",
+        f"{ratio_start}, {ratio_wall:.0f} s for all members; ensemble = mean of log ratios.",
         f"- machine: {platform.machine()}, {__import__('os').cpu_count()} CPU cores, torch {torch.__version__}, no GPU.",
         "",
         "## Metrics (test split)",
@@ -177,10 +185,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--test-data", type=Path, default=Path("data/test"))
     parser.add_argument("--note", action="append", default=[], help="a provenance line for the model card")
     parser.add_argument("--segmenter-from", type=Path, default=None, help="take the segmenter from this weights directory")
+    parser.add_argument("--occupancy-from", type=Path, default=None,
+                        help="take the occupancy network from this weights directory (a fine-tuned ratio over it)")
     parser.add_argument("--recipe", type=Path, default=None,
                         help="the script that made these weights, embedded verbatim in the model card")
     args = parser.parse_args(argv)
-    export(args.runs, args.to, args.members, args.segmenter_from)
+    export(args.runs, args.to, args.members, args.segmenter_from, args.occupancy_from)
     write_model_card(args.to, args.train_data, args.test_data, args.note, args.recipe)
     size = sum(p.stat().st_size for p in args.to.glob("*.safetensors"))
     print(f"wrote {args.to} ({size / 1e6:.2f} MB of safetensors)")

@@ -6,6 +6,11 @@ The occupancy network is frozen and its planes are computed once per scene and c
 ``scenes_per_batch`` scenes with all their trials; the loss is :func:`~bayesgrasp_core.models.ratio.nre_loss_within_scene`
 (joint pairs vs. outcomes rolled within the scene). Members differ only by their seed (initialisation and batches).
 
+A sequential round can start from shipped weights instead of from scratch (``--init-from WEIGHTS_DIR``): the
+occupancy network is that directory's (frozen, as always), member k starts from its ``ratio_{k mod M}`` and keeps its
+configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
+``--train-shares``, and a lower ``--learning-rate``).
+
 Metrics on the test scenes, per member and for the ensemble (mean of log ratios):
 
 * AUC of log r(S = 1 | h, P) for predicting the trial's success;
@@ -30,7 +35,7 @@ from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
                                           scene_probabilities, SOURCE_KEY)
 
-__all__ = ["RatioTrainConfig", "encode_scenes", "train_ratio_member", "evaluate_ratios", "main"]
+__all__ = ["RatioTrainConfig", "encode_scenes", "keep_trials", "train_ratio_member", "evaluate_ratios", "main"]
 
 
 @dataclass
@@ -44,6 +49,8 @@ class RatioTrainConfig:
     checkpoint_every: int = 250
     directory_shares: tuple[float, ...] | None = None
     """share of the drawn scenes per training directory (--train order); None: uniform over all scenes"""
+    init_from: str | None = None
+    """weights directory whose members start the training (a fine-tune); None: a fresh initialisation"""
 
 
 def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8) -> Planes:
@@ -53,6 +60,32 @@ def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8) -> Pl
         for i in range(0, len(points), batch):
             parts.append(occupancy.encode(torch.from_numpy(points[i:i + batch])))
     return Planes(*(torch.cat([p.as_tuple()[k] for p in parts]) for k in range(3)))
+
+
+def keep_trials(scenes: dict[str, np.ndarray], directories: list[Path], proposals: list[str]) -> dict[str, np.ndarray]:
+    """Only the trials drawn by the named proposals (each directory's manifest names its proposal indices), the
+    same number in every scene (the fewest any scene has, in trial order), and only the scenes that have some (the
+    posterior proposal falls back to another where the segmenter saw nothing); scenes keyed as
+    :func:`load_scenes`'s output with ``grasp_proposal``. Raises ValueError for an unknown name or no trial left."""
+    import json
+
+    keep = np.zeros(scenes["grasp_proposal"].shape, dtype=bool)
+    for i, directory in enumerate(directories):
+        names = json.loads((Path(directory) / "manifest.json").read_text())["proposals"]
+        unknown = sorted(set(proposals) - set(names))
+        if unknown:
+            raise ValueError(f"{directory}: no proposal {unknown}; its proposals are {names}")
+        rows = scenes[SOURCE_KEY] == i
+        keep[rows] = np.isin(scenes["grasp_proposal"][rows], [names.index(n) for n in proposals])
+    has = keep.any(axis=1)
+    if not has.any():
+        raise ValueError(f"no scene has a trial of {proposals}")
+    out = {key: value[has] for key, value in scenes.items()}
+    keep = keep[has]
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :int(keep.sum(axis=1).min())]  # kept trials first, in order
+    for key in ("grasp_h", "grasp_success", "grasp_proposal"):
+        out[key] = np.take_along_axis(out[key], order[..., None] if out[key].ndim == 3 else order, axis=1)
+    return out
 
 
 def _logits(member: RatioNet, occupancy: ConvONet, planes: Planes, h: torch.Tensor) -> torch.Tensor:
@@ -68,11 +101,15 @@ def _subset(planes: Planes, idx: np.ndarray) -> Planes:
 
 def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray, success: np.ndarray, out: Path,
                        cfg: RatioTrainConfig, show_progress: bool = True,
-                       source_index: np.ndarray | None = None) -> tuple[RatioNet, dict]:
+                       source_index: np.ndarray | None = None,
+                       init_state: dict[str, torch.Tensor] | None = None) -> tuple[RatioNet, dict]:
     """Train one member on scenes (S, ...) with trials grasp_h (S, M, 4) and success (S, M); source_index (S,) is
-    each scene's training directory, needed with ``cfg.directory_shares``."""
+    each scene's training directory, needed with ``cfg.directory_shares``; init_state, a member's state dict to start
+    from (a resumed checkpoint still wins)."""
     torch.manual_seed(cfg.seed)
     member = RatioNet(cfg.model)
+    if init_state is not None:
+        member.load_state_dict(init_state)
     member.bind_occupancy(occupancy)
     opt = torch.optim.AdamW(member.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     if cfg.directory_shares is not None and source_index is None:
@@ -150,10 +187,38 @@ def evaluate_ratios(occupancy: ConvONet, members: list[RatioNet], planes: Planes
     return result
 
 
+CAPACITY_OPTIONS = ("hidden_dim", "crop_size_m", "crop_cells", "crop_kind", "gripper_cells", "gripper_half_span_m",
+                    "gripper_height_range_m", "occupancy_inputs")
+"""The options that shape a member: a fine-tune (--init-from) takes them from the weights and refuses them here."""
+
+
+def _start(parser: argparse.ArgumentParser, args: argparse.Namespace):
+    """The --init-from weights (GraspModels) or None; a parser error for weights that do not load or for capacity
+    options given beside them."""
+    if args.init_from is None:
+        return None
+    given = [f"--{name.replace('_', '-')}" for name in CAPACITY_OPTIONS
+             if getattr(args, name) != parser.get_default(name)]
+    if given:
+        parser.error(f"--init-from takes the members' shape from {args.init_from}; drop {', '.join(given)}")
+    from bayesgrasp_core.posterior import GraspModels, WeightsError
+
+    try:
+        return GraspModels.load(args.init_from)
+    except WeightsError as err:
+        parser.error(f"--init-from: {err}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_data_arguments(parser)
-    parser.add_argument("--occupancy", type=Path, default=Path("runs/train/occupancy.pt"))
+    parser.add_argument("--occupancy", type=Path, default=None,
+                        help="the occupancy checkpoint the members read (default: runs/train/occupancy.pt, or the "
+                             "--init-from weights' network)")
+    parser.add_argument("--init-from", type=Path, default=None,
+                        help="a weights directory to fine-tune: its occupancy network and members (and their "
+                             "configuration: the capacity options are then refused)")
+    parser.add_argument("--learning-rate", type=float, default=RatioTrainConfig.learning_rate)
     parser.add_argument("--members", type=int, default=6)
     parser.add_argument("--steps", type=int, default=RatioTrainConfig.steps)
     parser.add_argument("--max-scenes", type=int, default=None, help="train on the first N scenes only (scaling runs)")
@@ -176,35 +241,50 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--train-shares", type=float, nargs="+", default=None,
                         help="share of the drawn scenes per --train directory, in its order (e.g. 1 1 2 to give a "
                              "round as many scenes as two other sets); default: uniform over all scenes")
+    parser.add_argument("--trial-proposals", nargs="+", default=None,
+                        help="train and test on the trials of these proposals only (e.g. posterior: the model's own "
+                             "executed candidates, to learn to rank them)")
     parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
     args = parser.parse_args(argv)
     if args.train_shares is not None and len(args.train_shares) != len(args.train):
         parser.error(f"--train-shares: {len(args.train_shares)} shares for {len(args.train)} --train directories")
+    start = _start(parser, args)
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
 
-    occupancy = load_occupancy_checkpoint(args.occupancy)
-    keys = ["points_S", "grasp_h", "grasp_success"]
+    occupancy = start.occupancy if start is not None and args.occupancy is None else \
+        load_occupancy_checkpoint(args.occupancy or Path("runs/train/occupancy.pt"))
+    keys = ["points_S", "grasp_h", "grasp_success", "grasp_proposal"]
     train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
     test = load_scenes(args.test, keys)
+    if args.trial_proposals:
+        try:
+            train = keep_trials(train, args.train, args.trial_proposals)
+            test = keep_trials(test, [args.test], args.trial_proposals)
+        except ValueError as err:
+            parser.error(f"--trial-proposals: {err}")
+        print(f"--trial-proposals {' '.join(args.trial_proposals)}: {train['grasp_h'].shape[:2]} training and "
+              f"{test['grasp_h'].shape[:2]} test (scenes, trials)")
     planes_train = encode_scenes(occupancy, train["points_S"])
     planes_test = encode_scenes(occupancy, test["points_S"])
     shares = tuple(args.train_shares) if args.train_shares is not None else None
     if shares is not None:
         scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
     members, runs = [], []
-    model = RatioConfig(feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim,
-                        crop_size_m=args.crop_size_m, crop_cells=args.crop_cells, crop_kind=args.crop_kind,
-                        gripper_cells=tuple(args.gripper_cells), gripper_half_span_m=tuple(args.gripper_half_span_m),
-                        gripper_height_range_m=tuple(args.gripper_height_range_m),
-                        occupancy_inputs=args.occupancy_inputs)
+    model = start.ratio.members[0].config if start is not None else RatioConfig(
+        feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim, crop_size_m=args.crop_size_m,
+        crop_cells=args.crop_cells, crop_kind=args.crop_kind, gripper_cells=tuple(args.gripper_cells),
+        gripper_half_span_m=tuple(args.gripper_half_span_m), gripper_height_range_m=tuple(args.gripper_height_range_m),
+        occupancy_inputs=args.occupancy_inputs)
     for k in range(args.first_member, args.first_member + args.members):
+        init = None if start is None else start.ratio.members[k % len(start.ratio.members)].state_dict()
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
                                      RatioTrainConfig(model=model, steps=args.steps, seed=k,
                                                       scenes_per_batch=args.scenes_per_batch,
-                                                      directory_shares=shares),
-                                     source_index=train[SOURCE_KEY])
+                                                      learning_rate=args.learning_rate, directory_shares=shares,
+                                                      init_from=None if start is None else str(args.init_from)),
+                                     source_index=train[SOURCE_KEY], init_state=init)
         members.append(m)
         runs.append(info)
     # p(S=1 | P) for the calibration, Laplace-smoothed so that a tiny data set without successes stays finite
