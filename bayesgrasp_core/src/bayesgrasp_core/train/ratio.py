@@ -9,7 +9,9 @@ The occupancy network is frozen and its planes are computed once per scene and c
 A sequential round can start from shipped weights instead of from scratch (``--init-from WEIGHTS_DIR``): the
 occupancy network is that directory's (frozen, as always), member k starts from its ``ratio_{k mod M}`` and keeps its
 configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
-``--train-shares``, and a lower ``--learning-rate``).
+``--train-shares``, and a lower ``--learning-rate``). ``--trial-proposals posterior`` keeps only the trials of the
+named proposals (:func:`keep_trials`): a round's executed posterior candidates alone, to learn to order one scene's
+candidates (``sim_bridge.sim.candidate_picks`` judges that ordering offline).
 
 Metrics on the test scenes, per member and for the ensemble (mean of log ratios):
 
@@ -26,6 +28,7 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -34,6 +37,9 @@ from bayesgrasp_core.models.convonet import ConvONet, Planes
 from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
                                           scene_probabilities, SOURCE_KEY)
+
+if TYPE_CHECKING:
+    from bayesgrasp_core.posterior import GraspModels
 
 __all__ = ["RatioTrainConfig", "encode_scenes", "keep_trials", "train_ratio_member", "evaluate_ratios", "main"]
 
@@ -192,7 +198,7 @@ CAPACITY_OPTIONS = ("hidden_dim", "crop_size_m", "crop_cells", "crop_kind", "gri
 """The options that shape a member: a fine-tune (--init-from) takes them from the weights and refuses them here."""
 
 
-def _start(parser: argparse.ArgumentParser, args: argparse.Namespace):
+def _start(parser: argparse.ArgumentParser, args: argparse.Namespace) -> GraspModels | None:
     """The --init-from weights (GraspModels) or None; a parser error for weights that do not load or for capacity
     options given beside them."""
     if args.init_from is None:
@@ -255,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
 
     occupancy = start.occupancy if start is not None and args.occupancy is None else \
         load_occupancy_checkpoint(args.occupancy or Path("runs/train/occupancy.pt"))
-    keys = ["points_S", "grasp_h", "grasp_success", "grasp_proposal"]
+    keys = ["points_S", "grasp_h", "grasp_success"] + (["grasp_proposal"] if args.trial_proposals else [])
     train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
     test = load_scenes(args.test, keys)
     if args.trial_proposals:
