@@ -33,13 +33,14 @@ def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = Non
     that weights directory instead of runs/segmenter.pt (ratio and occupancy runs that keep the shipped U-Net); with
     occupancy_from, that directory's occupancy network instead of runs/occupancy.pt (a ratio fine-tuned over it:
     ``train.ratio --init-from``)."""
+    loaded = {d: GraspModels.load(d) for d in {segmenter_from, occupancy_from} if d is not None}  # each dir once
     if segmenter_from is not None:
-        segmenter = GraspModels.load(segmenter_from).segmenter
+        segmenter = loaded[segmenter_from].segmenter
     else:
         seg_cfg = _config(runs / "segmenter.pt")["model"]
         segmenter = Segmenter(SegmenterConfig(**seg_cfg))
         segmenter.load_state_dict(torch.load(runs / "segmenter.pt", weights_only=True)["model"])
-    occupancy = (GraspModels.load(occupancy_from).occupancy if occupancy_from is not None
+    occupancy = (loaded[occupancy_from].occupancy if occupancy_from is not None
                  else load_occupancy_checkpoint(runs / "occupancy.pt"))
     ratio_members = []
     for k in range(members):

@@ -193,6 +193,9 @@ def evaluate_ratios(occupancy: ConvONet, members: list[RatioNet], planes: Planes
     return result
 
 
+DEFAULT_OCCUPANCY_CHECKPOINT = Path("runs/train/occupancy.pt")
+"""The occupancy checkpoint the members read when neither --occupancy nor --init-from names one."""
+
 CAPACITY_OPTIONS = ("hidden_dim", "crop_size_m", "crop_cells", "crop_kind", "gripper_cells", "gripper_half_span_m",
                     "gripper_height_range_m", "occupancy_inputs")
 """The options that shape a member: a fine-tune (--init-from) takes them from the weights and refuses them here."""
@@ -260,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
 
     occupancy = start.occupancy if start is not None and args.occupancy is None else \
-        load_occupancy_checkpoint(args.occupancy or Path("runs/train/occupancy.pt"))
+        load_occupancy_checkpoint(args.occupancy or DEFAULT_OCCUPANCY_CHECKPOINT)
     keys = ["points_S", "grasp_h", "grasp_success"] + (["grasp_proposal"] if args.trial_proposals else [])
     train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
     test = load_scenes(args.test, keys)
