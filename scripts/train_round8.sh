@@ -12,7 +12,7 @@
 #      `train.ratio --init-from`), $STEPS steps at learning rate $LR with the shares $SHARES of the drawn scenes;
 #   3. exports them with the shipped segmenter and occupancy network to $WEIGHTS, this script in its card.
 #   WEIGHTS=runs/train_round8/weights scripts/train_round8.sh   # the default $WEIGHTS
-# Environment overrides: DATA, RUNS, SHIPPED, WEIGHTS, WORKERS, STEPS, LR, SHARES.
+# Environment overrides: DATA, RUNS, SHIPPED, WEIGHTS, WORKERS, STEPS, LR, SHARES; DATA_ONLY=1 stops after step 1.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -43,6 +43,7 @@ gen test_v2 100 0 test
 gen round9_packed_top 600 1400000 train+procedural --polar-range 0.85 1.0472 --mix "$TOP" \
   --posterior-weights "$SHIPPED" --posterior-pick top
 gen replay_v2 432 100000 train+procedural
+[[ "${DATA_ONLY:-0}" == 1 ]] && exit 0
 # 2. the fine-tune
 TRAIN=("$DATA/round8_sparse_top" "$DATA/round9_packed_top" "$DATA/replay_v2")
 # shellcheck disable=SC2086

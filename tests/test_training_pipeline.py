@@ -130,3 +130,26 @@ def test_fine_tuned_occupancy_and_a_ratio_that_reads_it(tmp_path: Path) -> None:
     bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.occupancy", *split, "--out", str(tmp_path / "y"),
                           "--decoder-only"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "decoder_only needs init_from" in bad.stderr
+    _view_inputs(split, tmp_path, weights, json.loads((ft / "occupancy_metrics.json").read_text()))
+
+
+def _view_inputs(split: list[str], tmp_path: Path, weights: Path, start_metrics: dict) -> None:
+    """--view-inputs from a weights directory without them: the widened network computes what the start did (zero
+    weights on the viewing ray), members train over it on the scenes' viewpoints, and the exported weights read the
+    view."""
+    from bayesgrasp_core.posterior import GraspModels
+
+    untrained, view = tmp_path / "view0", tmp_path / "view"
+    _run("bayesgrasp_core.train.occupancy", *split, "--out", str(untrained), "--steps", "0", "--init-from",
+         str(weights), "--view-inputs")
+    metrics = json.loads((untrained / "occupancy_metrics.json").read_text())
+    assert metrics["iou_all_queries"] == start_metrics["iou_all_queries"]
+    _run("bayesgrasp_core.train.occupancy", *split, "--out", str(view), "--steps", "1", "--init-from", str(weights),
+         "--view-inputs")
+    _run("bayesgrasp_core.train.ratio", *split, "--out", str(view), "--occupancy", str(view / "occupancy.pt"),
+         "--members", "1", "--steps", "2", "--view-inputs")
+    exported = tmp_path / "view_weights"
+    _run("bayesgrasp_core.train.export", "--runs", str(view), "--to", str(exported), "--members", "1",
+         "--segmenter-from", str(weights), "--train-data", split[1], "--test-data", split[3])
+    models = GraspModels.load(exported)
+    assert models.occupancy.config.view_inputs and models.ratio.members[0].config.view_inputs and models.reads_view

@@ -7,8 +7,9 @@
 
   - ``cloud_topic`` set (``/bayesgrasp/object_points``; the fastest, what the latency benchmark measures): the object
     cloud ``segmentation_node`` computes, already in the workspace frame (2048 points, 24 kB; an empty cloud means
-    no object). No depth image, mask or camera pose reaches this node. A cloud counts as received when its depth
-    frame was (its stamp), so freshness means the same as on the depth paths.
+    no object). No depth image or mask reaches this node, and no camera pose unless the weights read the view
+    (``view_inputs``): then the pose of ``cloud_camera_frame`` at the cloud's stamp says where it was seen from. A
+    cloud counts as received when its depth frame was (its stamp), so freshness means the same as on the depth paths.
   - ``mask_topic`` set (``/bayesgrasp/mask``; what ``ros2 run bayesgrasp_ros cell`` and the launch file set): the
     depth image and CameraInfo (sensor-data QoS, paired by stamp and checked) with the mask of the same stamp; the
     cloud is computed here with the camera pose.
@@ -53,8 +54,8 @@ from std_msgs.msg import Header
 
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, PerceptionError
-from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError, plan,
-                                       plan_points)
+from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError,
+                                       camera_centre_S, plan, plan_points)
 from bayesgrasp_core.visualisation import PlanImageWriter
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
@@ -101,6 +102,8 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
             ("world_frame", "world", ""),
             ("mask_topic", "", "segmentation_node's mask (mono8, the depth's stamp); empty: segment in this node"),
             ("cloud_topic", "", "segmentation_node's object cloud (workspace frame); set: plan on it, no depth"),
+            ("cloud_camera_frame", "camera_depth_optical_frame",
+             "the optical frame the object clouds were seen from: weights that read the view need its pose"),
             ("max_frame_age_s", 0.0, "a request giving max_frame_age 0 uses this; 0: a frame after the request"),
             ("plan_cache_size", DEFAULT_CAPACITY, "plans kept for requests on the same frame and settings"),
             ("max_num_samples", limits.max_num_samples, "num_samples beyond: refused"),
@@ -154,7 +157,7 @@ class FramePlanner:
             return "the node is not configured"
         cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight, miss_weight=node.miss_weight)
         cfg.set_num_samples(num_samples)
-        T_WC, points_S = None, frame.points_S
+        T_WC, points_S, viewpoint = None, frame.points_S, None
         if points_S is None:
             T_WC = node.camera_pose.T_WC(frame.header.frame_id, frame.header.stamp)  # at the frame's stamp: eye-in-hand
             if T_WC is None:
@@ -163,9 +166,15 @@ class FramePlanner:
             points_S = points_S[((points_S >= 0.0) & (points_S <= models.occupancy.config.workspace_size_m)).all(1)]
             if not len(points_S):
                 return "no grasp: no object in the workspace (the object cloud has no point inside it)"
+            if models.reads_view:  # where the cloud was seen from: its camera's pose at the cloud's stamp
+                camera_frame = node.p("cloud_camera_frame")
+                T_cloud = node.camera_pose.T_WC(camera_frame, frame.header.stamp)
+                if T_cloud is None:
+                    return f"no grasp: these weights read the view; {node.camera_pose.missing(camera_frame)}"
+                viewpoint = camera_centre_S(T_cloud, node.T_WS)
         with self.lock:
             try:
-                result = (plan_points(points_S, models, cfg) if T_WC is None else
+                result = (plan_points(points_S, models, cfg, viewpoint_S=viewpoint) if T_WC is None else
                           plan(frame.depth_m, frame.K, T_WC, node.T_WS, models, cfg, mask=frame.mask))
             except (EmptyMaskError, InsufficientPointsError) as err:
                 return f"no grasp: no object in the workspace ({err})"
@@ -252,6 +261,8 @@ class InferNode(LifecycleNode):
                                              callback_group=self._service_group)]
         if self.p("cloud_topic"):
             self._handles.append(sub(PointCloud2, "cloud_topic", self.camera.on_cloud))
+            if self.models.reads_view:  # the clouds' viewpoint comes from the camera's pose
+                self._handles += self.camera_pose.subscribe(self, self._camera_group)
         else:
             self._handles += [sub(Image, "image_topic", self.camera.on_image),
                               sub(CameraInfo, "camera_info_topic", self.camera.on_info)]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text, opt_percent,
-                                          paired_rounds, ratio_calibration, weight_candidates)
+                                          paired_rounds, ratio_calibration, view_outcomes, weight_candidates)
 from sim_bridge.sim.report_progress import render as report_progress
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
@@ -317,6 +317,10 @@ BLOCKS = (
     Block("round8_clutter_dev", "docs/training.md", "docs/benchmarks/round8_clutter_dev.json", paired_rounds),
     Block("round8_lone_dev", "docs/training.md", "docs/benchmarks/round8_lone_dev.json", paired_rounds),
     Block("candidate_picks", "docs/training.md", "docs/benchmarks/candidate_picks.json", candidate_picks),
+    Block("view_outcomes", "docs/training.md", "docs/benchmarks/view_outcomes.json", view_outcomes),
+    Block("view_lone_dev", "docs/training.md", "docs/benchmarks/view_lone_dev.json", paired_rounds),
+    Block("view_lone_fresh", "docs/training.md", "docs/benchmarks/view_lone_fresh.json", paired_rounds),
+    Block("view_clutter_dev", "docs/training.md", "docs/benchmarks/view_clutter_dev.json", paired_rounds),
 )
 
 

@@ -5,7 +5,7 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 from __future__ import annotations
 
 __all__ = ["candidate_coverage", "candidate_picks", "approach_ranking", "weight_candidates", "paired_rounds", "ci_text",
-           "opt_percent"]
+           "opt_percent", "view_outcomes"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -202,4 +202,28 @@ def candidate_picks(result: dict) -> list[str]:
     lines += ["", f"The MAP (the first candidate) succeeds in "
                   f"{ci_text(first['success_rate'], first['success_rate_ci95'], 100.0)} % of the scenes; one of the "
                   f"{result['top']} in {ci_text(ceiling['success_rate'], ceiling['success_rate_ci95'], 100.0)} %."]
+    return lines
+
+
+def view_outcomes(result: dict) -> list[str]:
+    """Success of the posterior's executed candidates by the angle between the jaw's closing axis and the view
+    (sim_bridge.sim.view_outcomes)."""
+    lines = [f"Measured {result['date']} on {result['machine']}: the posterior proposal's trials of "
+             f"{', '.join(f'`{d}`' for d in result['data'])} ({result['scenes_with_posterior_trials']} scenes, a "
+             "random camera azimuth each), by the angle between the closing axis and the horizontal viewing direction "
+             "(0 deg: the jaw closes along the view; 95 % Wilson intervals).", "",
+             "| closing axis to view | MAP: trials | MAP success % | MAP collision on approach % | all candidates: "
+             "trials | success % |", "|---|---|---|---|---|---|"]
+    for m, a in zip(result["map"], result["all_posterior"]):
+        lo, hi = m["angle_deg"]
+        map_rate = ci_text(m["success_rate"], m["success_rate_ci95"], 100.0) if m["trials"] else "-"
+        collision = m["outcome_shares"].get("collision_on_approach")
+        all_rate = ci_text(a["success_rate"], a["success_rate_ci95"], 100.0) if a["trials"] else "-"
+        lines.append(f"| {lo:.0f}-{hi:.0f} deg | {m['trials']} | {map_rate} | {opt_percent(collision)} | "
+                     f"{a['trials']} | {all_rate} |")
+    p = result["prefer_across"]
+    lines += ["", f"Executing instead the first of each scene's first {p['top']} candidates that closes at least "
+                  f"{p['min_angle_deg']:.0f} deg across the view: {100 * p['success_rate']:.1f} % against the MAP's "
+                  f"{100 * p['map_success_rate']:.1f} % on the same {p['scenes']} scenes (only it {p['only_it']}, only "
+                  f"the MAP {p['only_map']}; sign test p = {p['sign_test_p']:.2g})."]
     return lines

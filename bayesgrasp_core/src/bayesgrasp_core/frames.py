@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-__all__ = ["make_transform", "invert_transform", "rot_x", "rot_z", "quat_xyzw_to_matrix", "matrix_to_quat_xyzw",
+__all__ = ["make_transform", "invert_transform", "camera_centre_S", "rot_x", "rot_z", "quat_xyzw_to_matrix", "matrix_to_quat_xyzw",
            "transform_points", "back_project", "pose7_to_matrix", "FrameTree"]
 
 
@@ -71,6 +71,11 @@ def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     quat = np.array(q)
     quat /= np.linalg.norm(quat)
     return quat if quat[3] >= 0 else -quat
+
+
+def camera_centre_S(T_WC: np.ndarray, T_WS: np.ndarray) -> np.ndarray:
+    """The camera's optical centre (3,) in S, metres, from its pose T_WC (4, 4) and the workspace's T_WS (4, 4) in W."""
+    return (invert_transform(np.asarray(T_WS, dtype=np.float64)) @ np.asarray(T_WC, dtype=np.float64))[:3, 3]
 
 
 def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:

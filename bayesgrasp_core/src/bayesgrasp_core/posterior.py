@@ -42,6 +42,7 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 
 from bayesgrasp_core.approach_occupancy import candidate_occupancies
+from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
@@ -53,7 +54,7 @@ from bayesgrasp_core.plan_types import PlanConfig, PlanResult, PRIORS
 from bayesgrasp_core.samplers import geodesic_hmc, hmc_box
 
 __all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan",
-           "plan_points", "chain_starts",
+           "plan_points", "camera_centre_S", "chain_starts",
            "WeightsError", "DEFAULT_WEIGHTS_DIR", "PRIORS"]  # PlanConfig, PlanResult, PRIORS: from plan_types
 
 DEFAULT_WEIGHTS_DIR = Path(__file__).parent / "weights" / "default"
@@ -105,6 +106,10 @@ class Segmenter(nn.Module):
         return (prob > self.config.threshold) & np.isfinite(depth_m) & (depth_m > 0)
 
 
+DIGEST_OMITS_DEFAULTS = {("view_inputs", False)}
+"""Config fields added after weights shipped: left out of the fingerprint at their default (old weights keep theirs)."""
+
+
 @dataclass
 class GraspModels:
     """The trained parts: segmenter, occupancy network, ratio ensemble (all in eval mode, no gradients)."""
@@ -120,6 +125,11 @@ class GraspModels:
             for p in m.parameters():
                 p.requires_grad_(False)
 
+    @property
+    def reads_view(self) -> bool:
+        """Whether planning needs the cloud's viewpoint (an occupancy network or members with ``view_inputs``)."""
+        return self.occupancy.config.view_inputs or any(m.config.view_inputs for m in self.ratio.members)
+
     def fingerprint(self) -> str:
         """sha256 (hex) of every weight and config: the same files give the same value wherever they lie, so a
         results directory can refuse to resume with other weights."""
@@ -129,7 +139,8 @@ class GraspModels:
         parts = [("segmenter", self.segmenter), ("occupancy", self.occupancy),
                  *((f"ratio_{k}", m) for k, m in enumerate(self.ratio.members))]
         for name, module in parts:
-            digest.update(json.dumps([name, asdict(module.config)], sort_keys=True).encode())
+            config = {k: v for k, v in asdict(module.config).items() if (k, v) not in DIGEST_OMITS_DEFAULTS}
+            digest.update(json.dumps([name, config], sort_keys=True).encode())
             for key, tensor in sorted(module.state_dict().items()):
                 digest.update(key.encode())
                 digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
@@ -195,14 +206,21 @@ class GraspModels:
 class GraspPosterior:
     """log p^(h | S=1, o=1, P) for one cloud, with its gradient on R^3 x S^1 (planes cached)."""
 
-    def __init__(self, models: GraspModels, points_S: np.ndarray | Tensor, config: PlanConfig | None = None) -> None:
+    def __init__(self, models: GraspModels, points_S: np.ndarray | Tensor, config: PlanConfig | None = None,
+                 viewpoint_S: np.ndarray | Tensor | None = None) -> None:
+        """points_S (N, 3) in S, metres; viewpoint_S (3,), where the cloud was seen from (the camera's optical
+        centre in S), needed by weights that read the view (:attr:`GraspModels.reads_view`)."""
         self.models = models
         self.config = cfg = config if config is not None else PlanConfig()
         self.dtype = next(models.occupancy.parameters()).dtype
         pts = torch.as_tensor(points_S, dtype=self.dtype)[None]
         self.points_S = pts[0]
+        if viewpoint_S is None and models.reads_view:
+            raise ValueError("these weights read the view (view_inputs): give the cloud's viewpoint_S (plan() takes "
+                             "it from T_WC)")
+        view = None if viewpoint_S is None else torch.as_tensor(viewpoint_S, dtype=self.dtype).reshape(1, 3)
         with torch.no_grad():
-            self.planes: Planes = models.occupancy.encode(pts)
+            self.planes: Planes = models.occupancy.encode(pts, view)
         size = models.occupancy.config.workspace_size_m
         self.lower = torch.tensor([0.0, 0.0, cfg.table_height_m + cfg.min_height_above_table_m], dtype=self.dtype)
         self.upper = torch.full((3,), size, dtype=self.dtype)
@@ -332,11 +350,12 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
         raise EmptyMaskError("the segmentation found no object (empty workspace)")
     points, n_valid = depth_to_cloud_S(depth_m, mask, K, T_WC, T_WS, cfg.cloud)
     lap("cloud")
-    return plan_points(points, models, cfg, n_valid, timings)
+    return plan_points(points, models, cfg, n_valid, timings, camera_centre_S(T_WC, T_WS))
 
 
 def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | None = None,
-                num_object_points: int | None = None, timings: dict[str, float] | None = None) -> PlanResult:
+                num_object_points: int | None = None, timings: dict[str, float] | None = None,
+                viewpoint_S: np.ndarray | None = None) -> PlanResult:
     """Object cloud -> MAP grasp and posterior samples: :func:`plan` after its cloud stage (for a cloud already in
     S, e.g. segmentation_node's ``/bayesgrasp/object_points``).
 
@@ -344,13 +363,14 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         points_S: (N, 3) object points in the workspace frame, metres (N >= 1; plan() passes cfg.cloud.num_points).
         num_object_points: the valid object points the cloud came from (N when None).
         timings: stages already timed (ms), continued here.
+        viewpoint_S: (3,) the camera's optical centre in S (metres), for weights that read the view.
     """
     cfg = config if config is not None else PlanConfig()
     timings = {} if timings is None else timings
     lap = _stopwatch(timings)
 
     n_valid = len(points_S) if num_object_points is None else num_object_points
-    post = GraspPosterior(models, points_S, cfg)
+    post = GraspPosterior(models, points_S, cfg, viewpoint_S)
     lap("encoding")
     g = torch.Generator().manual_seed(cfg.seed)
     h_prior = post.sample_prior(cfg.prior_chains, g)

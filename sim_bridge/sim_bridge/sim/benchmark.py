@@ -32,7 +32,8 @@ import torch
 
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts
+from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig,
+                                       camera_centre_S, chain_starts)
 from sim_bridge.sim.engines import fan_out
 from bayesgrasp_core.camera_config import CameraConfig
 from sim_bridge.sim.camera import camera_fields
@@ -170,7 +171,7 @@ def _scene_record(world: SimWorld, models: GraspModels, cfg: SampleEfficiencyCon
                                      world.workspace.T_WS, plan_cfg.cloud)
     except PerceptionError:
         return None
-    post = GraspPosterior(models, points, plan_cfg)
+    post = GraspPosterior(models, points, plan_cfg, camera_centre_S(T_WC, world.workspace.T_WS))
     g = torch.Generator().manual_seed(seed)
     rng = np.random.default_rng(seed)
     n = cfg.max_trials

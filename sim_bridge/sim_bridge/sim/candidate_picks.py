@@ -31,7 +31,7 @@ import torch
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
-from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, WeightsError
+from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, WeightsError, camera_centre_S
 from bayesgrasp_core.train.common import binary_auc, load_scenes, save_json
 from bayesgrasp_core.train.ratio import keep_trials
 from sim_bridge.sim.approach_ranking import sign_test_p
@@ -42,9 +42,11 @@ TOP_CANDIDATES = 10
 """Candidates per scene judged: the MAP and the nine best-ranked distinct samples (the data's trial order)."""
 
 
-def score_candidates(models: GraspModels, points_S: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(log r, log p(o=1 | x)) of each candidate h (C, 5) on a scene's cloud points_S (N, 3); each (C,)."""
-    posterior = GraspPosterior(models, points_S, PlanConfig())
+def score_candidates(models: GraspModels, points_S: np.ndarray, h: np.ndarray,
+                     viewpoint_S: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(log r, log p(o=1 | x)) of each candidate h (C, 5) on a scene's cloud points_S (N, 3) seen from viewpoint_S
+    (3,) in S; each (C,)."""
+    posterior = GraspPosterior(models, points_S, PlanConfig(), viewpoint_S)
     with torch.no_grad():
         log_r, log_p = posterior.log_terms(torch.from_numpy(np.ascontiguousarray(h, dtype=np.float32)))
     return log_r.numpy(), log_p.numpy()
@@ -95,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     try:
-        scenes = keep_trials(load_scenes(args.data, ["points_S", "grasp_h", "grasp_success", "grasp_proposal"]),
+        scenes = keep_trials(load_scenes(args.data, ["points_S", "grasp_h", "grasp_success", "grasp_proposal",
+                                                        "T_WC", "T_WS"]),
                              [args.data], ["posterior"])
         models = {name: GraspModels.load(directory) for name, directory in args.weights}
     except (FileNotFoundError, ValueError, WeightsError) as err:
@@ -104,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     success = scenes["grasp_success"][:, :top].astype(bool)
     scores = {}
     for name, m in models.items():
-        terms = [score_candidates(m, scenes["points_S"][s], scenes["grasp_h"][s, :top]) for s in range(len(success))]
+        terms = [score_candidates(m, scenes["points_S"][s], scenes["grasp_h"][s, :top],
+                                  camera_centre_S(scenes["T_WC"][s], scenes["T_WS"][s])) for s in range(len(success))]
         scores[name] = (np.stack([t[0] for t in terms]), np.stack([t[1] for t in terms]))
     result = {"date": datetime.date.today().isoformat(), "machine": machine_description(), "data": str(args.data),
               "top": top, "weights_dirs": {name: str(d) for name, d in args.weights},

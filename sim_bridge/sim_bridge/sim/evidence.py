@@ -31,7 +31,8 @@ import torch
 from scipy.spatial import cKDTree
 
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, chain_starts
+from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig,
+                                       camera_centre_S, chain_starts)
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
 from bayesgrasp_core.metrics import wilson_interval
@@ -82,7 +83,7 @@ def _scene(world: SimWorld, models: GraspModels, cfg: EvidenceConfig, scene: Sce
         points, _ = depth_to_cloud_S(frame.depth_m, mask, frame.K, T_WC, world.workspace.T_WS, plan_cfg.cloud)
     except PerceptionError:
         return None
-    post = GraspPosterior(models, points, plan_cfg)
+    post = GraspPosterior(models, points, plan_cfg, camera_centre_S(T_WC, world.workspace.T_WS))
     g = torch.Generator().manual_seed(seed)
     n = cfg.grasps_per_source
     prior = post.sample_prior(max(n, plan_cfg.prior_chains), g)

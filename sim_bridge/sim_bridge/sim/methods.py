@@ -36,7 +36,7 @@ from bayesgrasp_core.candidates import ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
-from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, PlanResult, plan
+from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, PlanResult, camera_centre_S, plan
 from bayesgrasp_core.plan_types import OCCUPANCY_RANKING_WEIGHT
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
@@ -95,8 +95,9 @@ class PosteriorPolicy:
 
     def _most_robust(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
         """The candidate (C, 5) of highest robust score (bayesgrasp_core.decision) on the same object cloud."""
-        best, _ = robust_choice(GraspPosterior(self.models, self._object_cloud_S(observation), self.config),
-                                candidates)
+        posterior = GraspPosterior(self.models, self._object_cloud_S(observation), self.config,
+                                   camera_centre_S(observation.T_WC, observation.workspace.T_WS))
+        best, _ = robust_choice(posterior, candidates)
         return candidates[best]
 
     @staticmethod

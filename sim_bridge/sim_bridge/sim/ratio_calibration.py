@@ -41,7 +41,8 @@ import torch
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.perception import PerceptionError
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, plan
+from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig,
+                                       camera_centre_S, plan)
 from bayesgrasp_core.train.common import binary_auc
 from sim_bridge.sim.approach_ranking import SUCCESS, paired
 from sim_bridge.sim.benchmark import add_arguments, harness_config
@@ -98,7 +99,7 @@ def measure_scene(world: SimWorld, cfg: HarnessConfig, models: GraspModels, plan
                + list(SHIFT_SOURCES))
     outcomes = [label.result.outcome.value for label in labels_on_snapshot(world, h)]
     cloud_S = PosteriorPolicy(models, plan_config)._object_cloud_S(observation)
-    model = GraspPosterior(models, cloud_S, plan_config)
+    model = GraspPosterior(models, cloud_S, plan_config, camera_centre_S(observation.T_WC, observation.workspace.T_WS))
     h5 = torch.tensor(np.column_stack([h[:, :3], np.cos(h[:, 3]), np.sin(h[:, 3])]), dtype=model.dtype)[None]
     with torch.no_grad():
         psi = models.occupancy.point_features(model.planes, h5[..., :3])

@@ -12,7 +12,11 @@ by bilinear interpolation (``grid_sample``, differentiable in :math:`x`). Decode
 ResNet blocks (Peng's ``fc_c`` conditioning: :math:`\psi` added before each block) to the occupancy logit,
 :math:`p(o = 1 \mid x, P) = \sigma(\mathrm{logit})`. Trained with binary cross-entropy on occupancy samples.
 
-Shapes: clouds (B, N, 3), queries (B, M, 3), planes (B, C, R, R) each.
+With ``view_inputs`` (beyond the paper) each point also carries its viewing ray, the unit vector
+:math:`(p - c) / \lVert p - c \rVert` from the camera's optical centre c (``viewpoint_S``): a cloud alone does not say
+which side of it the camera saw, and the occupancy behind the observed surface is what a single view must complete.
+
+Shapes: clouds (B, N, 3), queries (B, M, 3), planes (B, C, R, R) each, viewpoints (B, 3).
 """
 
 from __future__ import annotations
@@ -46,6 +50,12 @@ class ConvONetConfig:
     """ResNet blocks of the decoder."""
     workspace_size_m: float = 0.30
     """s, the edge of the workspace cube (coordinates are divided by it)."""
+    view_inputs: bool = False
+    """Also feed each point's viewing ray to the encoder (needs the viewpoint; see the module docstring)."""
+
+    def point_inputs(self) -> int:
+        """Inputs per point of the encoder: u, and the viewing ray with view_inputs."""
+        return 6 if self.view_inputs else 3
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -53,17 +63,30 @@ class ConvONetConfig:
 
 @dataclass
 class Planes:
-    """The three feature planes of one or more clouds, each (B, C, R, R); cacheable per scene."""
+    """The three feature planes of one or more clouds, each (B, C, R, R); cacheable per scene.
+
+    ``viewpoint_S`` (B, 3), metres in S, is where each cloud was seen from (the camera's optical centre), when known:
+    the planes encode only the points, and a ratio with ``view_inputs`` reads the view from here."""
 
     xy: Tensor
     xz: Tensor
     yz: Tensor
+    viewpoint_S: Tensor | None = None
 
     def as_tuple(self) -> tuple[Tensor, Tensor, Tensor]:
         return self.xy, self.xz, self.yz
 
     def detach(self) -> "Planes":
-        return Planes(self.xy.detach(), self.xz.detach(), self.yz.detach())
+        return Planes(self.xy.detach(), self.xz.detach(), self.yz.detach(), self.viewpoint_S)
+
+    def seen_from(self, viewpoint_S: Tensor | None) -> "Planes":
+        """The same planes with their viewpoints (B, 3) in S (None: unknown)."""
+        return Planes(self.xy, self.xz, self.yz, viewpoint_S)
+
+    def select(self, index: Tensor) -> "Planes":
+        """The planes (and viewpoints) of the clouds at index (K,) -> batch K."""
+        view = None if self.viewpoint_S is None else self.viewpoint_S[index]
+        return Planes(self.xy[index], self.xz[index], self.yz[index], view)
 
 
 def normalise_S(points_S: Tensor, size_m: float) -> Tensor:
@@ -114,7 +137,7 @@ class ConvONet(nn.Module):
         super().__init__()
         self.config = cfg = config if config is not None else ConvONetConfig()
         h, c = cfg.hidden_dim, cfg.feature_dim
-        self.point_in = nn.Linear(3, 2 * h)
+        self.point_in = nn.Linear(cfg.point_inputs(), 2 * h)
         self.block0 = _ResBlock(2 * h)
         self.pool_mix = nn.Linear(4 * h, 2 * h)
         self.block1 = _ResBlock(2 * h)
@@ -147,15 +170,23 @@ class ConvONet(nn.Module):
             1, index[..., None].expand(b, n, c), feat, reduce="amax", include_self=True)
         return pooled.gather(1, index[..., None].expand(b, n, c))
 
-    def encode(self, points_S: Tensor) -> Planes:
-        """Clouds (B, N, 3) in S (metres) -> the three planes."""
+    def encode(self, points_S: Tensor, viewpoint_S: Tensor | None = None) -> Planes:
+        """Clouds (B, N, 3) in S (metres), seen from viewpoint_S (B, 3) in S (required with ``view_inputs``) -> the
+        three planes (carrying the viewpoints)."""
         u = normalise_S(points_S, self.config.workspace_size_m)
         idx = {k: self._cell_index(u, axes) for k, axes in PLANE_AXES.items()}
-        x = self.block0(self.point_in(u))
+        inputs = u
+        if self.config.view_inputs:
+            if viewpoint_S is None:
+                raise ValueError("this occupancy network reads the view (view_inputs): pass the clouds' viewpoint_S "
+                                 "(plan() takes it from T_WC)")
+            ray = points_S - viewpoint_S[:, None, :].to(points_S.dtype)
+            inputs = torch.cat([u, ray / ray.norm(dim=-1, keepdim=True).clamp_min(1e-6)], dim=-1)
+        x = self.block0(self.point_in(inputs))
         x = self.block1(self.pool_mix(torch.cat([x, self._local_max(x, idx["xy"])], dim=-1)))
         feat = self.point_out(x)
         planes = [self.plane_unet(self._scatter_mean(feat, idx[k])) for k in PLANE_AXES]
-        return Planes(*planes)
+        return Planes(*planes, viewpoint_S)
 
     # ------------------------------------------------------------------------------------------- decoder
     def point_features(self, planes: Planes, x_S: Tensor) -> Tensor:
@@ -171,6 +202,6 @@ class ConvONet(nn.Module):
             h = block(h + fc_c(psi))
         return self.dec_out(F.relu(h)).squeeze(-1)
 
-    def forward(self, points_S: Tensor, x_S: Tensor) -> Tensor:
-        """Occupancy logits (B, M) of queries x_S (B, M, 3) given clouds points_S (B, N, 3)."""
-        return self.decode(self.encode(points_S), x_S)
+    def forward(self, points_S: Tensor, x_S: Tensor, viewpoint_S: Tensor | None = None) -> Tensor:
+        """Occupancy logits (B, M) of queries x_S (B, M, 3) given clouds points_S (B, N, 3) seen from viewpoint_S."""
+        return self.decode(self.encode(points_S, viewpoint_S), x_S)

@@ -18,7 +18,13 @@ Inputs of one member, for a grasp :math:`h = (x, q)` and the frozen occupancy pl
   matter where the fingers and the palm will be" directly rather than re-learning the decoder from the grasp
   labels. The occupancy network is the member's own, bound with :meth:`RatioNet.bind_occupancy` (not part of its
   state: the ratio already reads that network's planes);
-* the height of the TCP above the table, normalised.
+* the height of the TCP above the table, normalised;
+* with ``view_inputs``, where the camera saw the scene from, in the gripper's frame: for the unit ray
+  :math:`d = (x - c) / \lVert x - c \rVert` from the camera's optical centre c (``Planes.viewpoint_S``) to the TCP,
+  :math:`(d \cdot a)^2, (d \cdot b)^2, d_z` with a the closing axis and b the axis across the fingers (squares: the
+  jaw is symmetric, q and -q are one grasp). Closing *along* the view puts the far finger down where the camera saw
+  nothing, and the executed MAPs fail most there (docs/training.md, "The view as an input"); measured, these inputs
+  add nothing beyond what view-aware planes (``ConvONetConfig.view_inputs``) already give the member.
 
 A two-layer MLP embeds the (aligned) crop, another maps everything to two logits :math:`f_0, f_1`; member output
 :math:`\log r(S = s \mid h, P) = f_s(h, P)`.
@@ -44,9 +50,11 @@ from torch.nn import functional as F
 from bayesgrasp_core.models.convonet import ConvONet, Planes, plane_point_features
 
 __all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "gripper_grid_offsets", "gripper_grid_points",
-           "gripper_grid_crop", "nre_loss_within_scene"]
+           "gripper_grid_crop", "view_features", "nre_loss_within_scene", "VIEW_INPUTS"]
 
 CROP_KINDS = ("xy", "gripper")
+VIEW_INPUTS = 3
+"""(d . a)^2, (d . b)^2 and d_z of the viewing ray d (see the module docstring)."""
 
 
 @dataclass
@@ -73,6 +81,8 @@ class RatioConfig:
     """Heights of the grid above the TCP: from below the fingertips to above the finger roots (5 cm fingers)."""
     occupancy_inputs: bool = False
     """Also feed the occupancy network's probability at every gripper-grid point (crop_kind "gripper" only)."""
+    view_inputs: bool = False
+    """Also feed the viewing ray in the gripper's frame (needs ``Planes.viewpoint_S``; see the module docstring)."""
 
     def __post_init__(self) -> None:
         if self.crop_kind not in CROP_KINDS:
@@ -91,6 +101,10 @@ class RatioConfig:
         if self.crop_kind == "gripper":
             return (self.feature_dim + int(self.occupancy_inputs)) * math.prod(self.gripper_cells)
         return self.feature_dim * self.crop_cells * self.crop_cells
+
+    def point_inputs(self) -> int:
+        """Number of per-grasp inputs beside the crop embedding: psi, the height, and the view's (if any)."""
+        return self.feature_dim + 1 + (VIEW_INPUTS if self.view_inputs else 0)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -140,6 +154,18 @@ def gripper_grid_points(h: Tensor, offsets_E: Tensor) -> Tensor:
     return torch.stack([px, py, pz.expand_as(px)], dim=-1).reshape(b, -1, 3)
 
 
+def view_features(viewpoint_S: Tensor, h: Tensor) -> Tensor:
+    """The viewing ray of grasps h (B, M, 5) from the cameras at viewpoint_S (B, 3) in S, in each gripper's frame:
+    (B, M, 3) = ((d . a)^2, (d . b)^2, d_z) for the unit ray d from the camera to the TCP, a = (sin t, -cos t, 0) the
+    closing axis and b = (cos t, sin t, 0) across the fingers."""
+    ray = h[..., :3] - viewpoint_S[:, None, :].to(h.dtype)
+    d = ray / ray.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+    c, s = h[..., 3], h[..., 4]
+    along = d[..., 0] * s - d[..., 1] * c
+    across = d[..., 0] * c + d[..., 1] * s
+    return torch.stack([along * along, across * across, d[..., 2]], dim=-1)
+
+
 def gripper_grid_crop(planes: Planes, h: Tensor, offsets_E: Tensor, workspace_size_m: float,
                       occupancy: "ConvONet | None" = None) -> Tensor:
     """psi at the gripper-frame grid offsets_E (P, 3) of grasps h (B, M, 5) -> (B * M, P, C); with occupancy (the
@@ -166,7 +192,7 @@ class RatioNet(nn.Module):
         # is also ~10x cheaper than convolutions when six members run vectorised inside HMC (measured).
         self.crop_net = nn.Sequential(nn.Flatten(), nn.Linear(cfg.crop_inputs(), hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU())
         self.head = nn.Sequential(
-            nn.Linear(hdim + c + 1, hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU(), nn.Linear(hdim, 2))
+            nn.Linear(hdim + cfg.point_inputs(), hdim), nn.ReLU(), nn.Linear(hdim, hdim), nn.ReLU(), nn.Linear(hdim, 2))
 
     def bind_occupancy(self, occupancy: ConvONet) -> None:
         """The occupancy network whose decoder ``occupancy_inputs`` reads (the one whose planes the member sees)."""
@@ -174,7 +200,7 @@ class RatioNet(nn.Module):
 
     def features(self, planes: Planes, psi: Tensor, h: Tensor) -> tuple[Tensor, Tensor]:
         """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C [+ 1]) on the gripper grid, and the
-        point features + height (B, M, C + 1)."""
+        point features + height [+ view] (B, M, ``config.point_inputs()``)."""
         cfg = self.config
         if self._offsets_E is not None:
             occupancy = None
@@ -187,7 +213,12 @@ class RatioNet(nn.Module):
         else:
             crop = rotated_crop(planes.xy, h[..., :3], h[..., 3:], cfg.crop_size_m, cfg.crop_cells, cfg.workspace_size_m)
         height = (h[..., 2:3] - cfg.table_height_m) / cfg.workspace_size_m
-        return crop, torch.cat([psi, height], dim=-1)
+        if not cfg.view_inputs:
+            return crop, torch.cat([psi, height], dim=-1)
+        if planes.viewpoint_S is None:
+            raise ValueError("this ratio member reads the view (view_inputs): the planes need their viewpoint_S "
+                             "(Planes.seen_from; plan() sets it from T_WC)")
+        return crop, torch.cat([psi, height, view_features(planes.viewpoint_S, h)], dim=-1)
 
     def head_logits(self, crop: Tensor, point: Tensor) -> Tensor:
         """Logits (B, M, 2) from features() outputs."""

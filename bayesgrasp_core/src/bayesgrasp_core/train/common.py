@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["load_scenes", "SOURCE_KEY", "scene_probabilities", "Checkpoint", "run_steps", "binary_auc", "save_json",
-           "add_data_arguments"]
+__all__ = ["load_scenes", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "scene_probabilities", "Checkpoint",
+           "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
@@ -55,6 +55,15 @@ def load_scenes(directory: Path | str | Sequence[Path | str], keys: list[str],
     if max_scenes is not None:
         arrays = {k: v[:max_scenes] for k, v in arrays.items()}
     return arrays
+
+
+VIEW_KEYS = ["T_WC", "T_WS"]
+"""The shard keys :func:`scene_viewpoints_S` reads (every schema records them)."""
+
+
+def scene_viewpoints_S(T_WC: np.ndarray, T_WS: np.ndarray) -> np.ndarray:
+    """Each scene's camera optical centre in S, (S, 3) float32 metres, from its poses T_WC, T_WS (S, 4, 4) in W."""
+    return np.linalg.solve(T_WS, T_WC)[:, :3, 3].astype(np.float32)  # T_SC = T_WS^-1 T_WC
 
 
 def scene_probabilities(source_index: np.ndarray, shares: Sequence[float] | None) -> np.ndarray | None:

@@ -154,7 +154,7 @@ def write_model_card(to: Path, train_dir: Path | list[Path], test_dir: Path, not
         f" ({occ.get('seconds_per_step', 0) * 1000:.0f} ms per step). The paper used resolution 128, feature dimension 32,"
         " 120k iterations at batch 32 (GPU).",
         f"- ratio: {cfgs.get('ratio_members', '?')} members {json.dumps(cfgs.get('ratio', {}))}, NRE with outcomes rolled"
-        f" within each scene, frozen occupancy planes, {ratio.get('training', [{}])[0].get('steps', '?')} steps of 8 scenes each,"
+        f" within each scene, frozen occupancy planes, {ratio.get('training', [{}])[0].get('steps', '?')} steps of 8 scenes each"
         f"{ratio_start}, {ratio_wall:.0f} s for all members; ensemble = mean of log ratios.",
         f"- machine: {platform.machine()}, {__import__('os').cpu_count()} CPU cores, torch {torch.__version__}, no GPU.",
         "",

@@ -14,9 +14,12 @@ in each batch). ``--decoder-only`` trains the decoder alone and keeps the encode
 as the start checkpoint left them: the grasp prior p(o = 1 | x, P) changes and a ratio trained over the start
 checkpoint stays valid.
 
-Fine-tuning: ``--init-from CHECKPOINT`` starts from another run's weights (same architecture) with a fresh optimiser,
+Fine-tuning: ``--init-from CHECKPOINT`` (an ``occupancy.pt``, or a weights directory: its ``occupancy.safetensors``)
+starts from another run's weights (same architecture) with a fresh optimiser,
 usually with a lower ``--learning-rate`` and a larger ``--batch-size`` (``scripts/train_scaled.sh`` step 6). A
-resumed run continues from its own checkpoint, not from the start weights.
+resumed run continues from its own checkpoint, not from the start weights. ``--view-inputs`` gives every point its
+viewing ray (:class:`~bayesgrasp_core.models.convonet.ConvONetConfig`); from a checkpoint without it, the new inputs
+start at zero weight (:func:`widen_occupancy_state`), so the fine-tune starts from that network's exact function.
 """
 
 from __future__ import annotations
@@ -31,10 +34,11 @@ import torch
 from torch.nn import functional as F
 
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
-from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, load_scenes, run_steps, save_json
+from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, load_scenes, run_steps, save_json,
+                                          scene_viewpoints_S, VIEW_KEYS)
 from bayesgrasp_core.train.visibility import occluded_queries_of
 
-__all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou"]
+__all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou", "start_state", "widen_occupancy_state"]
 
 
 @dataclass
@@ -47,7 +51,8 @@ class OccTrainConfig:
     seed: int = 0
     checkpoint_every: int = 50
     init_from: str | None = None
-    """an occupancy checkpoint (occupancy.pt) of the same architecture to start from (fine-tuning); None: random"""
+    """an occupancy checkpoint (occupancy.pt) or weights directory of the same architecture to start from
+    (fine-tuning); None: random"""
     occluded_weight: float = 1.0
     """loss weight of the queries the scene's frame did not see, against 1 for the others (1: unweighted)"""
     decoder_only: bool = False
@@ -60,15 +65,38 @@ class OccTrainConfig:
             raise ValueError("decoder_only needs init_from: a random encoder would be frozen")
 
 
+def start_state(path: Path | str) -> dict[str, torch.Tensor]:
+    """The occupancy state dict of a checkpoint file (``occupancy.pt``, weights_only) or of a weights directory
+    (its ``occupancy.safetensors``)."""
+    path = Path(path)
+    if path.is_dir():
+        from safetensors.torch import load_file
+
+        return load_file(str(path / "occupancy.safetensors"))
+    return torch.load(path, weights_only=True)["model"]
+
+
+def widen_occupancy_state(state: dict[str, torch.Tensor], model: ConvONetConfig) -> dict[str, torch.Tensor]:
+    """An occupancy state dict without the viewing ray's inputs, for a network ``model`` with them: ``point_in``
+    gets zero weights on the new inputs. A state that fits is returned as it is; load_state_dict refuses the rest."""
+    key = "point_in.weight"
+    weight = state.get(key)
+    missing = model.point_inputs() - (weight.shape[1] if weight is not None else model.point_inputs())
+    if missing <= 0 or not model.view_inputs:
+        return state
+    return {**state, key: torch.cat([weight, weight.new_zeros(weight.shape[0], missing)], dim=1)}
+
+
 def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labels: np.ndarray,
-                  hidden: np.ndarray | None = None) -> dict[str, float]:
+                  hidden: np.ndarray | None = None, viewpoints: np.ndarray | None = None) -> dict[str, float]:
     """IoU over all queries and over the uniform half (the first half of each scene's queries); with hidden (S, Q)
     bool (the queries the frames did not see, :mod:`bayesgrasp_core.train.visibility`), also over the hidden and the
-    seen queries apart."""
+    seen queries apart. viewpoints (S, 3): the clouds' camera centres in S (a network with view_inputs needs them)."""
     preds = []
     with torch.no_grad():
         for i in range(len(points)):
-            logits = model(torch.from_numpy(points[i:i + 1]), torch.from_numpy(queries[i:i + 1]))
+            view = None if viewpoints is None else torch.from_numpy(viewpoints[i:i + 1])
+            logits = model(torch.from_numpy(points[i:i + 1]), torch.from_numpy(queries[i:i + 1]), view)
             preds.append(logits[0].numpy() > 0.0)
     pred = np.stack(preds)
     half = queries.shape[1] // 2
@@ -86,11 +114,12 @@ def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labe
 
 def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
     torch.manual_seed(cfg.seed)
-    keys = ["points_S", "occ_points_S", "occ_labels"]
+    keys = ["points_S", "occ_points_S", "occ_labels"] + (VIEW_KEYS if cfg.model.view_inputs else [])
     data = load_scenes(train_dir, keys)
+    view = scene_viewpoints_S(data["T_WC"], data["T_WS"]) if cfg.model.view_inputs else None
     model = ConvONet(cfg.model)
-    if cfg.init_from is not None:
-        model.load_state_dict(torch.load(cfg.init_from, weights_only=True)["model"])  # refused if shapes differ
+    if cfg.init_from is not None:  # refused if shapes differ (beyond the view's inputs)
+        model.load_state_dict(widen_occupancy_state(start_state(cfg.init_from), cfg.model))
     trained = [p for name, p in model.named_parameters() if name.startswith("dec_") or not cfg.decoder_only]
     for p in set(model.parameters()) - set(trained):
         p.requires_grad_(False)
@@ -105,17 +134,19 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
         pts = torch.from_numpy(data["points_S"][scenes])
         xq = torch.from_numpy(np.take_along_axis(data["occ_points_S"][scenes], q[..., None], axis=1))
         y = torch.from_numpy(np.take_along_axis(data["occ_labels"][scenes], q, axis=1).astype(np.float32))
+        logits = model(pts, xq, None if view is None else torch.from_numpy(view[scenes]))
         if hidden is None:
-            return F.binary_cross_entropy_with_logits(model(pts, xq), y)
+            return F.binary_cross_entropy_with_logits(logits, y)
         weight = np.where(np.take_along_axis(hidden[scenes], q, axis=1), cfg.occluded_weight, 1.0)
         weight = torch.from_numpy((weight / weight.mean()).astype(np.float32))
-        return F.binary_cross_entropy_with_logits(model(pts, xq), y, weight=weight)
+        return F.binary_cross_entropy_with_logits(logits, y, weight=weight)
 
     step, wall = run_steps("occupancy", model, opt, Checkpoint(out / "occupancy.pt", cfg), cfg.steps,
                            cfg.checkpoint_every, loss_fn, cfg.seed, show_progress)
     test = load_scenes(test_dir, keys)
     metrics = occupancy_iou(model, test["points_S"], test["occ_points_S"], test["occ_labels"],
-                            occluded_queries_of([test_dir]))
+                            occluded_queries_of([test_dir]),
+                            scene_viewpoints_S(test["T_WC"], test["T_WS"]) if cfg.model.view_inputs else None)
     metrics.update({"test_scenes": len(test["points_S"]), "train_scenes": n_scenes, "steps": step,
                     "train_wall_s": wall, "params": sum(p.numel() for p in model.parameters()),
                     "seconds_per_step": wall / max(step, 1)})
@@ -146,20 +177,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--learning-rate", type=float, default=OccTrainConfig.learning_rate)
     parser.add_argument("--batch-size", type=int, default=OccTrainConfig.batch_size, help="scenes per step")
     parser.add_argument("--init-from", type=Path, default=None,
-                        help="start from this occupancy checkpoint (same --resolution and --feature-dim): fine-tuning")
+                        help="start from this occupancy checkpoint or weights directory (same --resolution and "
+                             "--feature-dim): fine-tuning")
     parser.add_argument("--occluded-weight", type=float, default=OccTrainConfig.occluded_weight,
                         help="loss weight of the queries the frame did not see (1: unweighted)")
+    parser.add_argument("--view-inputs", action="store_true",
+                        help="feed every point's viewing ray to the encoder (from an --init-from without it: zero "
+                             "weights on the new inputs)")
     parser.add_argument("--decoder-only", action="store_true",
                         help="train the decoder alone (needs --init-from; the planes the ratio reads stay)")
     args = parser.parse_args(argv)
     if args.threads is not None:
         torch.set_num_threads(args.threads)
-    if args.init_from is not None and not args.init_from.is_file():
-        parser.error(f"--init-from {args.init_from}: no such checkpoint")
+    if args.init_from is not None and not (args.init_from.is_file() or
+                                           (args.init_from / "occupancy.safetensors").is_file()):
+        parser.error(f"--init-from {args.init_from}: no such checkpoint or weights directory")
     if not (args.learning_rate > 0 and args.batch_size >= 1 and args.steps >= 0):
         parser.error("--learning-rate must be > 0, --batch-size >= 1 and --steps >= 0")
     try:
-        cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim),
+        cfg = OccTrainConfig(model=ConvONetConfig(resolution=args.resolution, feature_dim=args.feature_dim,
+                                                  view_inputs=args.view_inputs),
                              steps=args.steps, learning_rate=args.learning_rate, batch_size=args.batch_size,
                              init_from=None if args.init_from is None else str(args.init_from),
                              occluded_weight=args.occluded_weight, decoder_only=args.decoder_only)

@@ -9,7 +9,9 @@ The occupancy network is frozen and its planes are computed once per scene and c
 A sequential round can start from shipped weights instead of from scratch (``--init-from WEIGHTS_DIR``): the
 occupancy network is that directory's (frozen, as always), member k starts from its ``ratio_{k mod M}`` and keeps its
 configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
-``--train-shares``, and a lower ``--learning-rate``). ``--trial-proposals posterior`` keeps only the trials of the
+``--train-shares``, and a lower ``--learning-rate``); ``--view-inputs`` there adds the viewing ray to the members'
+inputs (:func:`widen_state`: its weights start at zero, so the fine-tune starts from the shipped members' exact
+function). ``--trial-proposals posterior`` keeps only the trials of the
 named proposals (:func:`keep_trials`): a round's executed posterior candidates alone, to learn to order one scene's
 candidates (``sim_bridge.sim.candidate_picks`` judges that ordering offline).
 
@@ -26,7 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -34,14 +36,15 @@ import numpy as np
 import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes
-from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
+from bayesgrasp_core.models.ratio import CROP_KINDS, VIEW_INPUTS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
-                                          scene_probabilities, SOURCE_KEY)
+                                          scene_probabilities, scene_viewpoints_S, SOURCE_KEY, VIEW_KEYS)
 
 if TYPE_CHECKING:
     from bayesgrasp_core.posterior import GraspModels
 
-__all__ = ["RatioTrainConfig", "encode_scenes", "keep_trials", "train_ratio_member", "evaluate_ratios", "main"]
+__all__ = ["RatioTrainConfig", "encode_scenes", "widen_state", "keep_trials", "train_ratio_member", "evaluate_ratios",
+           "main"]
 
 
 @dataclass
@@ -59,13 +62,33 @@ class RatioTrainConfig:
     """weights directory whose members start the training (a fine-tune); None: a fresh initialisation"""
 
 
-def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8) -> Planes:
-    """Planes of every scene's cloud (S, N, 3) with the frozen encoder."""
+def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC: np.ndarray | None = None,
+                  T_WS: np.ndarray | None = None) -> Planes:
+    """Planes of every scene's cloud (S, N, 3) with the frozen encoder; with the scenes' camera and workspace poses
+    (S, 4, 4) each, also their viewpoints (the camera's optical centre in S)."""
+    view = None
+    if T_WC is not None and T_WS is not None:
+        view = torch.from_numpy(scene_viewpoints_S(T_WC, T_WS))
     parts = []
     with torch.no_grad():
         for i in range(0, len(points), batch):
-            parts.append(occupancy.encode(torch.from_numpy(points[i:i + batch])))
-    return Planes(*(torch.cat([p.as_tuple()[k] for p in parts]) for k in range(3)))
+            parts.append(occupancy.encode(torch.from_numpy(points[i:i + batch]),
+                                          None if view is None else view[i:i + batch]))
+    return Planes(*(torch.cat([p.as_tuple()[k] for p in parts]) for k in range(3)), view)
+
+
+def widen_state(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
+    """A member's state dict without the view's inputs, for a member ``model`` with them: the head's first layer gets
+    zero weights on the new inputs (the member computes what it did until training moves them). A state that already
+    fits is returned as it is; raises ValueError for any other mismatch."""
+    key = "head.0.weight"
+    weight = state[key]
+    missing = model.hidden_dim + model.point_inputs() - weight.shape[1]  # the head's first layer: [embedding, point]
+    if missing == 0:
+        return state
+    if not model.view_inputs or missing != VIEW_INPUTS:
+        raise ValueError(f"{key}: {weight.shape[1]} inputs, the member needs {weight.shape[1] + missing}")
+    return {**state, key: torch.cat([weight, weight.new_zeros(weight.shape[0], missing)], dim=1)}
 
 
 def keep_trials(scenes: dict[str, np.ndarray], directories: list[Path], proposals: list[str]) -> dict[str, np.ndarray]:
@@ -101,8 +124,7 @@ def _logits(member: RatioNet, occupancy: ConvONet, planes: Planes, h: torch.Tens
 
 
 def _subset(planes: Planes, idx: np.ndarray) -> Planes:
-    t = torch.from_numpy(idx)
-    return Planes(planes.xy[t], planes.xz[t], planes.yz[t])
+    return planes.select(torch.from_numpy(idx))
 
 
 def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray, success: np.ndarray, out: Path,
@@ -115,7 +137,7 @@ def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray,
     torch.manual_seed(cfg.seed)
     member = RatioNet(cfg.model)
     if init_state is not None:
-        member.load_state_dict(init_state)
+        member.load_state_dict(widen_state(init_state, cfg.model))
     member.bind_occupancy(occupancy)
     opt = torch.optim.AdamW(member.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     if cfg.directory_shares is not None and source_index is None:
@@ -245,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="lowest and highest grid height above the TCP (m)")
     parser.add_argument("--occupancy-inputs", action="store_true",
                         help="also feed the occupancy network's probability at every gripper-grid point (gripper only)")
+    parser.add_argument("--view-inputs", action="store_true",
+                        help="also feed the viewing ray in the gripper's frame (with --init-from: added to the "
+                             "members, starting at zero weight)")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--scenes-per-batch", type=int, default=RatioTrainConfig.scenes_per_batch)
     parser.add_argument("--train-shares", type=float, nargs="+", default=None,
@@ -264,7 +289,9 @@ def main(argv: list[str] | None = None) -> int:
 
     occupancy = start.occupancy if start is not None and args.occupancy is None else \
         load_occupancy_checkpoint(args.occupancy or DEFAULT_OCCUPANCY_CHECKPOINT)
-    keys = ["points_S", "grasp_h", "grasp_success"] + (["grasp_proposal"] if args.trial_proposals else [])
+    view = args.view_inputs or (start is not None and start.ratio.members[0].config.view_inputs)
+    keys = ["points_S", "grasp_h", "grasp_success"] + (["grasp_proposal"] if args.trial_proposals else []) + \
+        (VIEW_KEYS if view or occupancy.config.view_inputs else [])
     train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
     test = load_scenes(args.test, keys)
     if args.trial_proposals:
@@ -275,17 +302,17 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--trial-proposals: {err}")
         print(f"--trial-proposals {' '.join(args.trial_proposals)}: {train['grasp_h'].shape[:2]} training and "
               f"{test['grasp_h'].shape[:2]} test (scenes, trials)")
-    planes_train = encode_scenes(occupancy, train["points_S"])
-    planes_test = encode_scenes(occupancy, test["points_S"])
+    planes_train = encode_scenes(occupancy, train["points_S"], T_WC=train.get("T_WC"), T_WS=train.get("T_WS"))
+    planes_test = encode_scenes(occupancy, test["points_S"], T_WC=test.get("T_WC"), T_WS=test.get("T_WS"))
     shares = tuple(args.train_shares) if args.train_shares is not None else None
     if shares is not None:
         scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
     members, runs = [], []
-    model = start.ratio.members[0].config if start is not None else RatioConfig(
+    model = replace(start.ratio.members[0].config, view_inputs=view) if start is not None else RatioConfig(
         feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim, crop_size_m=args.crop_size_m,
         crop_cells=args.crop_cells, crop_kind=args.crop_kind, gripper_cells=tuple(args.gripper_cells),
         gripper_half_span_m=tuple(args.gripper_half_span_m), gripper_height_range_m=tuple(args.gripper_height_range_m),
-        occupancy_inputs=args.occupancy_inputs)
+        occupancy_inputs=args.occupancy_inputs, view_inputs=args.view_inputs)
     for k in range(args.first_member, args.first_member + args.members):
         init = None if start is None else start.ratio.members[k % len(start.ratio.members)].state_dict()
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
