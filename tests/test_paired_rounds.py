@@ -92,3 +92,6 @@ def test_the_docs_render_both_sides_and_the_paired_test(tmp_path: Path) -> None:
     assert "| `served` | 10 | 60.0 [" in text
     assert "Level in 1 rounds; sign test p = 1" in text and "`full` cleared +0.33 objects per round" in text
     assert "The grasps that failed: `full` 2 collision on approach; `served` 4 collision on approach." in text
+    assert json.loads(out.read_text())["scene_type"] == "packed"  # from the runs' harness record
+    pile = {**json.loads(out.read_text()), "scene_type": "pile"}
+    assert "3 pile rounds on scene seeds 0-2" in "\n".join(paired_rounds(pile))

@@ -321,6 +321,7 @@ BLOCKS = (
     Block("view_lone_dev", "docs/training.md", "docs/benchmarks/view_lone_dev.json", paired_rounds),
     Block("view_lone_fresh", "docs/training.md", "docs/benchmarks/view_lone_fresh.json", paired_rounds),
     Block("view_clutter_dev", "docs/training.md", "docs/benchmarks/view_clutter_dev.json", paired_rounds),
+    Block("view_pile_dev", "docs/training.md", "docs/benchmarks/view_pile_dev.json", paired_rounds),
 )
 
 

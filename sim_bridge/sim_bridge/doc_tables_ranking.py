@@ -165,7 +165,7 @@ def paired_rounds(result: dict) -> list[str]:
     its JSON is named in the block)."""
     p = result["paired"]
     weights = sorted({(side["weights_fingerprint"] or "?")[:12] for side in result["sides"].values()})
-    lines = [f"Measured {result['date']} on {result['machine']}: {result['scenes']} packed rounds on scene seeds "
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['scenes']} {result.get('scene_type', 'packed')} rounds on scene seeds "
              f"{result['scene_seeds'][0]}-{result['scene_seeds'][1]}, weights " + ", ".join(f"`{w}...`" for w in weights)
              + " (95 % Wilson intervals; the sign test is paired on the rounds, on the objects each cleared).", "",
              "| method | grasps | success % | cleared % | rounds it cleared more of |", "|---|---|---|---|---|"]

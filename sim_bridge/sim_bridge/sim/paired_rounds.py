@@ -97,6 +97,7 @@ def compare(a: Side, b: Side) -> dict:
     a_more, b_more = sum(d > 0 for d in diff), sum(d < 0 for d in diff)
     return {
         "scene_seeds": [seeds[0], seeds[-1]], "scenes": len(seeds),
+        "scene_type": a.scenes.get("scene", {}).get("scene_type", "packed"),
         "sides": {side.label: {"method": side.method, "weights_fingerprint": side.weights, "dirs": side.dirs,
                                **_summary(side, seeds)} for side in (a, b)},
         "paired": {"a": a.label, "b": b.label, "rounds_a_cleared_more": a_more, "rounds_b_cleared_more": b_more,
