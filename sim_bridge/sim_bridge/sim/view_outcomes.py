@@ -36,7 +36,7 @@ import numpy as np
 
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
-from bayesgrasp_core.train.common import load_scenes, save_json, SOURCE_KEY
+from bayesgrasp_core.train.common import load_scenes, save_json, scene_viewpoints_S, SOURCE_KEY
 from sim_bridge.sim.approach_ranking import sign_test_p
 
 __all__ = ["closing_view_angle_deg", "summarize", "main"]
@@ -74,7 +74,7 @@ def summarize(scenes: dict[str, np.ndarray], posterior_index: np.ndarray, outcom
     """scenes as :func:`load_scenes` returns them with grasp_h, grasp_success, grasp_outcome, grasp_proposal, T_WC,
     T_WS; posterior_index (D,) each source directory's index of the posterior proposal. The MAP is each scene's first
     posterior trial."""
-    camera_S = np.linalg.solve(scenes["T_WS"], scenes["T_WC"])[:, None, :3, 3]  # (S, 1, 3)
+    camera_S = scene_viewpoints_S(scenes["T_WC"], scenes["T_WS"]).astype(np.float64)[:, None]  # (S, 1, 3)
     angle = closing_view_angle_deg(scenes["grasp_h"].astype(np.float64), camera_S)
     is_posterior = scenes["grasp_proposal"] == posterior_index[scenes[SOURCE_KEY]][:, None]
     first = is_posterior & (np.cumsum(is_posterior, axis=1) == 1)
