@@ -153,3 +153,38 @@ def _view_inputs(split: list[str], tmp_path: Path, weights: Path, start_metrics:
          "--segmenter-from", str(weights), "--train-data", split[1], "--test-data", split[3])
     models = GraspModels.load(exported)
     assert models.occupancy.config.view_inputs and models.ratio.members[0].config.view_inputs and models.reads_view
+    _joint(split, tmp_path, exported)
+
+
+def _joint(split: list[str], tmp_path: Path, weights: Path) -> None:
+    """train.joint moves the occupancy network by both losses from a weights directory's network and members, writes it
+    in train.occupancy's format, and train.ratio and train.export take it from there."""
+    import torch
+
+    from bayesgrasp_core.posterior import GraspModels
+    from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
+
+    runs = tmp_path / "joint"
+    out = _run("bayesgrasp_core.train.joint", *split, "--out", str(runs), "--init-from", str(weights), "--heads", "1",
+               "--steps", "2")
+    assert "joint: test IoU" in out and "heads' test AUC" in out
+    tuned = load_occupancy_checkpoint(runs / "occupancy.pt")
+    start = GraspModels.load(weights).occupancy.state_dict()
+    assert tuned.config.view_inputs
+    assert any(not torch.equal(t, start[k]) for k, t in tuned.state_dict().items() if not k.startswith("dec_"))
+    metrics = json.loads((runs / "occupancy_metrics.json").read_text())
+    assert metrics["steps"] == 2 and len(metrics["head_auc"]) == 1 and (runs / "joint_losses.png").is_file()
+    _run("bayesgrasp_core.train.ratio", *split, "--out", str(runs), "--occupancy", str(runs / "occupancy.pt"),
+         "--init-from", str(weights), "--members", "1", "--steps", "1")
+    exported = tmp_path / "joint_weights"
+    _run("bayesgrasp_core.train.export", "--runs", str(runs), "--to", str(exported), "--members", "1",
+         "--segmenter-from", str(weights), "--train-data", split[1], "--test-data", split[3])
+    assert f"starting from `{weights}`" in (exported / "MODEL_CARD.md").read_text()
+    models = GraspModels.load(exported)
+    assert all(torch.equal(t, tuned.state_dict()[k]) for k, t in models.occupancy.state_dict().items())
+    for argv, reason in ((["--heads", "3"], "has 1 members; 3 heads asked"),
+                         (["--ratio-weight", "-1"], "ratio_weight >= 0")):
+        bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.joint", *split, "--out",
+                              str(tmp_path / "joint_bad"), "--init-from", str(weights), *argv], capture_output=True,
+                             text=True, timeout=120)
+        assert bad.returncode == 2 and reason in bad.stderr, bad.stderr[-500:]

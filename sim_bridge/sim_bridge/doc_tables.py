@@ -322,6 +322,9 @@ BLOCKS = (
     Block("view_lone_fresh", "docs/training.md", "docs/benchmarks/view_lone_fresh.json", paired_rounds),
     Block("view_clutter_dev", "docs/training.md", "docs/benchmarks/view_clutter_dev.json", paired_rounds),
     Block("view_pile_dev", "docs/training.md", "docs/benchmarks/view_pile_dev.json", paired_rounds),
+    Block("joint_lone_dev", "docs/training.md", "docs/benchmarks/joint_lone_dev.json", paired_rounds),
+    Block("joint_clutter_dev", "docs/training.md", "docs/benchmarks/joint_clutter_dev.json", paired_rounds),
+    Block("joint_pile_dev", "docs/training.md", "docs/benchmarks/joint_pile_dev.json", paired_rounds),
 )
 
 

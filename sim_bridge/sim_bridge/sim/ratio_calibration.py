@@ -89,7 +89,7 @@ def measure_scene(world: SimWorld, cfg: HarnessConfig, models: GraspModels, plan
         return None
     posterior = np.vstack([result.h_map[None], result.samples[:samples]])
     h_mix, tags = draw_grasps(world, None, mix_grasps, ProposalMix(), np.random.default_rng(seed))
-    camera_S = (np.linalg.inv(world.workspace.T_WS) @ T_WC)[:3, 3]
+    camera_S = camera_centre_S(T_WC, world.workspace.T_WS)
     back = result.h_map[:2] - camera_S[:2]
     back /= max(float(np.linalg.norm(back)), 1e-9)  # horizontal, away from the camera
     yaw_map = math.atan2(result.h_map[4], result.h_map[3])
