@@ -325,6 +325,8 @@ BLOCKS = (
     Block("joint_lone_dev", "docs/training.md", "docs/benchmarks/joint_lone_dev.json", paired_rounds),
     Block("joint_clutter_dev", "docs/training.md", "docs/benchmarks/joint_clutter_dev.json", paired_rounds),
     Block("joint_pile_dev", "docs/training.md", "docs/benchmarks/joint_pile_dev.json", paired_rounds),
+    Block("r10_pile_dev", "docs/training.md", "docs/benchmarks/r10_pile_dev.json", paired_rounds),
+    Block("r10_clutter_dev", "docs/training.md", "docs/benchmarks/r10_clutter_dev.json", paired_rounds),
 )
 
 
