@@ -36,7 +36,7 @@ from torch.nn import functional as F
 
 from bayesgrasp_core.models.convonet import ConvONet
 from bayesgrasp_core.models.ratio import RatioNet, nre_loss_within_scene
-from bayesgrasp_core.train.common import (add_data_arguments, binary_auc, Checkpoint, load_scenes, run_steps, save_json,
+from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, load_scenes, run_steps, save_json,
                                           scene_probabilities, scene_viewpoints_S, SOURCE_KEY, VIEW_KEYS)
 
 __all__ = ["JointTrainConfig", "JointModel", "train_joint", "main"]
@@ -126,24 +126,18 @@ def _viewpoints(data: dict[str, np.ndarray]) -> np.ndarray | None:
 
 def evaluate_joint(model: JointModel, test: dict[str, np.ndarray], test_dir: Path) -> dict:
     """Test IoU (all, uniform, hidden and seen queries) and each head's AUC of log r(S = 1 | h, P) over the test
-    trials."""
+    trials (``train.ratio``'s evaluation of members over frozen planes)."""
     from bayesgrasp_core.train.occupancy import occupancy_iou
+    from bayesgrasp_core.train.ratio import encode_scenes, evaluate_ratios
     from bayesgrasp_core.train.visibility import occluded_queries_of
 
-    view = _viewpoints(test)
     metrics = occupancy_iou(model.occupancy, test["points_S"], test["occ_points_S"], test["occ_labels"],
-                            occluded_queries_of([test_dir]), viewpoints=view)
-    scores = [[] for _ in model.heads]
-    with torch.no_grad():
-        for i in range(len(test["points_S"])):
-            planes = model.occupancy.encode(torch.from_numpy(test["points_S"][i:i + 1]),
-                                            None if view is None else torch.from_numpy(view[i:i + 1]))
-            h = torch.from_numpy(test["grasp_h"][i:i + 1])
-            psi = model.occupancy.point_features(planes, h[..., :3])
-            for k, head in enumerate(model.heads):
-                scores[k].append(head(planes, psi, h)[0, :, 1].numpy())
-    labels = test["grasp_success"].reshape(-1)
-    metrics["head_auc"] = [binary_auc(np.concatenate(s), labels) for s in scores]
+                            occluded_queries_of([test_dir]), viewpoints=_viewpoints(test))
+    planes = encode_scenes(model.occupancy, test["points_S"], T_WC=test.get("T_WC"), T_WS=test.get("T_WS"))
+    base_rate = (float(test["grasp_success"].sum()) + 1.0) / (test["grasp_success"].size + 2.0)  # AUC ignores it
+    heads = evaluate_ratios(model.occupancy, list(model.heads), planes, test["grasp_h"], test["grasp_success"],
+                            base_rate)
+    metrics["head_auc"] = [row["auc"] for row in heads["members"]]
     return metrics
 
 
