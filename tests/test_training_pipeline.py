@@ -85,6 +85,10 @@ def _fine_tune_from(weights: Path, common: list[str], tmp_path: Path) -> None:
                           "--init-from", str(weights), "--hidden-dim", "8"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "drop --hidden-dim" in bad.stderr
     bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "z"),
+                          "--init-from", str(weights), "--occupancy-inputs"], capture_output=True, text=True,
+                         timeout=120)  # these members read the xy crop: no gripper grid to carry the channel
+    assert bad.returncode == 2 and "--occupancy-inputs needs gripper-grid members" in bad.stderr
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "z"),
                           "--init-from", str(tmp_path / "nothing")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "not a bayesgrasp weights directory" in bad.stderr
 

@@ -1,5 +1,5 @@
 """The viewing ray as a ratio input (RatioConfig.view_inputs): its features, the zero-weight widening of a member
-trained without it, the error without a viewpoint, the posterior's plumbing, and the view-angle summary."""
+trained without it (and without the occupancy channel, RatioConfig.occupancy_inputs), the error without a viewpoint, the posterior's plumbing, and the view-angle summary."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
+from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
 from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet, view_features
 from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, Segmenter, camera_centre_S
 from bayesgrasp_core.train.common import SOURCE_KEY
@@ -41,16 +41,23 @@ def test_view_features_split_the_ray_along_and_across_the_jaw() -> None:
                                view_features(camera, _h(0.1, 0.2, 0.05, 0.3 + math.pi)))
 
 
-def test_a_widened_member_starts_as_the_member_it_came_from_and_then_reads_the_view() -> None:
+def _widened(wide_cfg: RatioConfig) -> tuple[ConvONet, RatioNet, RatioNet, torch.Tensor, Planes, torch.Tensor]:
+    """A member without the extra inputs, the same member widened for wide_cfg (bound to its occupancy network), two
+    grasps h (1, 2, 5), the planes of a cloud and psi at the grasps."""
     torch.manual_seed(0)
     occ = ConvONet(ConvONetConfig(resolution=16))
     narrow = RatioNet(RatioConfig(**GRIPPER))
-    wide_cfg = RatioConfig(**GRIPPER, view_inputs=True)
     wide = RatioNet(wide_cfg)
     wide.load_state_dict(widen_state(narrow.state_dict(), wide_cfg))
+    wide.bind_occupancy(occ)
     h = torch.cat([_h(0.12, 0.14, 0.06, 0.4), _h(0.13, 0.12, 0.07, 2.0)], dim=1)
     planes = occ.encode(_cloud()[None]).detach()
-    psi = occ.point_features(planes, h[..., :3]).detach()
+    return occ, narrow, wide, h, planes, occ.point_features(planes, h[..., :3]).detach()
+
+
+def test_a_widened_member_starts_as_the_member_it_came_from_and_then_reads_the_view() -> None:
+    wide_cfg = RatioConfig(**GRIPPER, view_inputs=True)
+    _, narrow, wide, h, planes, psi = _widened(wide_cfg)
     seen = planes.seen_from(torch.tensor([[-0.4, 0.1, 0.3]]))
     torch.testing.assert_close(wide(seen, psi, h), narrow(planes, psi, h))
     with torch.no_grad():
@@ -60,6 +67,23 @@ def test_a_widened_member_starts_as_the_member_it_came_from_and_then_reads_the_v
     assert widen_state(wide.state_dict(), wide_cfg) is not None  # a state that fits passes as it is
     with pytest.raises(ValueError, match="inputs"):
         widen_state(narrow.state_dict(), RatioConfig(**GRIPPER, hidden_dim=32))
+
+
+def test_a_member_widened_for_the_occupancy_channel_starts_as_it_was_and_then_reads_the_occupancy() -> None:
+    wide_cfg = RatioConfig(**GRIPPER, occupancy_inputs=True)
+    _, narrow, wide, h, planes, psi = _widened(wide_cfg)
+    torch.testing.assert_close(wide(planes, psi, h), narrow(planes, psi, h))
+    c = wide_cfg.feature_dim
+    torch.testing.assert_close(wide.crop_net[1].weight.reshape(wide_cfg.hidden_dim, -1, c + 1)[..., :c],
+                               narrow.crop_net[1].weight.reshape(wide_cfg.hidden_dim, -1, c))  # point-major layout
+    with torch.no_grad():
+        wide.crop_net[1].weight.reshape(wide_cfg.hidden_dim, -1, c + 1)[..., c] = 1.0
+    assert not torch.allclose(wide(planes, psi, h), narrow(planes, psi, h))
+    both = RatioConfig(**GRIPPER, occupancy_inputs=True, view_inputs=True)
+    assert RatioNet(both).load_state_dict(widen_state(narrow.state_dict(), both)) is not None  # both at once
+    with pytest.raises(ValueError, match="crop_net.1.weight"):
+        widen_state(narrow.state_dict(), RatioConfig(crop_kind="gripper", gripper_cells=(5, 1, 2),
+                                                     occupancy_inputs=True))
 
 
 def test_a_view_member_without_a_viewpoint_says_so() -> None:
@@ -81,6 +105,11 @@ def test_the_posterior_and_the_training_cache_carry_the_viewpoint() -> None:
     T_WC = np.eye(4)
     T_WC[:3, 3] = [-0.2, 0.0, 0.5]
     np.testing.assert_allclose(camera_centre_S(T_WC, T_WS), [-0.5, 0.15, 0.5])
+    T_WS_turned = T_WS.copy()
+    T_WS_turned[:2, :2] = [[0.0, -1.0], [1.0, 0.0]]  # S turned a quarter about z: x_S = y_W - ..., y_S = -(x_W - ...)
+    np.testing.assert_allclose(camera_centre_S(T_WC, T_WS_turned), [0.15, 0.5, 0.5], atol=1e-12)
+    np.testing.assert_allclose(camera_centre_S(np.stack([T_WC, T_WC]), np.stack([T_WS, T_WS_turned])),
+                               [[-0.5, 0.15, 0.5], [0.15, 0.5, 0.5]], atol=1e-12)  # a batch of scenes
     post = GraspPosterior(models, _cloud().numpy(), PlanConfig(), camera_centre_S(T_WC, T_WS))
     h = _h(0.12, 0.14, 0.06, 0.4)[0]
     assert torch.isfinite(post.log_ratio(h)).all()

@@ -327,6 +327,13 @@ BLOCKS = (
     Block("joint_pile_dev", "docs/training.md", "docs/benchmarks/joint_pile_dev.json", paired_rounds),
     Block("r10_pile_dev", "docs/training.md", "docs/benchmarks/r10_pile_dev.json", paired_rounds),
     Block("r10_clutter_dev", "docs/training.md", "docs/benchmarks/r10_clutter_dev.json", paired_rounds),
+    Block("joint_report_packed", "docs/training.md", "docs/benchmarks/joint_report_packed.json", paired_rounds),
+    Block("occ_inputs_lone_dev", "docs/training.md", "docs/benchmarks/occ_inputs_lone_dev.json", paired_rounds),
+    Block("occ_inputs_clutter_dev", "docs/training.md", "docs/benchmarks/occ_inputs_clutter_dev.json", paired_rounds),
+    Block("occ_inputs_pile_dev", "docs/training.md", "docs/benchmarks/occ_inputs_pile_dev.json", paired_rounds),
+    Block("joint_l3_lone_dev", "docs/training.md", "docs/benchmarks/joint_l3_lone_dev.json", paired_rounds),
+    Block("joint_l3_clutter_dev", "docs/training.md", "docs/benchmarks/joint_l3_clutter_dev.json", paired_rounds),
+    Block("joint_l3_pile_dev", "docs/training.md", "docs/benchmarks/joint_l3_pile_dev.json", paired_rounds),
 )
 
 

@@ -74,8 +74,13 @@ def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
 
 
 def camera_centre_S(T_WC: np.ndarray, T_WS: np.ndarray) -> np.ndarray:
-    """The camera's optical centre (3,) in S, metres, from its pose T_WC (4, 4) and the workspace's T_WS (4, 4) in W."""
-    return (invert_transform(np.asarray(T_WS, dtype=np.float64)) @ np.asarray(T_WC, dtype=np.float64))[:3, 3]
+    """The camera's optical centre in S, metres: the translation of T_SC = T_WS^-1 T_WC, i.e. R_WS^T (t_WC - t_WS).
+
+    T_WC, T_WS: poses (..., 4, 4) in W (one pose each, or a batch of scenes: they broadcast); returns (..., 3) float64.
+    """
+    T_WC, T_WS = np.asarray(T_WC, dtype=np.float64), np.asarray(T_WS, dtype=np.float64)
+    R_WS = T_WS[..., :3, :3]
+    return np.einsum("...ji,...j->...i", R_WS, T_WC[..., :3, 3]) - np.einsum("...ji,...j->...i", R_WS, T_WS[..., :3, 3])
 
 
 def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:

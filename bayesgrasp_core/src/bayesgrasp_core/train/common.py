@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from bayesgrasp_core.frames import camera_centre_S
+
 __all__ = ["load_scenes", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "scene_probabilities", "Checkpoint",
            "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
@@ -63,7 +65,7 @@ VIEW_KEYS = ["T_WC", "T_WS"]
 
 def scene_viewpoints_S(T_WC: np.ndarray, T_WS: np.ndarray) -> np.ndarray:
     """Each scene's camera optical centre in S, (S, 3) float32 metres, from its poses T_WC, T_WS (S, 4, 4) in W."""
-    return np.linalg.solve(T_WS, T_WC)[:, :3, 3].astype(np.float32)  # T_SC = T_WS^-1 T_WC
+    return camera_centre_S(T_WC, T_WS).astype(np.float32)
 
 
 def scene_probabilities(source_index: np.ndarray, shares: Sequence[float] | None) -> np.ndarray | None:

@@ -10,8 +10,8 @@ A sequential round can start from shipped weights instead of from scratch (``--i
 occupancy network is that directory's (frozen, as always), member k starts from its ``ratio_{k mod M}`` and keeps its
 configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
 ``--train-shares``, and a lower ``--learning-rate``); ``--view-inputs`` there adds the viewing ray to the members'
-inputs (:func:`widen_state`: its weights start at zero, so the fine-tune starts from the shipped members' exact
-function). ``--trial-proposals posterior`` keeps only the trials of the
+inputs, ``--occupancy-inputs`` the occupancy network's probability at each gripper-grid point (:func:`widen_state`:
+their weights start at zero, so the fine-tune starts from the members' exact function). ``--trial-proposals posterior`` keeps only the trials of the
 named proposals (:func:`keep_trials`): a round's executed posterior candidates alone, to learn to order one scene's
 candidates (``sim_bridge.sim.candidate_picks`` judges that ordering offline).
 
@@ -78,9 +78,16 @@ def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC:
 
 
 def widen_state(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
-    """A member's state dict without the view's inputs, for a member ``model`` with them: the head's first layer gets
-    zero weights on the new inputs (the member computes what it did until training moves them). A state that already
-    fits is returned as it is; raises ValueError for any other mismatch."""
+    """A member's state dict without the view's inputs or the occupancy channel, for a member ``model`` with them:
+    the new inputs get zero weights (the member computes what it did until training moves them). The view's three
+    inputs widen the head's first layer; the occupancy channel (``occupancy_inputs``: one probability after the C
+    features of each of the P gripper-grid points, flattened point-major) widens the crop embedding's first layer,
+    (H, P * C) -> (H, P * (C + 1)). A state that already fits is returned as it is; raises ValueError for any other
+    mismatch."""
+    return _widen_crop(_widen_head(state, model), model)
+
+
+def _widen_head(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
     key = "head.0.weight"
     weight = state[key]
     missing = model.hidden_dim + model.point_inputs() - weight.shape[1]  # the head's first layer: [embedding, point]
@@ -89,6 +96,20 @@ def widen_state(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str,
     if not model.view_inputs or missing != VIEW_INPUTS:
         raise ValueError(f"{key}: {weight.shape[1]} inputs, the member needs {weight.shape[1] + missing}")
     return {**state, key: torch.cat([weight, weight.new_zeros(weight.shape[0], missing)], dim=1)}
+
+
+def _widen_crop(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
+    key = "crop_net.1.weight"
+    weight = state[key]
+    needed = model.crop_inputs()
+    if weight.shape[1] == needed:
+        return state
+    points = math.prod(model.gripper_cells) if model.crop_kind == "gripper" else 0
+    if not model.occupancy_inputs or weight.shape[1] != points * model.feature_dim:
+        raise ValueError(f"{key}: {weight.shape[1]} inputs, the member needs {needed}")
+    per_point = weight.reshape(weight.shape[0], points, model.feature_dim)
+    widened = torch.cat([per_point, per_point.new_zeros(weight.shape[0], points, 1)], dim=2)
+    return {**state, key: widened.reshape(weight.shape[0], needed)}
 
 
 def keep_trials(scenes: dict[str, np.ndarray], directories: list[Path], proposals: list[str]) -> dict[str, np.ndarray]:
@@ -219,8 +240,9 @@ DEFAULT_OCCUPANCY_CHECKPOINT = Path("runs/train/occupancy.pt")
 """The occupancy checkpoint the members read when neither --occupancy nor --init-from names one."""
 
 CAPACITY_OPTIONS = ("hidden_dim", "crop_size_m", "crop_cells", "crop_kind", "gripper_cells", "gripper_half_span_m",
-                    "gripper_height_range_m", "occupancy_inputs")
-"""The options that shape a member: a fine-tune (--init-from) takes them from the weights and refuses them here."""
+                    "gripper_height_range_m")
+"""The options that shape a member: a fine-tune (--init-from) takes them from the weights and refuses them here
+(``--view-inputs`` and ``--occupancy-inputs`` add inputs to its members instead: :func:`widen_state`)."""
 
 
 def _start(parser: argparse.ArgumentParser, args: argparse.Namespace) -> GraspModels | None:
@@ -266,7 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--gripper-height-range-m", type=float, nargs=2, default=RatioConfig.gripper_height_range_m,
                         help="lowest and highest grid height above the TCP (m)")
     parser.add_argument("--occupancy-inputs", action="store_true",
-                        help="also feed the occupancy network's probability at every gripper-grid point (gripper only)")
+                        help="also feed the occupancy network's probability at every gripper-grid point (gripper only; with "
+                             "--init-from: added to the members, starting at zero weight)")
     parser.add_argument("--view-inputs", action="store_true",
                         help="also feed the viewing ray in the gripper's frame (with --init-from: added to the "
                              "members, starting at zero weight)")
@@ -308,7 +331,11 @@ def main(argv: list[str] | None = None) -> int:
     if shares is not None:
         scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
     members, runs = [], []
-    model = replace(start.ratio.members[0].config, view_inputs=view) if start is not None else RatioConfig(
+    if start is not None and args.occupancy_inputs and start.ratio.members[0].config.crop_kind != "gripper":
+        parser.error(f"--occupancy-inputs needs gripper-grid members; {args.init_from}'s read the xy crop")
+    model = replace(start.ratio.members[0].config, view_inputs=view,
+                    occupancy_inputs=args.occupancy_inputs or start.ratio.members[0].config.occupancy_inputs) \
+        if start is not None else RatioConfig(
         feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim, crop_size_m=args.crop_size_m,
         crop_cells=args.crop_cells, crop_kind=args.crop_kind, gripper_cells=tuple(args.gripper_cells),
         gripper_half_span_m=tuple(args.gripper_half_span_m), gripper_height_range_m=tuple(args.gripper_height_range_m),
