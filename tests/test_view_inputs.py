@@ -1,5 +1,6 @@
 """The viewing ray as a ratio input (RatioConfig.view_inputs): its features, the zero-weight widening of a member
-trained without it (and without the occupancy channel, RatioConfig.occupancy_inputs), the error without a viewpoint, the posterior's plumbing, and the view-angle summary."""
+trained without it (and without the occupancy channel, RatioConfig.occupancy_inputs), the error without a
+viewpoint, the posterior's plumbing, and the view-angle summary."""
 
 from __future__ import annotations
 

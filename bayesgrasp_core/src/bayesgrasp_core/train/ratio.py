@@ -11,9 +11,10 @@ occupancy network is that directory's (frozen, as always), member k starts from 
 configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
 ``--train-shares``, and a lower ``--learning-rate``); ``--view-inputs`` there adds the viewing ray to the members'
 inputs, ``--occupancy-inputs`` the occupancy network's probability at each gripper-grid point (:func:`widen_state`:
-their weights start at zero, so the fine-tune starts from the members' exact function). ``--trial-proposals posterior`` keeps only the trials of the
-named proposals (:func:`keep_trials`): a round's executed posterior candidates alone, to learn to order one scene's
-candidates (``sim_bridge.sim.candidate_picks`` judges that ordering offline).
+their weights start at zero, so the fine-tune starts from the members' exact function). ``--trial-proposals
+posterior`` keeps only the trials of the named proposals (:func:`keep_trials`): a round's executed posterior
+candidates alone, to learn to order one scene's candidates (``sim_bridge.sim.candidate_picks`` judges that ordering
+offline).
 
 Metrics on the test scenes, per member and for the ensemble (mean of log ratios):
 
@@ -288,8 +289,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--gripper-height-range-m", type=float, nargs=2, default=RatioConfig.gripper_height_range_m,
                         help="lowest and highest grid height above the TCP (m)")
     parser.add_argument("--occupancy-inputs", action="store_true",
-                        help="also feed the occupancy network's probability at every gripper-grid point (gripper only; with "
-                             "--init-from: added to the members, starting at zero weight)")
+                        help="also feed the occupancy network's probability at every gripper-grid point (gripper "
+                             "only; with --init-from: added to the members, starting at zero weight)")
     parser.add_argument("--view-inputs", action="store_true",
                         help="also feed the viewing ray in the gripper's frame (with --init-from: added to the "
                              "members, starting at zero weight)")
