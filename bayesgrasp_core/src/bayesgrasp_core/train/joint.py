@@ -38,6 +38,7 @@ from bayesgrasp_core.models.convonet import ConvONet
 from bayesgrasp_core.models.ratio import RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, load_scenes, run_steps, save_json,
                                           scene_probabilities, scene_viewpoints_S, SOURCE_KEY, VIEW_KEYS)
+from bayesgrasp_core.train.occupancy import occupancy_iou, query_batch, run_figures
 
 __all__ = ["JointTrainConfig", "JointModel", "train_joint", "main"]
 
@@ -110,8 +111,7 @@ def _start(cfg: JointTrainConfig) -> JointModel:
 def _batch(data: dict[str, np.ndarray], view: np.ndarray | None, scenes: np.ndarray, q: np.ndarray) -> list:
     """The tensors of :meth:`JointModel.losses` for the drawn scenes (B,) and query indices (B, Q)."""
     return [torch.from_numpy(data["points_S"][scenes]), None if view is None else torch.from_numpy(view[scenes]),
-            torch.from_numpy(np.take_along_axis(data["occ_points_S"][scenes], q[..., None], axis=1)),
-            torch.from_numpy(np.take_along_axis(data["occ_labels"][scenes], q, axis=1).astype(np.float32)),
+            *query_batch(data, scenes, q),
             torch.from_numpy(data["grasp_h"][scenes]), torch.from_numpy(data["grasp_success"][scenes])]
 
 
@@ -127,7 +127,6 @@ def _viewpoints(data: dict[str, np.ndarray]) -> np.ndarray | None:
 def evaluate_joint(model: JointModel, test: dict[str, np.ndarray], test_dir: Path) -> dict:
     """Test IoU (all, uniform, hidden and seen queries) and each head's AUC of log r(S = 1 | h, P) over the test
     trials (``train.ratio``'s evaluation of members over frozen planes)."""
-    from bayesgrasp_core.train.occupancy import occupancy_iou
     from bayesgrasp_core.train.ratio import encode_scenes, evaluate_ratios
     from bayesgrasp_core.train.visibility import occluded_queries_of
 
@@ -166,9 +165,7 @@ def train_joint(train_dirs: list[Path], test_dir: Path, out: Path, cfg: JointTra
     _save_occupancy(model.occupancy, out, cfg)
     test = load_scenes(test_dir, _keys(model))
     metrics = evaluate_joint(model, test, test_dir)
-    metrics.update({"test_scenes": len(test["points_S"]), "train_scenes": n_scenes, "steps": step,
-                    "train_wall_s": wall, "params": sum(p.numel() for p in model.occupancy.parameters()),
-                    "seconds_per_step": wall / max(step, 1)})
+    metrics.update(run_figures(model.occupancy, len(test["points_S"]), n_scenes, step, wall))
     save_json(out / "occupancy_metrics.json", metrics)
     if curve:
         _plot_curve(curve, out / "joint_losses.png")

@@ -38,7 +38,8 @@ from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, load_s
                                           scene_viewpoints_S, VIEW_KEYS)
 from bayesgrasp_core.train.visibility import occluded_queries_of
 
-__all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou", "start_state", "widen_occupancy_state"]
+__all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou", "start_state", "widen_occupancy_state",
+           "query_batch", "run_figures"]
 
 
 @dataclass
@@ -112,6 +113,19 @@ def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labe
     return metrics
 
 
+def query_batch(data: dict[str, np.ndarray], scenes: np.ndarray, q: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+    """The labelled queries q (B, Q) (indices into each scene's) of the drawn scenes (B,): points (B, Q, 3) in S and
+    occupancy labels (B, Q) float32."""
+    return (torch.from_numpy(np.take_along_axis(data["occ_points_S"][scenes], q[..., None], axis=1)),
+            torch.from_numpy(np.take_along_axis(data["occ_labels"][scenes], q, axis=1).astype(np.float32)))
+
+
+def run_figures(model: torch.nn.Module, test_scenes: int, train_scenes: int, step: int, wall_s: float) -> dict:
+    """What every occupancy run's metrics record beside the test IoU: the scenes, steps, wall time and size."""
+    return {"test_scenes": test_scenes, "train_scenes": train_scenes, "steps": step, "train_wall_s": wall_s,
+            "params": sum(p.numel() for p in model.parameters()), "seconds_per_step": wall_s / max(step, 1)}
+
+
 def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
     torch.manual_seed(cfg.seed)
     keys = ["points_S", "occ_points_S", "occ_labels"] + (VIEW_KEYS if cfg.model.view_inputs else [])
@@ -132,8 +146,7 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
         scenes = rng.integers(0, n_scenes, cfg.batch_size)
         q = rng.integers(0, n_queries, (cfg.batch_size, cfg.queries_per_scene))
         pts = torch.from_numpy(data["points_S"][scenes])
-        xq = torch.from_numpy(np.take_along_axis(data["occ_points_S"][scenes], q[..., None], axis=1))
-        y = torch.from_numpy(np.take_along_axis(data["occ_labels"][scenes], q, axis=1).astype(np.float32))
+        xq, y = query_batch(data, scenes, q)
         logits = model(pts, xq, None if view is None else torch.from_numpy(view[scenes]))
         if hidden is None:
             return F.binary_cross_entropy_with_logits(logits, y)
@@ -147,9 +160,7 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
     metrics = occupancy_iou(model, test["points_S"], test["occ_points_S"], test["occ_labels"],
                             occluded_queries_of([test_dir]),
                             scene_viewpoints_S(test["T_WC"], test["T_WS"]) if cfg.model.view_inputs else None)
-    metrics.update({"test_scenes": len(test["points_S"]), "train_scenes": n_scenes, "steps": step,
-                    "train_wall_s": wall, "params": sum(p.numel() for p in model.parameters()),
-                    "seconds_per_step": wall / max(step, 1)})
+    metrics.update(run_figures(model, len(test["points_S"]), n_scenes, step, wall))
     save_json(out / "occupancy_metrics.json", metrics)
     return model, metrics
 
