@@ -9,7 +9,8 @@
 #   3. fine-tunes $START's six members over it, $STEPS steps at $LR, shares $SHARES;
 #   4. exports both with $START's segmenter to $WEIGHTS, this script in the card.
 #   scripts/train_round10.sh   # writes runs/train_round10/weights
-# Environment overrides: DATA, RUNS, START, SHIPPED, WEIGHTS, WORKERS, OCC_STEPS, OCC_LR, STEPS, LR, SHARES.
+# Environment overrides: DATA, RUNS, START, SHIPPED, WEIGHTS, WORKERS, OCC_STEPS, OCC_LR, STEPS, LR, SHARES;
+# DATA_ONLY=1 stops after step 1.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -29,6 +30,7 @@ DATA="$DATA" SHIPPED="${SHIPPED:-runs/weights/shipped_1217}" WORKERS="$WORKERS" 
 python -m sim_bridge.sim.datagen --out "$DATA/round10_pile_top" --scenes 600 --objects train+procedural \
   --scene-type pile --num-objects 5 --min-objects 1 --seed 1500000 --workers "$WORKERS" --polar-range 0.85 1.0472 \
   --mix posterior=0.6,informed=0.25,near_surface=0.1,uniform=0.05 --posterior-weights "$START" --posterior-pick top
+[[ "${DATA_ONLY:-0}" == 1 ]] && exit 0
 TRAIN=("$DATA/round8_sparse_top" "$DATA/round9_packed_top" "$DATA/replay_v2" "$DATA/round10_pile_top")
 # 2. the occupancy network
 [[ -f "$RUNS/occupancy_metrics.json" ]] || python -m bayesgrasp_core.train.occupancy --train "${TRAIN[@]}" \

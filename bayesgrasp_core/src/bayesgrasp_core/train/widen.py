@@ -1,0 +1,180 @@
+r"""Widen trained weights' feature planes by a whole factor without changing what they compute (Net2WiderNet).
+
+``python -m bayesgrasp_core.train.widen --from WEIGHTS --to WIDE --factor 2``
+
+The occupancy network's planes carry C channels, and so does every layer of its plane U-Net (widths
+C, 2C, 4C, ...); the ratio members read the C channels at each gripper-grid point and at the grasp. Capacity is
+tried here by a warm start (Chen et al. 2016, "Net2Net"), not from scratch: training the network again on this CPU
+costs more than all its fine-tunes so far. With k = ``factor``, channel i of every such layer becomes the k copies
+:math:`i k, \dots, i k + k - 1` (its incoming weights, biases and GroupNorm parameters repeated), and a layer that
+reads copies splits each old weight w over them,
+
+.. math:: w'_{j} = w / k + e_j, \qquad \textstyle\sum_j e_j = 0, \quad e_j \sim \mathcal{N}(0, (\eta\,\sigma_w)^2),
+
+so :math:`\sum_j w'_j a = w a` for the copies' identical activations a: the widened network computes exactly the
+old function (to rounding), and the unequal splits give the copies different gradients, so training can tell them
+apart (equal splits would keep them copies for ever). :math:`\sigma_w` is the standard deviation of the layer's old
+weights, :math:`\eta` = ``noise``. GroupNorm keeps its number of groups (``unet._groups``: 8 for these widths) and so
+maps each old group onto one new group of k times the channels, the copies of the old group's: its mean and variance
+are the old group's.
+
+Shapes: a map is a LongTensor (new width,) giving each new index its old index; copies are contiguous.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
+from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
+from bayesgrasp_core.models.unet import _groups
+from bayesgrasp_core.posterior import GraspModels
+
+__all__ = ["copies", "widen_convonet", "widen_member", "widen_models", "main"]
+
+DEFAULT_NOISE = 0.05
+"""eta: the splits' noise against the layer's weight spread (the function is exact for any value)."""
+
+
+def copies(n: int, factor: int) -> Tensor:
+    """The map of n channels widened k-fold: (n * k,) = 0, .., 0, 1, .., 1, ... (each old index k times)."""
+    return torch.arange(n).repeat_interleave(factor)
+
+
+def _rows(tensor: Tensor, out_map: Tensor) -> Tensor:
+    return tensor[out_map].clone()
+
+
+def _split_inputs(weight: Tensor, in_map: Tensor, noise: float, generator: torch.Generator) -> Tensor:
+    """weight (O, I, ...) -> (O, len(in_map), ...): each new input j takes old input in_map[j]'s weight divided by
+    its number of copies, plus noise that sums to zero over the copies (exactly the old sum on equal inputs)."""
+    counts = torch.bincount(in_map, minlength=weight.shape[1]).to(weight.dtype)
+    shape = (1, -1) + (1,) * (weight.dim() - 2)
+    split = weight[:, in_map] / counts[in_map].reshape(shape)
+    e = torch.randn(split.shape, generator=generator, dtype=weight.dtype) * noise * weight.std()
+    e = e * (counts[in_map] > 1).to(weight.dtype).reshape(shape)  # an input kept once keeps its weight
+    group_mean = torch.zeros_like(weight).index_add_(1, in_map, e) / counts.reshape(shape)
+    return split + e - group_mean[:, in_map]
+
+
+def _widen_unet(state: dict[str, Tensor], prefix: str, c: int, depth: int, k: int, noise: float,
+                generator: torch.Generator) -> dict[str, Tensor]:
+    """The plane U-Net ``UNet2d(c, c, base=c, depth)`` at ``prefix`` widened k-fold (inputs and outputs included)."""
+    widths = [c * 2**i for i in range(depth)]
+    if any(_groups(w) != _groups(k * w) for w in widths):
+        raise ValueError(f"GroupNorm groups change between widths {widths} and their {k}-fold: not exact")
+    out: dict[str, Tensor] = {}
+
+    def block(name: str, in_map: Tensor, width: int) -> None:
+        out_map = copies(width, k)
+        for conv, norm, cin in (("0", "1", in_map), ("3", "4", out_map)):
+            w = state[f"{name}.{conv}.weight"]
+            out[f"{name}.{conv}.weight"] = _split_inputs(_rows(w, out_map), cin, noise, generator)
+            for p in ("weight", "bias"):
+                out[f"{name}.{norm}.{p}"] = _rows(state[f"{name}.{norm}.{p}"], out_map)
+
+    cin = copies(c, k)
+    for i, w in enumerate(widths):
+        block(f"{prefix}.down.{i}", cin, w)
+        cin = copies(w, k)
+    for j, i in enumerate(reversed(range(depth - 1))):
+        x_map = copies(widths[i + 1], k)
+        block(f"{prefix}.up.{j}", torch.cat([x_map, widths[i + 1] + copies(widths[i], k)]), widths[i])
+    head_out = copies(c, k)
+    out[f"{prefix}.head.weight"] = _split_inputs(_rows(state[f"{prefix}.head.weight"], head_out),
+                                                 copies(widths[0], k), noise, generator)
+    out[f"{prefix}.head.bias"] = _rows(state[f"{prefix}.head.bias"], head_out)
+    return out
+
+
+def widen_convonet(net: ConvONet, factor: int, noise: float = DEFAULT_NOISE, seed: int = 0) -> ConvONet:
+    """The occupancy network with ``factor`` times the plane channels (C and its U-Net), the same function."""
+    cfg, k = net.config, int(factor)
+    if k < 1:
+        raise ValueError(f"factor must be a whole number >= 1, got {factor}")
+    generator = torch.Generator().manual_seed(seed)
+    state = {name: t.detach().clone() for name, t in net.state_dict().items()}
+    c_map = copies(cfg.feature_dim, k)
+    state["point_out.weight"] = _rows(state["point_out.weight"], c_map)
+    state["point_out.bias"] = _rows(state["point_out.bias"], c_map)
+    state.update(_widen_unet(state, "plane_unet", cfg.feature_dim, cfg.unet_depth, k, noise, generator))
+    for b in range(cfg.decoder_blocks):
+        state[f"dec_c.{b}.weight"] = _split_inputs(state[f"dec_c.{b}.weight"], c_map, noise, generator)
+    wide = ConvONet(replace(cfg, feature_dim=k * cfg.feature_dim))
+    wide.load_state_dict(state)
+    return wide
+
+
+def _crop_map(cfg: RatioConfig, k: int) -> Tensor:
+    """The crop embedding's inputs widened: point-major (P, C [+ 1]) on the gripper grid, channel-major (C, K, K)
+    for the xy crop; the occupancy channel (one per point) is kept once."""
+    c = cfg.feature_dim
+    if cfg.crop_kind == "gripper":
+        per_point = c + int(cfg.occupancy_inputs)
+        inner = torch.cat([copies(c, k), torch.arange(c, per_point)])
+        points = cfg.crop_inputs() // per_point
+        return (torch.arange(points)[:, None] * per_point + inner[None]).reshape(-1)
+    cells = cfg.crop_cells * cfg.crop_cells
+    return (copies(c, k)[:, None] * cells + torch.arange(cells)[None]).reshape(-1)
+
+
+def widen_member(member: RatioNet, factor: int, noise: float = DEFAULT_NOISE, seed: int = 0) -> RatioNet:
+    """A ratio member reading ``factor`` times the plane channels (copies, as :func:`widen_convonet` makes them):
+    its crop embedding and the psi inputs of its head split over the copies; the same function on widened planes."""
+    cfg, k = member.config, int(factor)
+    generator = torch.Generator().manual_seed(seed)
+    state = {name: t.detach().clone() for name, t in member.state_dict().items()}
+    state["crop_net.1.weight"] = _split_inputs(state["crop_net.1.weight"], _crop_map(cfg, k), noise, generator)
+    h, c = cfg.hidden_dim, cfg.feature_dim
+    rest = cfg.point_inputs() - c  # the head's inputs: [embedding (H), psi (C), height, view ...]
+    head_map = torch.cat([torch.arange(h), h + copies(c, k), h + c + torch.arange(rest)])
+    state["head.0.weight"] = _split_inputs(state["head.0.weight"], head_map, noise, generator)
+    wide = RatioNet(replace(cfg, feature_dim=k * c))
+    wide.load_state_dict(state)
+    return wide
+
+
+def widen_models(models: GraspModels, factor: int, noise: float = DEFAULT_NOISE, seed: int = 0) -> GraspModels:
+    """Weights with ``factor`` times the plane channels: the occupancy network and every member widened (member i's
+    noise from seed + 1 + i), the segmenter as it is."""
+    occupancy = widen_convonet(models.occupancy, factor, noise, seed)
+    members = [widen_member(m, factor, noise, seed + 1 + i) for i, m in enumerate(models.ratio.members)]
+    return GraspModels(models.segmenter, occupancy, RatioEnsemble(members))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--from", dest="source", type=Path, required=True, help="a weights directory")
+    parser.add_argument("--to", type=Path, required=True, help="the widened weights directory to write")
+    parser.add_argument("--factor", type=int, default=2, help="channels multiplied by this whole number")
+    parser.add_argument("--noise", type=float, default=DEFAULT_NOISE, help="eta of the splits (module docstring)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.factor < 2:
+        parser.error(f"--factor {args.factor}: widening needs a whole factor >= 2")
+    if not (args.noise >= 0 and args.noise == args.noise):
+        parser.error(f"--noise {args.noise}: expected a finite value >= 0")
+    from bayesgrasp_core.posterior import WeightsError
+
+    try:
+        models = GraspModels.load(args.source)
+    except WeightsError as err:
+        parser.error(f"--from: {err}")
+    try:
+        wide = widen_models(models, args.factor, args.noise, args.seed)
+    except ValueError as err:
+        parser.error(str(err))
+    wide.save(args.to)
+    print(f"wrote {args.to}: planes of {wide.occupancy.config.feature_dim} channels "
+          f"(from {models.occupancy.config.feature_dim}), {len(wide.ratio.members)} members")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
