@@ -122,3 +122,42 @@ def test_the_cli_writes_weights_that_load_and_compute_the_same(tmp_path) -> None
         widen.main(["--from", str(tmp_path / "narrow"), "--to", str(tmp_path / "x"), "--factor", "1"])
     with pytest.raises(SystemExit):
         widen.main(["--from", str(tmp_path / "missing"), "--to", str(tmp_path / "x")])
+
+
+def test_a_member_widened_in_its_hidden_width_computes_the_same_ratio() -> None:
+    occ = _occupancy()
+    torch.manual_seed(4)
+    narrow = RatioNet(RatioConfig(crop_kind="gripper", gripper_cells=(3, 2, 2), view_inputs=True)).eval()
+    wide = widen.widen_member_hidden(narrow, 4, noise=0.2).eval()
+    assert wide.config.hidden_dim == 4 * narrow.config.hidden_dim
+    h = _grasps()
+    with torch.no_grad():
+        planes = occ.encode(_cloud(), VIEW_S)
+        psi = occ.point_features(planes, h[..., :3])
+        torch.testing.assert_close(wide(planes, psi, h), narrow(planes, psi, h), atol=1e-4, rtol=1e-4)
+
+
+def test_the_cli_widens_the_members_alone(tmp_path) -> None:
+    GraspModels(Segmenter(), _occupancy(), RatioEnsemble([RatioNet(RatioConfig(crop_kind="gripper",
+                gripper_cells=(3, 1, 2)))])).save(tmp_path / "narrow")
+    assert widen.main(["--from", str(tmp_path / "narrow"), "--to", str(tmp_path / "wide"), "--factor", "4",
+                       "--part", "members"]) == 0
+    wide = GraspModels.load(tmp_path / "wide")
+    assert wide.occupancy.config.feature_dim == 16 and wide.ratio.members[0].config.hidden_dim == 256
+
+
+def test_new_member_units_keep_the_ratio_and_learn_at_once() -> None:
+    occ = _occupancy()
+    torch.manual_seed(6)
+    narrow = RatioNet(RatioConfig(crop_kind="gripper", gripper_cells=(3, 2, 2), view_inputs=True))
+    wide = widen.add_member_units(narrow, 4, seed=1)
+    assert wide.config.hidden_dim == 256
+    h = _grasps()
+    planes = occ.encode(_cloud(), VIEW_S).detach()
+    psi = occ.point_features(planes, h[..., :3]).detach()
+    torch.testing.assert_close(wide(planes, psi, h), narrow(planes, psi, h).detach(), atol=1e-5, rtol=1e-5)
+    wide(planes, psi, h)[..., 1].sum().backward()
+    grad = wide.head[4].weight.grad
+    assert grad[:, 64:].abs().max() > 0  # the zero weights out of the new units have gradients at once
+    with pytest.raises(ValueError, match="new units"):
+        widen.widen_models(GraspModels(Segmenter(), occ, RatioEnsemble([narrow])), 2, new_units=True)

@@ -1,6 +1,6 @@
 r"""Widen trained weights' feature planes by a whole factor without changing what they compute (Net2WiderNet).
 
-``python -m bayesgrasp_core.train.widen --from WEIGHTS --to WIDE --factor 2``
+``python -m bayesgrasp_core.train.widen --from WEIGHTS --to WIDE --factor 2 [--part members]``
 
 The occupancy network's planes carry C channels, and so does every layer of its plane U-Net (widths
 C, 2C, 4C, ...); the ratio members read the C channels at each gripper-grid point and at the grasp. Capacity is
@@ -17,6 +17,13 @@ apart (equal splits would keep them copies for ever). :math:`\sigma_w` is the st
 weights, :math:`\eta` = ``noise``. GroupNorm keeps its number of groups (``unet._groups``: 8 for these widths) and so
 maps each old group onto one new group of k times the channels, the copies of the old group's: its mean and variance
 are the old group's.
+
+``--part members`` widens the ratio members' hidden width H instead (crop embedding and head), by the same copies and
+splits: the occupancy network is left as it is. Measured (session 18, docs/training.md "Wider planes"): under Adam the
+copies barely separate (Adam scales each weight's step by its own gradient's size, and the copies' gradients differ
+only by the splits' small noise), so a copy-widened network stays close to the narrow one for thousands of steps.
+``--new-units`` (members only) adds fresh units instead: their incoming weights newly initialised, every weight
+from a new unit into an old unit or the output zero, which computes the old function exactly and trains at once.
 
 Shapes: a map is a LongTensor (new width,) giving each new index its old index; copies are contiguous.
 """
@@ -36,10 +43,13 @@ from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
 from bayesgrasp_core.models.unet import _groups
 from bayesgrasp_core.posterior import GraspModels
 
-__all__ = ["copies", "widen_convonet", "widen_member", "widen_models", "main"]
+__all__ = ["copies", "widen_convonet", "widen_member", "widen_member_hidden", "add_member_units", "widen_models",
+           "main"]
 
 DEFAULT_NOISE = 0.05
 """eta: the splits' noise against the layer's weight spread (the function is exact for any value)."""
+WIDEN_PARTS = ("planes", "members")
+"""What --part widens: the planes' channels (and what reads them), or the members' hidden width."""
 
 
 def copies(n: int, factor: int) -> Tensor:
@@ -140,9 +150,69 @@ def widen_member(member: RatioNet, factor: int, noise: float = DEFAULT_NOISE, se
     return wide
 
 
-def widen_models(models: GraspModels, factor: int, noise: float = DEFAULT_NOISE, seed: int = 0) -> GraspModels:
-    """Weights with ``factor`` times the plane channels: the occupancy network and every member widened (member i's
-    noise from seed + 1 + i), the segmenter as it is."""
+def widen_member_hidden(member: RatioNet, factor: int, noise: float = DEFAULT_NOISE, seed: int = 0) -> RatioNet:
+    """A ratio member with ``factor`` times the hidden width H of its crop embedding and head (every hidden unit
+    copied, the layers after it splitting their weights over the copies; ReLU acts on each copy alike): the same
+    function on the same planes."""
+    cfg, k = member.config, int(factor)
+    generator = torch.Generator().manual_seed(seed)
+    state = {name: t.detach().clone() for name, t in member.state_dict().items()}
+    h = copies(cfg.hidden_dim, k)
+    point = torch.arange(cfg.point_inputs())
+    layers = (("crop_net.1", None, h), ("crop_net.3", h, h),
+              ("head.0", torch.cat([h, cfg.hidden_dim + point]), h), ("head.2", h, h), ("head.4", h, None))
+    for name, in_map, out_map in layers:
+        weight, bias = state[f"{name}.weight"], state[f"{name}.bias"]
+        if out_map is not None:
+            weight, bias = _rows(weight, out_map), _rows(bias, out_map)
+        if in_map is not None:
+            weight = _split_inputs(weight, in_map, noise, generator)
+        state[f"{name}.weight"], state[f"{name}.bias"] = weight, bias
+    wide = RatioNet(replace(cfg, hidden_dim=k * cfg.hidden_dim))
+    wide.load_state_dict(state)
+    return wide
+
+
+def add_member_units(member: RatioNet, factor: int, seed: int = 0) -> RatioNet:
+    """A ratio member with ``factor`` times the hidden width H by new units rather than copies: the new units take
+    freshly initialised incoming weights (``nn.Linear``'s), and every weight from a new unit into an old unit or the
+    output is zero, so the old units, hence the logits, are what they were; the zero weights have gradients at once
+    (the new units are active), unlike copies, which Adam's per-weight step sizes keep nearly equal."""
+    cfg, k = member.config, int(factor)
+    torch.manual_seed(seed)
+    wide = RatioNet(replace(cfg, hidden_dim=k * cfg.hidden_dim))
+    state, old = wide.state_dict(), member.state_dict()
+    h = cfg.hidden_dim
+    new_in = {"crop_net.1": slice(0, 0), "crop_net.3": slice(h, k * h), "head.0": slice(h, k * h),
+              "head.2": slice(h, k * h), "head.4": slice(h, k * h)}
+    for name, new_inputs in new_in.items():
+        weight, bias, w_old = state[f"{name}.weight"], state[f"{name}.bias"], old[f"{name}.weight"]
+        rows = w_old.shape[0]
+        if name == "head.0":  # inputs [embedding (k H), point]: the old embedding units, then the point inputs
+            weight[:rows, :h] = w_old[:, :h]
+            weight[:rows, k * h:] = w_old[:, h:]
+        else:
+            weight[:rows, :w_old.shape[1]] = w_old
+        weight[:rows, new_inputs] = 0.0
+        bias[:rows] = old[f"{name}.bias"]
+    wide.load_state_dict(state)
+    return wide
+
+
+def widen_models(models: GraspModels, factor: int, noise: float = DEFAULT_NOISE, seed: int = 0,
+                 part: str = "planes", new_units: bool = False) -> GraspModels:
+    """Weights with ``factor`` times the plane channels (``part`` "planes": the occupancy network and every member
+    widened) or the members' hidden width ("members": the occupancy network as it is; by copies, or with
+    new_units by :func:`add_member_units`); member i's noise (or new units) from seed + 1 + i, the segmenter as it
+    is."""
+    if part not in WIDEN_PARTS:
+        raise ValueError(f"part {part!r}: expected one of {WIDEN_PARTS}")
+    if new_units and part != "members":
+        raise ValueError("new units are for the members' hidden width (part 'members'); the planes widen by copies")
+    if part == "members":
+        members = [add_member_units(m, factor, seed + 1 + i) if new_units
+                   else widen_member_hidden(m, factor, noise, seed + 1 + i) for i, m in enumerate(models.ratio.members)]
+        return GraspModels(models.segmenter, models.occupancy, RatioEnsemble(members))
     occupancy = widen_convonet(models.occupancy, factor, noise, seed)
     members = [widen_member(m, factor, noise, seed + 1 + i) for i, m in enumerate(models.ratio.members)]
     return GraspModels(models.segmenter, occupancy, RatioEnsemble(members))
@@ -154,6 +224,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--to", type=Path, required=True, help="the widened weights directory to write")
     parser.add_argument("--factor", type=int, default=2, help="channels multiplied by this whole number")
     parser.add_argument("--noise", type=float, default=DEFAULT_NOISE, help="eta of the splits (module docstring)")
+    parser.add_argument("--part", choices=WIDEN_PARTS, default="planes",
+                        help="planes: the occupancy planes' channels and the members' inputs; members: the members' "
+                             "hidden width")
+    parser.add_argument("--new-units", action="store_true",
+                        help="with --part members: add new units (zero weights into the old ones) instead of copies")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.factor < 2:
@@ -167,12 +242,13 @@ def main(argv: list[str] | None = None) -> int:
     except WeightsError as err:
         parser.error(f"--from: {err}")
     try:
-        wide = widen_models(models, args.factor, args.noise, args.seed)
+        wide = widen_models(models, args.factor, args.noise, args.seed, args.part, args.new_units)
     except ValueError as err:
         parser.error(str(err))
     wide.save(args.to)
     print(f"wrote {args.to}: planes of {wide.occupancy.config.feature_dim} channels "
-          f"(from {models.occupancy.config.feature_dim}), {len(wide.ratio.members)} members")
+          f"(from {models.occupancy.config.feature_dim}), {len(wide.ratio.members)} members of hidden width "
+          f"{wide.ratio.members[0].config.hidden_dim} (from {models.ratio.members[0].config.hidden_dim})")
     return 0
 
 
