@@ -87,3 +87,16 @@ def test_a_negative_sample_count_is_refused() -> None:
     with pytest.raises(ValueError, match="num_samples"):
         PlanConfig().set_num_samples(-1)
 
+
+
+def test_the_likeliest_candidate_is_the_one_of_highest_log_ratio_the_map_winning_ties() -> None:
+    from dataclasses import replace
+
+    from sim_bridge.sim.methods import PosteriorPolicy
+
+    result = _result(0.0)  # log r: the MAP 1.0, the samples 1.5, 1.9, 0.0
+    assert np.allclose(PosteriorPolicy._likeliest(result), _h(0.12, 1.0))
+    tied = replace(result, sample_log_ratio=np.array([1.0, 0.5, 1.0]))
+    assert np.allclose(PosteriorPolicy._likeliest(tied), result.h_map)
+    none = replace(result, samples=np.zeros((0, 5)), sample_log_ratio=np.zeros(0))
+    assert np.allclose(PosteriorPolicy._likeliest(none), result.h_map)

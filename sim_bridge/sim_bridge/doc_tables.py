@@ -334,6 +334,8 @@ BLOCKS = (
     Block("joint_l3_lone_dev", "docs/training.md", "docs/benchmarks/joint_l3_lone_dev.json", paired_rounds),
     Block("joint_l3_clutter_dev", "docs/training.md", "docs/benchmarks/joint_l3_clutter_dev.json", paired_rounds),
     Block("joint_l3_pile_dev", "docs/training.md", "docs/benchmarks/joint_l3_pile_dev.json", paired_rounds),
+    Block("likeliest_clutter_dev", "docs/training.md", "docs/benchmarks/likeliest_clutter_dev.json", paired_rounds),
+    Block("likeliest_lone_dev", "docs/training.md", "docs/benchmarks/likeliest_lone_dev.json", paired_rounds),
 )
 
 

@@ -9,6 +9,10 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
 * ``one_ratio``: the first ensemble member instead of the six;
 * ``best_sample``: the gHMC sample of highest posterior density instead of the MAP;
+* ``full_likeliest``: the full method's candidates (the MAP and the gHMC samples), the one of highest ensemble log
+  ratio, the prior left out of the choice (it still drew the candidates); not the paper's, which executes the
+  posterior's mode. A candidate method: measured on development seeds (docs/training.md, "Wider planes and wider
+  members"), not in the report's default list;
 * ``full_robust``: the full method's candidates (the MAP and the gHMC samples), the one of highest robust score
   (the members' lower estimate averaged over small pose errors, :mod:`bayesgrasp_core.decision`); not the paper's;
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
@@ -44,9 +48,9 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "MODEL_FREE_METHODS", "UPPER_BOUNDS", "PosteriorPolicy",
            "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio",
-           "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ()
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "uniform_prior", "prior_only",
+           "one_ratio", "best_sample", "random", "heuristic", "oracle")
+CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest",)
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -62,7 +66,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
     grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None) -> None:
@@ -89,6 +93,8 @@ class PosteriorPolicy:
             h = self._most_robust(observation, np.vstack([result.h_map[None], result.samples]))
         elif self.pick == "ranked":
             h = self._top_ranked(result)
+        elif self.pick == "likeliest":
+            h = self._likeliest(result)
         else:
             h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
@@ -106,6 +112,13 @@ class PosteriorPolicy:
         plan's approach_weight x the swept volume's occupancy)."""
         best, _ = ranked_rows(result, 2)  # the MAP and the sample of highest score: the best is one of them
         return np.asarray(best.h, dtype=np.float64)
+
+    @staticmethod
+    def _likeliest(result: PlanResult) -> np.ndarray:
+        """The candidate (5,) of highest ensemble log ratio among the MAP and the gHMC samples (the MAP wins ties)."""
+        log_ratios = np.concatenate([[result.log_ratio_map], result.sample_log_ratio])
+        candidates = np.vstack([result.h_map[None], result.samples])
+        return candidates[int(np.argmax(log_ratios))]
 
     def _object_cloud_S(self, observation: Observation) -> np.ndarray:
         """The object cloud (N, 3) in S that plan() encoded (same segmenter, same cloud settings)."""
@@ -148,6 +161,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="checked")
     if method == "full_robust":
         return PosteriorPolicy(models, paper, pick="robust")
+    if method == "full_likeliest":
+        return PosteriorPolicy(models, paper, pick="likeliest")
     if method == "full_occupancy":
         return PosteriorPolicy(models, PlanConfig(seed=seed, approach_weight=OCCUPANCY_RANKING_WEIGHT), pick="ranked")
     raise AssertionError(f"{method!r} is in METHODS but has no policy here")
