@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Capacity by a warm start (session 18; CPU only; resumable: every step skips or resumes what exists). Every
 # occupancy fine-tune since session 15 has sat near IoU 0.53 however long it ran, and the network scores the same on
-# its training scenes as on the test split (it underfits). This recipe
+# its training scenes as on the test split (no gap to close). This recipe
 #   1. takes round 10's data (scripts/train_round10.sh with DATA_ONLY=1: rounds 8-10, the replay, the test split) and
 #      $OCC_SCENES occupancy-only scenes (one grasp trial each; the first shards of session 17's data/occ_scenes_v1
 #      command, which seeds each scene by its index);
@@ -39,10 +39,11 @@ RATIO_TRAIN=("$DATA/round8_sparse_top" "$DATA/round9_packed_top" "$DATA/replay_v
 # 2. the widened start
 [[ -f "$RUNS/start/configs.json" ]] || python -m bayesgrasp_core.train.widen --from "$START" --to "$RUNS/start" \
   --factor "$FACTOR"
-# 3. the occupancy network
+# 3. the occupancy network (at the widened start's C)
+WIDE_C="$(python -c "import json, sys; print(json.load(open(sys.argv[1]))['occupancy']['feature_dim'])" \
+  "$RUNS/start/configs.json")"
 [[ -f "$RUNS/occupancy_metrics.json" ]] || python -m bayesgrasp_core.train.occupancy --train "${RATIO_TRAIN[@]}" \
-  "$OCC" --test "$DATA/test_v2" --out "$RUNS" --init-from "$RUNS/start" --resolution 64 \
-  --feature-dim "$(python -c "import json; print(json.load(open('$RUNS/start/configs.json'))['occupancy']['feature_dim'])")" \
+  "$OCC" --test "$DATA/test_v2" --out "$RUNS" --init-from "$RUNS/start" --resolution 64 --feature-dim "$WIDE_C" \
   --learning-rate "$OCC_LR" --batch-size 8 --steps "$OCC_STEPS" --view-inputs
 # 4. the members
 # shellcheck disable=SC2086

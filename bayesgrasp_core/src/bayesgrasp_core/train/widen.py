@@ -179,8 +179,9 @@ def add_member_units(member: RatioNet, factor: int, seed: int = 0) -> RatioNet:
     output is zero, so the old units, hence the logits, are what they were; the zero weights have gradients at once
     (the new units are active), unlike copies, which Adam's per-weight step sizes keep nearly equal."""
     cfg, k = member.config, int(factor)
-    torch.manual_seed(seed)
-    wide = RatioNet(replace(cfg, hidden_dim=k * cfg.hidden_dim))
+    with torch.random.fork_rng():  # the new units' initial weights from seed, torch's global stream untouched
+        torch.manual_seed(seed)
+        wide = RatioNet(replace(cfg, hidden_dim=k * cfg.hidden_dim))
     state, old = wide.state_dict(), member.state_dict()
     h = cfg.hidden_dim
     new_in = {"crop_net.1": slice(0, 0), "crop_net.3": slice(h, k * h), "head.0": slice(h, k * h),
@@ -211,7 +212,8 @@ def widen_models(models: GraspModels, factor: int, noise: float = DEFAULT_NOISE,
         raise ValueError("new units are for the members' hidden width (part 'members'); the planes widen by copies")
     if part == "members":
         members = [add_member_units(m, factor, seed + 1 + i) if new_units
-                   else widen_member_hidden(m, factor, noise, seed + 1 + i) for i, m in enumerate(models.ratio.members)]
+                   else widen_member_hidden(m, factor, noise, seed + 1 + i)
+                   for i, m in enumerate(models.ratio.members)]
         return GraspModels(models.segmenter, models.occupancy, RatioEnsemble(members))
     occupancy = widen_convonet(models.occupancy, factor, noise, seed)
     members = [widen_member(m, factor, noise, seed + 1 + i) for i, m in enumerate(models.ratio.members)]
