@@ -336,6 +336,7 @@ BLOCKS = (
     Block("joint_l3_pile_dev", "docs/training.md", "docs/benchmarks/joint_l3_pile_dev.json", paired_rounds),
     Block("likeliest_clutter_dev", "docs/training.md", "docs/benchmarks/likeliest_clutter_dev.json", paired_rounds),
     Block("likeliest_lone_dev", "docs/training.md", "docs/benchmarks/likeliest_lone_dev.json", paired_rounds),
+    Block("likeliest_pile_dev", "docs/training.md", "docs/benchmarks/likeliest_pile_dev.json", paired_rounds),
 )
 
 
