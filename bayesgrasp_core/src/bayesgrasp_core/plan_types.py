@@ -146,3 +146,11 @@ class PlanResult:
     closing_occupancy_map: float = 0.0
     sample_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     prior_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def candidates(self) -> np.ndarray:
+        """The MAP, then the posterior samples best first: (1 + N, 5)."""
+        return np.vstack([self.h_map[None], self.samples])
+
+    def candidate_log_ratios(self) -> np.ndarray:
+        """The ensemble log ratio of each of :meth:`candidates`: (1 + N,)."""
+        return np.concatenate([[self.log_ratio_map], self.sample_log_ratio])

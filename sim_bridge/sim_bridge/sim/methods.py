@@ -88,9 +88,9 @@ class PosteriorPolicy:
         if self.pick == "best_sample":
             h = result.samples[0]
         elif self.pick == "checked":
-            h = self._first_free(observation, np.vstack([result.h_map[None], result.samples]))
+            h = self._first_free(observation, result.candidates())
         elif self.pick == "robust":
-            h = self._most_robust(observation, np.vstack([result.h_map[None], result.samples]))
+            h = self._most_robust(observation, result.candidates())
         elif self.pick == "ranked":
             h = self._top_ranked(result)
         elif self.pick == "likeliest":
@@ -116,9 +116,7 @@ class PosteriorPolicy:
     @staticmethod
     def _likeliest(result: PlanResult) -> np.ndarray:
         """The candidate (5,) of highest ensemble log ratio among the MAP and the gHMC samples (the MAP wins ties)."""
-        log_ratios = np.concatenate([[result.log_ratio_map], result.sample_log_ratio])
-        candidates = np.vstack([result.h_map[None], result.samples])
-        return candidates[int(np.argmax(log_ratios))]
+        return result.candidates()[int(np.argmax(result.candidate_log_ratios()))]
 
     def _object_cloud_S(self, observation: Observation) -> np.ndarray:
         """The object cloud (N, 3) in S that plan() encoded (same segmenter, same cloud settings)."""

@@ -227,7 +227,7 @@ def _posterior(world: SimWorld, frame: DepthFrame, rng: np.random.Generator, n: 
         result = plan(frame.depth_m, frame.K, frame.T_WC, world.workspace.T_WS, models, cfg)
     except PerceptionError:
         return None
-    h = np.vstack([result.h_map[None], result.samples])
+    h = result.candidates()
     if mix.posterior_pick == "top":
         from bayesgrasp_core.candidates import ranked_rows
 
