@@ -10,6 +10,7 @@
     no object). No depth image or mask reaches this node, and no camera pose unless the weights read the view
     (``view_inputs``): then the pose of ``cloud_camera_frame`` at the cloud's stamp says where it was seen from. A
     cloud counts as received when its depth frame was (its stamp), so freshness means the same as on the depth paths.
+    Weights whose members read the depth frame (``depth_inputs``) refuse this input, with the reason in the answer.
   - ``mask_topic`` set (``/bayesgrasp/mask``; what ``ros2 run bayesgrasp_ros cell`` and the launch file set): the
     depth image and CameraInfo (sensor-data QoS, paired by stamp and checked) with the mask of the same stamp; the
     cloud is computed here with the camera pose.
@@ -166,6 +167,9 @@ class FramePlanner:
             points_S = points_S[((points_S >= 0.0) & (points_S <= models.occupancy.config.workspace_size_m)).all(1)]
             if not len(points_S):
                 return "no grasp: no object in the workspace (the object cloud has no point inside it)"
+            if models.reads_depth:
+                return ("no grasp: these weights read the depth frame (depth_inputs), which a cloud does not carry: "
+                        "subscribe the depth image (mask_topic, or neither topic) instead of cloud_topic")
             if models.reads_view:  # where the cloud was seen from: its camera's pose at the cloud's stamp
                 camera_frame = node.p("cloud_camera_frame")
                 T_cloud = node.camera_pose.T_WC(camera_frame, frame.header.stamp)
@@ -251,6 +255,9 @@ class InferNode(LifecycleNode):
         source = (f"object cloud {self.p('cloud_topic')}" if self.p("cloud_topic") else
                   f"mask {self.p('mask_topic')}" if self.p("mask_topic") else "segmented here")
         self.get_logger().info(f"configured: weights {weights}, camera pose {self.camera_pose.describe()}, {source}")
+        if self.p("cloud_topic") and self.models.reads_depth:
+            self.get_logger().warning("these weights read the depth frame (depth_inputs), which the object cloud "
+                                      "does not carry: every request will be refused; subscribe the depth image")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:

@@ -337,6 +337,8 @@ BLOCKS = (
     Block("likeliest_clutter_dev", "docs/training.md", "docs/benchmarks/likeliest_clutter_dev.json", paired_rounds),
     Block("likeliest_lone_dev", "docs/training.md", "docs/benchmarks/likeliest_lone_dev.json", paired_rounds),
     Block("likeliest_pile_dev", "docs/training.md", "docs/benchmarks/likeliest_pile_dev.json", paired_rounds),
+    Block("r11_clutter_dev", "docs/training.md", "docs/benchmarks/r11_clutter_dev.json", paired_rounds),
+    Block("depth_clutter_dev", "docs/training.md", "docs/benchmarks/depth_clutter_dev.json", paired_rounds),
 )
 
 

@@ -46,6 +46,7 @@ from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig, Planes
+from bayesgrasp_core.models.depth_view import DEPTH_STRIDE, DEPTH_TRUNCATION_M, DepthView, depth_view_of
 from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
 from bayesgrasp_core.models.unet import UNet2d
 from bayesgrasp_core.optim import riemannian_gradient_ascent
@@ -106,7 +107,8 @@ class Segmenter(nn.Module):
         return (prob > self.config.threshold) & np.isfinite(depth_m) & (depth_m > 0)
 
 
-DIGEST_OMITS_DEFAULTS = {("view_inputs", False)}
+DIGEST_OMITS_DEFAULTS = {("view_inputs", False), ("depth_inputs", False), ("depth_stride", DEPTH_STRIDE),
+                         ("depth_truncation_m", DEPTH_TRUNCATION_M)}
 """Config fields added after weights shipped: left out of the fingerprint at their default (old weights keep theirs)."""
 
 
@@ -129,6 +131,18 @@ class GraspModels:
     def reads_view(self) -> bool:
         """Whether planning needs the cloud's viewpoint (an occupancy network or members with ``view_inputs``)."""
         return self.occupancy.config.view_inputs or any(m.config.view_inputs for m in self.ratio.members)
+
+    @property
+    def reads_depth(self) -> bool:
+        """Whether planning needs the depth frame the cloud came from (members with ``depth_inputs``)."""
+        return any(m.config.depth_inputs for m in self.ratio.members)
+
+    def depth_view(self, depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray) -> DepthView | None:
+        """The frame as the members read it (:func:`~bayesgrasp_core.models.depth_view.depth_view_of` at their
+        stride), or None when no member reads it."""
+        if not self.reads_depth:
+            return None
+        return depth_view_of(depth_m, K, T_WC, T_WS, self.ratio.members[0].config.depth_stride)
 
     def fingerprint(self) -> str:
         """sha256 (hex) of every weight and config: the same files give the same value wherever they lie, so a
@@ -207,9 +221,10 @@ class GraspPosterior:
     """log p^(h | S=1, o=1, P) for one cloud, with its gradient on R^3 x S^1 (planes cached)."""
 
     def __init__(self, models: GraspModels, points_S: np.ndarray | Tensor, config: PlanConfig | None = None,
-                 viewpoint_S: np.ndarray | Tensor | None = None) -> None:
+                 viewpoint_S: np.ndarray | Tensor | None = None, depth: DepthView | None = None) -> None:
         """points_S (N, 3) in S, metres; viewpoint_S (3,), where the cloud was seen from (the camera's optical
-        centre in S), needed by weights that read the view (:attr:`GraspModels.reads_view`)."""
+        centre in S), needed by weights that read the view (:attr:`GraspModels.reads_view`); depth, the frame it
+        came from (:meth:`GraspModels.depth_view`), needed by weights that read it (:attr:`GraspModels.reads_depth`)."""
         self.models = models
         self.config = cfg = config if config is not None else PlanConfig()
         self.dtype = next(models.occupancy.parameters()).dtype
@@ -218,9 +233,12 @@ class GraspPosterior:
         if viewpoint_S is None and models.reads_view:
             raise ValueError("these weights read the view (view_inputs): give the cloud's viewpoint_S (plan() takes "
                              "it from T_WC)")
+        if depth is None and models.reads_depth:
+            raise ValueError("these weights read the depth frame (depth_inputs): plan() on the frame, or give the "
+                             "frame's view (GraspModels.depth_view)")
         view = None if viewpoint_S is None else torch.as_tensor(viewpoint_S, dtype=self.dtype).reshape(1, 3)
         with torch.no_grad():
-            self.planes: Planes = models.occupancy.encode(pts, view)
+            self.planes: Planes = models.occupancy.encode(pts, view).with_depth(depth)
         size = models.occupancy.config.workspace_size_m
         self.lower = torch.tensor([0.0, 0.0, cfg.table_height_m + cfg.min_height_above_table_m], dtype=self.dtype)
         self.upper = torch.full((3,), size, dtype=self.dtype)
@@ -350,12 +368,13 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
         raise EmptyMaskError("the segmentation found no object (empty workspace)")
     points, n_valid = depth_to_cloud_S(depth_m, mask, K, T_WC, T_WS, cfg.cloud)
     lap("cloud")
-    return plan_points(points, models, cfg, n_valid, timings, camera_centre_S(T_WC, T_WS))
+    return plan_points(points, models, cfg, n_valid, timings, camera_centre_S(T_WC, T_WS),
+                       models.depth_view(depth_m, K, T_WC, T_WS))
 
 
 def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | None = None,
                 num_object_points: int | None = None, timings: dict[str, float] | None = None,
-                viewpoint_S: np.ndarray | None = None) -> PlanResult:
+                viewpoint_S: np.ndarray | None = None, depth: DepthView | None = None) -> PlanResult:
     """Object cloud -> MAP grasp and posterior samples: :func:`plan` after its cloud stage (for a cloud already in
     S, e.g. segmentation_node's ``/bayesgrasp/object_points``).
 
@@ -364,13 +383,14 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         num_object_points: the valid object points the cloud came from (N when None).
         timings: stages already timed (ms), continued here.
         viewpoint_S: (3,) the camera's optical centre in S (metres), for weights that read the view.
+        depth: the frame the cloud came from (:meth:`GraspModels.depth_view`), for weights that read it.
     """
     cfg = config if config is not None else PlanConfig()
     timings = {} if timings is None else timings
     lap = _stopwatch(timings)
 
     n_valid = len(points_S) if num_object_points is None else num_object_points
-    post = GraspPosterior(models, points_S, cfg, viewpoint_S)
+    post = GraspPosterior(models, points_S, cfg, viewpoint_S, depth)
     lap("encoding")
     g = torch.Generator().manual_seed(cfg.seed)
     h_prior = post.sample_prior(cfg.prior_chains, g)

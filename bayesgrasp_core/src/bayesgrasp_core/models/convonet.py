@@ -27,6 +27,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from bayesgrasp_core.models.depth_view import DepthView
 from bayesgrasp_core.models.unet import UNet2d
 
 __all__ = ["ConvONetConfig", "Planes", "ConvONet", "sample_plane", "plane_point_features", "normalise_S"]
@@ -66,27 +67,35 @@ class Planes:
     """The three feature planes of one or more clouds, each (B, C, R, R); cacheable per scene.
 
     ``viewpoint_S`` (B, 3), metres in S, is where each cloud was seen from (the camera's optical centre), when known:
-    the planes encode only the points, and a ratio with ``view_inputs`` reads the view from here."""
+    the planes encode only the points, and a ratio with ``view_inputs`` reads the view from here. ``depth``, the
+    frames the clouds came from (:class:`~bayesgrasp_core.models.depth_view.DepthView`), when known: a ratio with
+    ``depth_inputs`` reads what the camera saw in front of and behind its gripper grid from there."""
 
     xy: Tensor
     xz: Tensor
     yz: Tensor
     viewpoint_S: Tensor | None = None
+    depth: DepthView | None = None
 
     def as_tuple(self) -> tuple[Tensor, Tensor, Tensor]:
         return self.xy, self.xz, self.yz
 
     def detach(self) -> "Planes":
-        return Planes(self.xy.detach(), self.xz.detach(), self.yz.detach(), self.viewpoint_S)
+        return Planes(self.xy.detach(), self.xz.detach(), self.yz.detach(), self.viewpoint_S, self.depth)
 
     def seen_from(self, viewpoint_S: Tensor | None) -> "Planes":
         """The same planes with their viewpoints (B, 3) in S (None: unknown)."""
-        return Planes(self.xy, self.xz, self.yz, viewpoint_S)
+        return Planes(self.xy, self.xz, self.yz, viewpoint_S, self.depth)
+
+    def with_depth(self, depth: DepthView | None) -> "Planes":
+        """The same planes with the depth frames (batch B) their clouds came from (None: unknown)."""
+        return Planes(self.xy, self.xz, self.yz, self.viewpoint_S, depth)
 
     def select(self, index: Tensor) -> "Planes":
-        """The planes (and viewpoints) of the clouds at index (K,) -> batch K."""
+        """The planes (viewpoints, depth frames) of the clouds at index (K,) -> batch K."""
         view = None if self.viewpoint_S is None else self.viewpoint_S[index]
-        return Planes(self.xy[index], self.xz[index], self.yz[index], view)
+        depth = None if self.depth is None else self.depth.select(index)
+        return Planes(self.xy[index], self.xz[index], self.yz[index], view, depth)
 
 
 def normalise_S(points_S: Tensor, size_m: float) -> Tensor:

@@ -24,7 +24,11 @@ Inputs of one member, for a grasp :math:`h = (x, q)` and the frozen occupancy pl
   :math:`(d \cdot a)^2, (d \cdot b)^2, d_z` with a the closing axis and b the axis across the fingers (squares: the
   jaw is symmetric, q and -q are one grasp). Closing *along* the view puts the far finger down where the camera saw
   nothing, and the executed MAPs fail most there (docs/training.md, "The view as an input"); measured, these inputs
-  add nothing beyond what view-aware planes (``ConvONetConfig.view_inputs``) already give the member.
+  add nothing beyond what view-aware planes (``ConvONetConfig.view_inputs``) already give the member;
+* with ``depth_inputs`` (gripper grid only), what the camera saw at every grid point: the depth frame's projective
+  signed distance :math:`b(p_j) \in [-1, 1]` (:mod:`bayesgrasp_core.models.depth_view`; -1 seen empty, +1 hidden
+  behind what the camera saw), one more channel per point after the occupancy's. The object cloud cannot say
+  whether the space where a finger comes down was seen empty or lay in an object's shadow; the frame can.
 
 A two-layer MLP embeds the (aligned) crop, another maps everything to two logits :math:`f_0, f_1`; member output
 :math:`\log r(S = s \mid h, P) = f_s(h, P)`.
@@ -48,6 +52,7 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes, plane_point_features
+from bayesgrasp_core.models.depth_view import DEPTH_STRIDE, DEPTH_TRUNCATION_M, behind_surface
 
 __all__ = ["RatioConfig", "RatioNet", "RatioEnsemble", "rotated_crop", "gripper_grid_offsets", "gripper_grid_points",
            "gripper_grid_crop", "view_features", "nre_loss_within_scene", "VIEW_INPUTS"]
@@ -83,6 +88,13 @@ class RatioConfig:
     """Also feed the occupancy network's probability at every gripper-grid point (crop_kind "gripper" only)."""
     view_inputs: bool = False
     """Also feed the viewing ray in the gripper's frame (needs ``Planes.viewpoint_S``; see the module docstring)."""
+    depth_inputs: bool = False
+    """Also feed the depth frame's signed distance b(p) at every gripper-grid point (crop_kind "gripper" only; needs
+    ``Planes.depth``; see the module docstring)."""
+    depth_stride: int = DEPTH_STRIDE
+    """Subsampling of the depth frame the members read (:func:`bayesgrasp_core.models.depth_view.depth_view_of`)."""
+    depth_truncation_m: float = DEPTH_TRUNCATION_M
+    """tau of b(p), metres."""
 
     def __post_init__(self) -> None:
         if self.crop_kind not in CROP_KINDS:
@@ -95,11 +107,20 @@ class RatioConfig:
             raise ValueError(f"gripper_cells {self.gripper_cells}: expected three counts >= 1")
         if self.occupancy_inputs and self.crop_kind != "gripper":
             raise ValueError("occupancy_inputs needs crop_kind 'gripper' (the occupancy is read on the gripper grid)")
+        if self.depth_inputs and self.crop_kind != "gripper":
+            raise ValueError("depth_inputs needs crop_kind 'gripper' (the depth is read on the gripper grid)")
+        if self.depth_stride < 1 or not self.depth_truncation_m > 0.0:
+            raise ValueError(f"depth_stride must be >= 1 and depth_truncation_m > 0, got {self.depth_stride}, "
+                             f"{self.depth_truncation_m}")
+
+    def grid_channels(self) -> int:
+        """Inputs per gripper-grid point: the C features, the occupancy's and the depth's (if any)."""
+        return self.feature_dim + int(self.occupancy_inputs) + int(self.depth_inputs)
 
     def crop_inputs(self) -> int:
         """Number of inputs of the crop embedding."""
         if self.crop_kind == "gripper":
-            return (self.feature_dim + int(self.occupancy_inputs)) * math.prod(self.gripper_cells)
+            return self.grid_channels() * math.prod(self.gripper_cells)
         return self.feature_dim * self.crop_cells * self.crop_cells
 
     def point_inputs(self) -> int:
@@ -167,16 +188,21 @@ def view_features(viewpoint_S: Tensor, h: Tensor) -> Tensor:
 
 
 def gripper_grid_crop(planes: Planes, h: Tensor, offsets_E: Tensor, workspace_size_m: float,
-                      occupancy: "ConvONet | None" = None) -> Tensor:
+                      occupancy: "ConvONet | None" = None, depth_truncation_m: float | None = None) -> Tensor:
     """psi at the gripper-frame grid offsets_E (P, 3) of grasps h (B, M, 5) -> (B * M, P, C); with occupancy (the
-    network whose planes these are), its probability p(o = 1 | p, P) at each point as channel C + 1."""
+    network whose planes these are), its probability p(o = 1 | p, P) at each point as the next channel; with
+    depth_truncation_m, the depth frame's b(p) (``planes.depth``, :func:`behind_surface`) as the last."""
     b, m, _ = h.shape
     points_S = gripper_grid_points(h, offsets_E)  # (B, M * P, 3)
-    psi = plane_point_features(planes, points_S, workspace_size_m)
+    channels = [plane_point_features(planes, points_S, workspace_size_m)]
     if occupancy is not None:
-        prob = torch.sigmoid(occupancy.decode(planes, points_S, psi))
-        psi = torch.cat([psi, prob[..., None]], dim=-1)
-    return psi.reshape(b * m, offsets_E.shape[0], -1)
+        channels.append(torch.sigmoid(occupancy.decode(planes, points_S, channels[0]))[..., None])
+    if depth_truncation_m is not None:
+        if planes.depth is None:
+            raise ValueError("this ratio member reads the depth frame (depth_inputs): the planes need their depth "
+                             "(Planes.with_depth; plan() sets it from the frame)")
+        channels.append(behind_surface(planes.depth, points_S, depth_truncation_m)[..., None])
+    return torch.cat(channels, dim=-1).reshape(b * m, offsets_E.shape[0], -1)
 
 
 class RatioNet(nn.Module):
@@ -199,7 +225,7 @@ class RatioNet(nn.Module):
         self._occupancy = (occupancy,)
 
     def features(self, planes: Planes, psi: Tensor, h: Tensor) -> tuple[Tensor, Tensor]:
-        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C [+ 1]) on the gripper grid, and the
+        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C [+ 1] [+ 1]) on the gripper grid, and the
         point features + height [+ view] (B, M, ``config.point_inputs()``)."""
         cfg = self.config
         if self._offsets_E is not None:
@@ -209,7 +235,8 @@ class RatioNet(nn.Module):
                     raise RuntimeError("this ratio member reads occupancy (occupancy_inputs): bind its occupancy "
                                        "network first (RatioNet.bind_occupancy; GraspModels does it)")
                 occupancy = self._occupancy[0]
-            crop = gripper_grid_crop(planes, h, self._offsets_E.to(h.dtype), cfg.workspace_size_m, occupancy)
+            crop = gripper_grid_crop(planes, h, self._offsets_E.to(h.dtype), cfg.workspace_size_m, occupancy,
+                                     cfg.depth_truncation_m if cfg.depth_inputs else None)
         else:
             crop = rotated_crop(planes.xy, h[..., :3], h[..., 3:], cfg.crop_size_m, cfg.crop_cells, cfg.workspace_size_m)
         height = (h[..., 2:3] - cfg.table_height_m) / cfg.workspace_size_m

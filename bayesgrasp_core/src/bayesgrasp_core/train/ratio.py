@@ -10,7 +10,8 @@ A sequential round can start from shipped weights instead of from scratch (``--i
 occupancy network is that directory's (frozen, as always), member k starts from its ``ratio_{k mod M}`` and keeps its
 configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
 ``--train-shares``, and a lower ``--learning-rate``); ``--view-inputs`` there adds the viewing ray to the members'
-inputs, ``--occupancy-inputs`` the occupancy network's probability at each gripper-grid point (:func:`widen_state`:
+inputs, ``--occupancy-inputs`` the occupancy network's probability at each gripper-grid point, ``--depth-inputs``
+the depth frame's signed distance there (:mod:`bayesgrasp_core.models.depth_view`) (:func:`widen_state`:
 their weights start at zero, so the fine-tune starts from the members' exact function). ``--trial-proposals
 posterior`` keeps only the trials of the named proposals (:func:`keep_trials`): a round's executed posterior
 candidates alone, to learn to order one scene's candidates (``sim_bridge.sim.candidate_picks`` judges that ordering
@@ -37,6 +38,7 @@ import numpy as np
 import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes
+from bayesgrasp_core.models.depth_view import DepthView, depth_view_of
 from bayesgrasp_core.models.ratio import CROP_KINDS, VIEW_INPUTS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
                                           scene_probabilities, scene_viewpoints_S, SOURCE_KEY, VIEW_KEYS)
@@ -44,8 +46,11 @@ from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary
 if TYPE_CHECKING:
     from bayesgrasp_core.posterior import GraspModels
 
-__all__ = ["RatioTrainConfig", "encode_scenes", "widen_state", "keep_trials", "train_ratio_member", "evaluate_ratios",
-           "main"]
+__all__ = ["RatioTrainConfig", "encode_scenes", "scene_depth_views", "widen_state", "keep_trials", "train_ratio_member",
+           "evaluate_ratios", "main"]
+
+DEPTH_KEYS = ["depth_mm", "K", "T_WC", "T_WS"]
+"""The shard keys :func:`scene_depth_views` reads."""
 
 
 @dataclass
@@ -78,13 +83,24 @@ def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC:
     return Planes(*(torch.cat([p.as_tuple()[k] for p in parts]) for k in range(3)), view)
 
 
+def scene_depth_views(scenes: dict[str, np.ndarray], stride: int, chunk: int = 256) -> DepthView:
+    """Every scene's recorded frame (``DEPTH_KEYS``: depth_mm (S, H, W) millimetres, K, T_WC, T_WS) as the members
+    read it, subsampled by stride (:func:`~bayesgrasp_core.models.depth_view.depth_view_of`), chunk scenes at a time."""
+    parts = [depth_view_of(scenes["depth_mm"][i:i + chunk, ::stride, ::stride].astype(np.float32) / 1000.0,
+                           scenes["K"][i:i + chunk] / np.array([stride, stride, 1.0])[:, None],
+                           scenes["T_WC"][i:i + chunk], scenes["T_WS"][i:i + chunk], 1)
+             for i in range(0, len(scenes["depth_mm"]), chunk)]
+    return DepthView(*(torch.cat([getattr(p, k) for p in parts]) for k in ("depth_m", "K", "T_CS")))
+
+
 def widen_state(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
-    """A member's state dict without the view's inputs or the occupancy channel, for a member ``model`` with them:
-    the new inputs get zero weights (the member computes what it did until training moves them). The view's three
-    inputs widen the head's first layer; the occupancy channel (``occupancy_inputs``: one probability after the C
-    features of each of the P gripper-grid points, flattened point-major) widens the crop embedding's first layer,
-    (H, P * C) -> (H, P * (C + 1)). A state that already fits is returned as it is; raises ValueError for any other
-    mismatch."""
+    """A member's state dict without the view's inputs or the grid's extra channels, for a member ``model`` with
+    them: the new inputs get zero weights (the member computes what it did until training moves them). The view's
+    three inputs widen the head's first layer; the grid channels (``occupancy_inputs``, then ``depth_inputs``: one
+    value each after the C features of each of the P gripper-grid points, flattened point-major) widen the crop
+    embedding's first layer, (H, P * C') -> (H, P * C'') with the missing channels appended last (a state with one
+    extra channel of the two is read as having the occupancy's, the older). A state that already fits is returned
+    as it is; raises ValueError for any other mismatch."""
     return _widen_crop(_widen_head(state, model), model)
 
 
@@ -106,10 +122,12 @@ def _widen_crop(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str,
     if weight.shape[1] == needed:
         return state
     points = math.prod(model.gripper_cells) if model.crop_kind == "gripper" else 0
-    if not model.occupancy_inputs or weight.shape[1] != points * model.feature_dim:
+    has = weight.shape[1] // points if points else 0
+    fits = points and weight.shape[1] == points * has and model.feature_dim <= has < model.grid_channels()
+    if not fits or (has > model.feature_dim and not model.occupancy_inputs):
         raise ValueError(f"{key}: {weight.shape[1]} inputs, the member needs {needed}")
-    per_point = weight.reshape(weight.shape[0], points, model.feature_dim)
-    widened = torch.cat([per_point, per_point.new_zeros(weight.shape[0], points, 1)], dim=2)
+    per_point = weight.reshape(weight.shape[0], points, has)
+    widened = torch.cat([per_point, per_point.new_zeros(weight.shape[0], points, model.grid_channels() - has)], dim=2)
     return {**state, key: widened.reshape(weight.shape[0], needed)}
 
 
@@ -291,6 +309,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--occupancy-inputs", action="store_true",
                         help="also feed the occupancy network's probability at every gripper-grid point (gripper "
                              "only; with --init-from: added to the members, starting at zero weight)")
+    parser.add_argument("--depth-inputs", action="store_true",
+                        help="also feed the depth frame's signed distance at every gripper-grid point (gripper "
+                             "only; with --init-from: added to the members, starting at zero weight)")
     parser.add_argument("--view-inputs", action="store_true",
                         help="also feed the viewing ray in the gripper's frame (with --init-from: added to the "
                              "members, starting at zero weight)")
@@ -314,8 +335,10 @@ def main(argv: list[str] | None = None) -> int:
     occupancy = start.occupancy if start is not None and args.occupancy is None else \
         load_occupancy_checkpoint(args.occupancy or DEFAULT_OCCUPANCY_CHECKPOINT)
     view = args.view_inputs or (start is not None and start.ratio.members[0].config.view_inputs)
+    depth = args.depth_inputs or (start is not None and start.ratio.members[0].config.depth_inputs)
     keys = ["points_S", "grasp_h", "grasp_success"] + (["grasp_proposal"] if args.trial_proposals else []) + \
         (VIEW_KEYS if view or occupancy.config.view_inputs else [])
+    keys += [k for k in DEPTH_KEYS if depth and k not in keys]
     train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
     test = load_scenes(args.test, keys)
     if args.trial_proposals:
@@ -332,15 +355,22 @@ def main(argv: list[str] | None = None) -> int:
     if shares is not None:
         scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
     members, runs = [], []
-    if start is not None and args.occupancy_inputs and start.ratio.members[0].config.crop_kind != "gripper":
-        parser.error(f"--occupancy-inputs needs gripper-grid members; {args.init_from}'s read the xy crop")
-    model = replace(start.ratio.members[0].config, view_inputs=view,
+    grid_options = [o for o, on in (("--occupancy-inputs", args.occupancy_inputs), ("--depth-inputs", args.depth_inputs))
+                    if on]
+    if start is not None and grid_options and start.ratio.members[0].config.crop_kind != "gripper":
+        parser.error(f"{' and '.join(grid_options)} needs gripper-grid members; {args.init_from}'s read the xy crop")
+    model = replace(start.ratio.members[0].config, view_inputs=view, depth_inputs=depth,
                     occupancy_inputs=args.occupancy_inputs or start.ratio.members[0].config.occupancy_inputs) \
         if start is not None else RatioConfig(
         feature_dim=occupancy.config.feature_dim, hidden_dim=args.hidden_dim, crop_size_m=args.crop_size_m,
         crop_cells=args.crop_cells, crop_kind=args.crop_kind, gripper_cells=tuple(args.gripper_cells),
         gripper_half_span_m=tuple(args.gripper_half_span_m), gripper_height_range_m=tuple(args.gripper_height_range_m),
-        occupancy_inputs=args.occupancy_inputs, view_inputs=args.view_inputs)
+        occupancy_inputs=args.occupancy_inputs, view_inputs=args.view_inputs, depth_inputs=args.depth_inputs)
+    if model.depth_inputs:  # the frames as the members read them; the full-size frames are let go
+        planes_train = planes_train.with_depth(scene_depth_views(train, model.depth_stride))
+        planes_test = planes_test.with_depth(scene_depth_views(test, model.depth_stride))
+        for scenes in (train, test):
+            scenes.pop("depth_mm")
     for k in range(args.first_member, args.first_member + args.members):
         init = None if start is None else start.ratio.members[k % len(start.ratio.members)].state_dict()
         m, info = train_ratio_member(occupancy, planes_train, train["grasp_h"], train["grasp_success"], args.out,
