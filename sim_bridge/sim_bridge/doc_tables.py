@@ -339,6 +339,9 @@ BLOCKS = (
     Block("likeliest_pile_dev", "docs/training.md", "docs/benchmarks/likeliest_pile_dev.json", paired_rounds),
     Block("r11_clutter_dev", "docs/training.md", "docs/benchmarks/r11_clutter_dev.json", paired_rounds),
     Block("depth_clutter_dev", "docs/training.md", "docs/benchmarks/depth_clutter_dev.json", paired_rounds),
+    Block("r12_clutter_dev", "docs/training.md", "docs/benchmarks/r12_clutter_dev.json", paired_rounds),
+    Block("depth12_clutter_dev", "docs/training.md", "docs/benchmarks/depth12_clutter_dev.json", paired_rounds),
+    Block("r12_pile_dev", "docs/training.md", "docs/benchmarks/r12_pile_dev.json", paired_rounds),
 )
 
 

@@ -225,8 +225,8 @@ class RatioNet(nn.Module):
         self._occupancy = (occupancy,)
 
     def features(self, planes: Planes, psi: Tensor, h: Tensor) -> tuple[Tensor, Tensor]:
-        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, C [+ 1] [+ 1]) on the gripper grid, and the
-        point features + height [+ view] (B, M, ``config.point_inputs()``)."""
+        """The member-independent inputs: crops (B * M, C, K, K), or (B * M, P, ``config.grid_channels()``) on the
+        gripper grid, and the point features + height [+ view] (B, M, ``config.point_inputs()``)."""
         cfg = self.config
         if self._offsets_E is not None:
             occupancy = None

@@ -355,8 +355,8 @@ def main(argv: list[str] | None = None) -> int:
     if shares is not None:
         scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
     members, runs = [], []
-    grid_options = [o for o, on in (("--occupancy-inputs", args.occupancy_inputs), ("--depth-inputs", args.depth_inputs))
-                    if on]
+    grid_options = [option for option, on in (("--occupancy-inputs", args.occupancy_inputs),
+                                              ("--depth-inputs", args.depth_inputs)) if on]
     if start is not None and grid_options and start.ratio.members[0].config.crop_kind != "gripper":
         parser.error(f"{' and '.join(grid_options)} needs gripper-grid members; {args.init_from}'s read the xy crop")
     model = replace(start.ratio.members[0].config, view_inputs=view, depth_inputs=depth,
