@@ -342,6 +342,7 @@ BLOCKS = (
     Block("r12_clutter_dev", "docs/training.md", "docs/benchmarks/r12_clutter_dev.json", paired_rounds),
     Block("depth12_clutter_dev", "docs/training.md", "docs/benchmarks/depth12_clutter_dev.json", paired_rounds),
     Block("r12_pile_dev", "docs/training.md", "docs/benchmarks/r12_pile_dev.json", paired_rounds),
+    Block("r12_report_packed", "docs/training.md", "docs/benchmarks/r12_report_packed.json", paired_rounds),
 )
 
 
