@@ -11,7 +11,7 @@ occupancy network is that directory's (frozen, as always), member k starts from 
 configuration, and the steps fine-tune on the given data (usually the new round beside a replay of the old sets, with
 ``--train-shares``, and a lower ``--learning-rate``); ``--view-inputs`` there adds the viewing ray to the members'
 inputs, ``--occupancy-inputs`` the occupancy network's probability at each gripper-grid point, ``--depth-inputs``
-the depth frame's signed distance there (:mod:`bayesgrasp_core.models.depth_view`) (:func:`widen_state`:
+the depth frame's signed distance there (:mod:`bayesgrasp_core.models.depth_view`) (:func:`~bayesgrasp_core.train.member_inputs.widen_state`:
 their weights start at zero, so the fine-tune starts from the members' exact function). ``--trial-proposals
 posterior`` keeps only the trials of the named proposals (:func:`keep_trials`): a round's executed posterior
 candidates alone, to learn to order one scene's candidates (``sim_bridge.sim.candidate_picks`` judges that ordering
@@ -39,9 +39,10 @@ import torch
 
 from bayesgrasp_core.models.convonet import ConvONet, Planes
 from bayesgrasp_core.models.depth_view import DepthView, depth_view_of
-from bayesgrasp_core.models.ratio import CROP_KINDS, VIEW_INPUTS, RatioConfig, RatioNet, nre_loss_within_scene
+from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
                                           scene_probabilities, scene_viewpoints_S, SOURCE_KEY, VIEW_KEYS)
+from bayesgrasp_core.train.member_inputs import widen_state
 
 if TYPE_CHECKING:
     from bayesgrasp_core.posterior import GraspModels
@@ -91,44 +92,6 @@ def scene_depth_views(scenes: dict[str, np.ndarray], stride: int, chunk: int = 2
                            scenes["T_WC"][i:i + chunk], scenes["T_WS"][i:i + chunk], 1)
              for i in range(0, len(scenes["depth_mm"]), chunk)]
     return DepthView(*(torch.cat([getattr(p, k) for p in parts]) for k in ("depth_m", "K", "T_CS")))
-
-
-def widen_state(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
-    """A member's state dict without the view's inputs or the grid's extra channels, for a member ``model`` with
-    them: the new inputs get zero weights (the member computes what it did until training moves them). The view's
-    three inputs widen the head's first layer; the grid channels (``occupancy_inputs``, then ``depth_inputs``: one
-    value each after the C features of each of the P gripper-grid points, flattened point-major) widen the crop
-    embedding's first layer, (H, P * C') -> (H, P * C'') with the missing channels appended last (a state with one
-    extra channel of the two is read as having the occupancy's, the older). A state that already fits is returned
-    as it is; raises ValueError for any other mismatch."""
-    return _widen_crop(_widen_head(state, model), model)
-
-
-def _widen_head(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
-    key = "head.0.weight"
-    weight = state[key]
-    missing = model.hidden_dim + model.point_inputs() - weight.shape[1]  # the head's first layer: [embedding, point]
-    if missing == 0:
-        return state
-    if not model.view_inputs or missing != VIEW_INPUTS:
-        raise ValueError(f"{key}: {weight.shape[1]} inputs, the member needs {weight.shape[1] + missing}")
-    return {**state, key: torch.cat([weight, weight.new_zeros(weight.shape[0], missing)], dim=1)}
-
-
-def _widen_crop(state: dict[str, torch.Tensor], model: RatioConfig) -> dict[str, torch.Tensor]:
-    key = "crop_net.1.weight"
-    weight = state[key]
-    needed = model.crop_inputs()
-    if weight.shape[1] == needed:
-        return state
-    points = math.prod(model.gripper_cells) if model.crop_kind == "gripper" else 0
-    has = weight.shape[1] // points if points else 0
-    fits = points and weight.shape[1] == points * has and model.feature_dim <= has < model.grid_channels()
-    if not fits or (has > model.feature_dim and not model.occupancy_inputs):
-        raise ValueError(f"{key}: {weight.shape[1]} inputs, the member needs {needed}")
-    per_point = weight.reshape(weight.shape[0], points, has)
-    widened = torch.cat([per_point, per_point.new_zeros(weight.shape[0], points, model.grid_channels() - has)], dim=2)
-    return {**state, key: widened.reshape(weight.shape[0], needed)}
 
 
 def keep_trials(scenes: dict[str, np.ndarray], directories: list[Path], proposals: list[str]) -> dict[str, np.ndarray]:
