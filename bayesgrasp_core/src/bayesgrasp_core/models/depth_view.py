@@ -55,15 +55,16 @@ class DepthView:
 
 
 def depth_view_of(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
-                  stride: int = DEPTH_STRIDE, dtype: torch.dtype = torch.float32) -> DepthView:
-    """The view of one frame depth_m (H, W) metres, K (3, 3), T_WC (4, 4), T_WS (4, 4), or of a batch of them with a
-    leading axis B on every argument. Non-finite or negative depths count as no reading (0)."""
+                  stride: int = DEPTH_STRIDE, dtype: torch.dtype = torch.float32, unit_m: float = 1.0) -> DepthView:
+    """The view of one frame depth_m (H, W) in units of unit_m metres (1: metres; 0.001: a dataset's depth_mm), K
+    (3, 3), T_WC (4, 4), T_WS (4, 4), or of a batch of them with a leading axis B on every argument. Non-finite or
+    negative depths count as no reading (0)."""
     depth = np.asarray(depth_m)
     if depth.ndim == 2:
         depth, K, T_WC, T_WS = depth[None], np.asarray(K)[None], np.asarray(T_WC)[None], np.asarray(T_WS)[None]
     if depth.ndim != 3 or stride < 1:
         raise ValueError(f"depth_m must be (H, W) or (B, H, W) and stride >= 1, got {depth.shape}, {stride}")
-    sub = depth[:, ::stride, ::stride].astype(np.float64)  # subsampled first: a training set's frames stay small
+    sub = depth[:, ::stride, ::stride].astype(np.float64) * unit_m  # subsampled first: a data set's frames stay small
     sub = np.where(np.isfinite(sub) & (sub > 0.0), sub, 0.0)
     K_sub = np.array(K, dtype=np.float64)
     K_sub[:, :2, :] /= stride

@@ -52,6 +52,8 @@ __all__ = ["RatioTrainConfig", "encode_scenes", "scene_depth_views", "widen_stat
 
 DEPTH_KEYS = ["depth_mm", "K", "T_WC", "T_WS"]
 """The shard keys :func:`scene_depth_views` reads."""
+MM = 0.001
+"""Metres per unit of the shards' ``depth_mm``."""
 
 
 @dataclass
@@ -87,9 +89,8 @@ def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC:
 def scene_depth_views(scenes: dict[str, np.ndarray], stride: int, chunk: int = 256) -> DepthView:
     """Every scene's recorded frame (``DEPTH_KEYS``: depth_mm (S, H, W) millimetres, K, T_WC, T_WS) as the members
     read it, subsampled by stride (:func:`~bayesgrasp_core.models.depth_view.depth_view_of`), chunk scenes at a time."""
-    parts = [depth_view_of(scenes["depth_mm"][i:i + chunk, ::stride, ::stride].astype(np.float32) / 1000.0,
-                           scenes["K"][i:i + chunk] / np.array([stride, stride, 1.0])[:, None],
-                           scenes["T_WC"][i:i + chunk], scenes["T_WS"][i:i + chunk], 1)
+    parts = [depth_view_of(scenes["depth_mm"][i:i + chunk], scenes["K"][i:i + chunk], scenes["T_WC"][i:i + chunk],
+                           scenes["T_WS"][i:i + chunk], stride, unit_m=MM)
              for i in range(0, len(scenes["depth_mm"]), chunk)]
     return DepthView(*(torch.cat([getattr(p, k) for p in parts]) for k in ("depth_m", "K", "T_CS")))
 
