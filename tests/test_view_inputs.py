@@ -16,7 +16,7 @@ from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, S
 from bayesgrasp_core.train.common import SOURCE_KEY
 from bayesgrasp_core.train.occupancy import widen_occupancy_state
 from bayesgrasp_core.train.ratio import encode_scenes, widen_state
-from sim_bridge.sim.view_outcomes import closing_view_angle_deg, summarize
+from sim_bridge.sim.view_outcomes import closing_view_angle_deg, predicted_success, summarize
 
 GRIPPER = dict(crop_kind="gripper", gripper_cells=(3, 1, 2))
 
@@ -149,6 +149,37 @@ def test_the_view_angle_summary_bins_the_map_and_every_posterior_candidate() -> 
     scenes["grasp_success"][1] = [False, True, False, False]
     prefer = summarize(scenes, np.array([2]), ["success"] * 4)["prefer_across"]
     assert (prefer["success_rate"], prefer["map_success_rate"], prefer["only_it"]) == (1.0, 0.5, 1)
+
+
+def test_the_view_angle_summary_gives_the_members_prediction_as_the_served_posterior_scores() -> None:
+    torch.manual_seed(1)
+    models = GraspModels(Segmenter(), ConvONet(ConvONetConfig(resolution=16, view_inputs=True)),
+                         RatioEnsemble([RatioNet(RatioConfig(**GRIPPER)) for _ in range(3)]))
+    T_WC = np.tile(np.eye(4), (2, 1, 1))
+    T_WC[:, :3, 3] = [-0.5, 0.15, 0.5]
+    T_WS = np.tile(np.eye(4), (2, 1, 1))
+    g = np.random.default_rng(0)
+    t = g.uniform(0, 2 * np.pi, size=(2, 6))
+    h = np.concatenate([g.uniform([0.1, 0.1, 0.05], [0.16, 0.17, 0.1], size=(2, 6, 3)),
+                        np.cos(t)[..., None], np.sin(t)[..., None]], axis=-1).astype(np.float32)
+    scenes = {"points_S": np.stack([_cloud(0).numpy(), _cloud(1).numpy()]), "T_WC": T_WC, "T_WS": T_WS,
+              "grasp_h": h, "grasp_success": g.random((2, 6)) < 0.5,
+              "grasp_outcome": np.zeros((2, 6), dtype=np.uint8), "grasp_proposal": np.full((2, 6), 2, dtype=np.uint8),
+              SOURCE_KEY: np.zeros(2, dtype=np.int64)}
+    prob, f1 = predicted_success(models, scenes)
+    assert prob.shape == f1.shape == (2, 6) and ((prob > 0) & (prob < 1)).all()
+    for s in range(2):  # the training cache's planes and the served posterior score the same
+        post = GraspPosterior(models, scenes["points_S"][s], PlanConfig(), camera_centre_S(T_WC[s], T_WS[s]))
+        with torch.no_grad():
+            np.testing.assert_allclose(post.log_ratio(torch.from_numpy(h[s])).numpy(), f1[s], atol=1e-5)
+    out = summarize(scenes, np.array([2]), ["success"] * 4, (prob, f1))
+    rows = [r for r in out["all_posterior"] if r["trials"]]
+    assert sum(r["trials"] for r in rows) == 12
+    for r in rows:
+        lo, hi = r["angle_deg"]
+        angle = closing_view_angle_deg(h.astype(np.float64), camera_centre_S(T_WC, T_WS)[:, None])
+        sel = (angle >= lo) & ((angle < hi) | (hi == 90.0))
+        assert r["predicted_success"] == pytest.approx(float(prob[sel].mean()))
 
 
 def test_an_occupancy_network_widened_for_the_view_starts_as_it_was_and_needs_the_viewpoint() -> None:

@@ -318,6 +318,7 @@ BLOCKS = (
     Block("round8_lone_dev", "docs/training.md", "docs/benchmarks/round8_lone_dev.json", paired_rounds),
     Block("candidate_picks", "docs/training.md", "docs/benchmarks/candidate_picks.json", candidate_picks),
     Block("view_outcomes", "docs/training.md", "docs/benchmarks/view_outcomes.json", view_outcomes),
+    Block("view_predicted", "docs/training.md", "docs/benchmarks/view_predicted.json", view_outcomes),
     Block("view_lone_dev", "docs/training.md", "docs/benchmarks/view_lone_dev.json", paired_rounds),
     Block("view_lone_fresh", "docs/training.md", "docs/benchmarks/view_lone_fresh.json", paired_rounds),
     Block("view_clutter_dev", "docs/training.md", "docs/benchmarks/view_clutter_dev.json", paired_rounds),

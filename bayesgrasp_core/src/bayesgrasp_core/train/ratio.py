@@ -48,7 +48,7 @@ if TYPE_CHECKING:
     from bayesgrasp_core.posterior import GraspModels
 
 __all__ = ["RatioTrainConfig", "encode_scenes", "scene_depth_views", "widen_state", "keep_trials", "train_ratio_member",
-           "evaluate_ratios", "main"]
+           "member_logits", "success_probability", "evaluate_ratios", "main"]
 
 DEPTH_KEYS = ["depth_mm", "K", "T_WC", "T_WS"]
 """The shard keys :func:`scene_depth_views` reads."""
@@ -173,29 +173,40 @@ def _calibration(prob: np.ndarray, label: np.ndarray, bins: int = 10) -> tuple[f
     return float(ece), rows
 
 
+def member_logits(occupancy: ConvONet, members: list[RatioNet], planes: Planes, grasp_h: np.ndarray,
+                  scenes_per_batch: int = 8) -> np.ndarray:
+    """Every member's two logits (f_0, f_1) on the trials grasp_h (S, T, 5) of the scenes of planes: (K, S, T, 2)."""
+    out = []
+    with torch.no_grad():
+        for m in members:
+            out.append(torch.cat([_logits(m, occupancy, _subset(planes, np.arange(i, min(i + scenes_per_batch,
+                                                                                      len(grasp_h)))),
+                                          torch.from_numpy(grasp_h[i:i + scenes_per_batch]))
+                                  for i in range(0, len(grasp_h), scenes_per_batch)]).numpy())
+    return np.stack(out)
+
+
+def success_probability(logit_difference: np.ndarray, base_rate: float) -> np.ndarray:
+    """p(S = 1 | h, P) from f_1 - f_0 (any shape) and the base rate p(S = 1 | P) (the module docstring)."""
+    return 1.0 / (1.0 + np.exp(-(logit_difference + math.log(base_rate / (1.0 - base_rate)))))
+
+
 def evaluate_ratios(occupancy: ConvONet, members: list[RatioNet], planes: Planes, grasp_h: np.ndarray,
                     success: np.ndarray, base_rate: float, png: Path | None = None) -> dict:
     """AUC and calibration per member and for the ensemble on the given scenes."""
-    logit_base = math.log(base_rate / (1.0 - base_rate))
-    f1s, diffs = [], []
-    with torch.no_grad():
-        for m in members:
-            f = torch.cat([_logits(m, occupancy, _subset(planes, np.arange(i, min(i + 8, len(grasp_h)))),
-                                   torch.from_numpy(grasp_h[i:i + 8])) for i in range(0, len(grasp_h), 8)])
-            f1s.append(f[..., 1].numpy().ravel())
-            diffs.append((f[..., 1] - f[..., 0]).numpy().ravel())
+    f = member_logits(occupancy, members, planes, grasp_h)
+    f1s = list(f[..., 1].reshape(len(members), -1))
+    diffs = list((f[..., 1] - f[..., 0]).reshape(len(members), -1))
     labels = success.ravel().astype(bool)
     result: dict = {"members": [], "base_rate": base_rate, "test_trials": int(labels.size),
                     "test_successes": int(labels.sum())}
     curves = {}
     for k, (f1, diff) in enumerate(zip(f1s, diffs)):
-        prob = 1.0 / (1.0 + np.exp(-(diff + logit_base)))
-        ece, rows = _calibration(prob, labels)
+        ece, rows = _calibration(success_probability(diff, base_rate), labels)
         result["members"].append({"member": k, "auc": binary_auc(f1, labels), "ece": ece})
         curves[f"member {k}"] = rows
     f1_ens, diff_ens = np.mean(f1s, axis=0), np.mean(diffs, axis=0)
-    prob = 1.0 / (1.0 + np.exp(-(diff_ens + logit_base)))
-    ece, rows = _calibration(prob, labels)
+    ece, rows = _calibration(success_probability(diff_ens, base_rate), labels)
     result["ensemble"] = {"auc": binary_auc(f1_ens, labels), "ece": ece, "reliability": rows}
     curves["ensemble"] = rows
     if png is not None:
