@@ -214,26 +214,20 @@ def view_outcomes(result: dict) -> list[str]:
              f"{', '.join(f'`{d}`' for d in result['data'])} ({result['scenes_with_posterior_trials']} scenes, a "
              "random camera azimuth each), by the angle between the closing axis and the horizontal viewing direction "
              f"(0 deg: the jaw closes along the view; 95 % Wilson intervals){by}.", ""]
-    if scored:
-        lines += ["| closing axis to view | MAP: trials | MAP success % | MAP predicted % | MAP collision on approach % "
-                  "| all candidates: trials | success % | predicted % | AUC in the bin |",
-                  "|---|---|---|---|---|---|---|---|---|"]
-    else:
-        lines += ["| closing axis to view | MAP: trials | MAP success % | MAP collision on approach % | all "
-                  "candidates: trials | success % |", "|---|---|---|---|---|---|"]
+    header = ["closing axis to view", "MAP: trials", "MAP success %", *(["MAP predicted %"] if scored else []),
+              "MAP collision on approach %", "all candidates: trials", "success %",
+              *(["predicted %", "AUC in the bin"] if scored else [])]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for m, a in zip(result["map"], result["all_posterior"]):
         lo, hi = m["angle_deg"]
         map_rate = ci_text(m["success_rate"], m["success_rate_ci95"], 100.0) if m["trials"] else "-"
         collision = m["outcome_shares"].get("collision_on_approach")
         all_rate = ci_text(a["success_rate"], a["success_rate_ci95"], 100.0) if a["trials"] else "-"
-        if scored:
-            auc = "-" if a.get("auc") is None else f"{a['auc']:.3f}"
-            lines.append(f"| {lo:.0f}-{hi:.0f} deg | {m['trials']} | {map_rate} | {opt_percent(m['predicted_success'])} "
-                         f"| {opt_percent(collision)} | {a['trials']} | {all_rate} | "
-                         f"{opt_percent(a['predicted_success'])} | {auc} |")
-        else:
-            lines.append(f"| {lo:.0f}-{hi:.0f} deg | {m['trials']} | {map_rate} | {opt_percent(collision)} | "
-                         f"{a['trials']} | {all_rate} |")
+        auc = "-" if a.get("auc") is None else f"{a['auc']:.3f}"
+        cells = [f"{lo:.0f}-{hi:.0f} deg", m["trials"], map_rate,
+                 *([opt_percent(m["predicted_success"])] if scored else []), opt_percent(collision), a["trials"],
+                 all_rate, *([opt_percent(a["predicted_success"]), auc] if scored else [])]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     p = result["prefer_across"]
     lines += ["", f"Executing instead the first of each scene's first {p['top']} candidates that closes at least "
                   f"{p['min_angle_deg']:.0f} deg across the view: {100 * p['success_rate']:.1f} % against the MAP's "

@@ -27,8 +27,8 @@ Whether the members know it (``--weights DIR``): every bin also gets the ensembl
 probability, :math:`\sigma(\overline{f_1 - f_0} + \mathrm{logit}\,\bar s)` with :math:`\bar s` the data's success
 rate (:func:`bayesgrasp_core.train.ratio.success_probability`, the calibration of ``train.ratio``), and the AUC of
 :math:`\overline{f_1}` inside the bin. A predicted column that falls with the angle as the observed one does says the
-members see the view's risk; a flat one says they do not, and then no choice by their score avoids it. Give weights
-that neither proposed nor were trained on the data (the proposing weights' own MAPs are where they are optimistic).
+members see the view's risk; a flat one says they do not, and then no choice by their score avoids it. Weights
+trained on the data score them optimistically; with the proposing weights the MAP rows are their own decisions.
 """
 
 from __future__ import annotations
