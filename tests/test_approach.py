@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
-from bayesgrasp_core.approach import HandGeometry, approach_blocked
+from bayesgrasp_core.approach import HandGeometry, HiddenSide, approach_blocked, continue_behind
 
 TABLE_Z = 0.05
 
@@ -41,3 +42,33 @@ def test_min_points_tolerates_noise() -> None:
     two_points = np.array([[0.15, 0.15 + 0.046, 0.08], [0.15, 0.15 + 0.047, 0.07]])
     assert not approach_blocked(two_points, x, [0.0], TABLE_Z, HandGeometry(min_points=3))[0]
     assert approach_blocked(two_points, x, [0.0], TABLE_Z, HandGeometry(min_points=1))[0]
+
+
+def _wall_facing() -> np.ndarray:
+    """The seen face of an object: a small vertical patch at x = 0.15 facing a camera far along -x."""
+    y, z = np.meshgrid(np.linspace(0.145, 0.155, 6), np.linspace(0.06, 0.09, 6))
+    return np.column_stack([np.full(y.size, 0.15), y.ravel(), z.ravel()])
+
+
+def test_the_far_finger_meets_the_continued_side_only_when_closing_along_the_view() -> None:
+    camera_S = np.array([-1.0, 0.15, 0.6])
+    wall = _wall_facing()
+    behind = continue_behind(wall, camera_S, TABLE_Z, HiddenSide(depth_m=0.03, step_m=0.01))
+    assert behind.shape == (4 * len(wall), 3)
+    np.testing.assert_allclose(np.unique(np.round(behind[:, 0], 4)), [0.15, 0.16, 0.17, 0.18])
+    np.testing.assert_allclose(behind[:, 1:], np.tile(wall[:, 1:], (4, 1)), atol=5e-4)  # away from the camera: +x
+    x = np.array([[0.13, 0.15, 0.08]])
+    along, across = math.pi / 2, 0.0  # the jaw closes along TCP y = (sin t, -cos t): +-x at pi/2, +-y at 0
+    assert not approach_blocked(wall, x, [along], TABLE_Z)[0]  # the seen face sits between the fingers
+    assert approach_blocked(behind, x, [along], TABLE_Z)[0]  # the far finger lands where the object goes on
+    assert not approach_blocked(behind, x, [across], TABLE_Z)[0]
+
+
+def test_continue_behind_leaves_the_table_out_and_depth_zero_is_the_cloud() -> None:
+    camera_S = np.array([-1.0, 0.15, 0.6])
+    table = np.array([[0.1, 0.1, TABLE_Z + 0.001], [0.2, 0.2, TABLE_Z]])
+    wall = _wall_facing()
+    np.testing.assert_allclose(continue_behind(np.vstack([table, wall]), camera_S, TABLE_Z, HiddenSide(depth_m=0.0)),
+                               wall)
+    with pytest.raises(ValueError, match="step_m > 0"):
+        HiddenSide(step_m=0.0)

@@ -100,3 +100,24 @@ def test_the_likeliest_candidate_is_the_one_of_highest_log_ratio_the_map_winning
     assert np.allclose(PosteriorPolicy._likeliest(tied), result.h_map)
     none = replace(result, samples=np.zeros((0, 5)), sample_log_ratio=np.zeros(0))
     assert np.allclose(PosteriorPolicy._likeliest(none), result.h_map)
+
+
+def test_full_hidden_passes_over_a_grasp_whose_far_finger_lands_behind_the_seen_face() -> None:
+    """full_hidden: the first candidate free of the object cloud continued away from the camera (the seen face of an
+    object at x = 0.15 with the camera far along -x); full_checked's frame cloud holds only the face."""
+    from bayesgrasp_core.frames import make_transform
+    from sim_bridge.sim.geometry import WorkspaceConfig
+    from sim_bridge.sim.methods import PosteriorPolicy
+    from sim_bridge.sim.policies import Observation
+
+    ws = WorkspaceConfig()
+    T_WC = ws.T_WS @ make_transform(np.eye(3), np.array([-1.0, 0.15, 0.6]))  # only its optical centre is read
+    y, z = np.meshgrid(np.linspace(0.145, 0.155, 6), np.linspace(0.06, 0.09, 6))
+    face_S = np.column_stack([np.full(y.size, 0.15), y.ravel(), z.ravel()])
+    along, across = [0.13, 0.15, 0.08, 0.0, 1.0], [0.13, 0.15, 0.08, 1.0, 0.0]  # yaw pi/2 closes along x
+    candidates = np.array([along, across])
+    policy = PosteriorPolicy(models=None, config=PlanConfig(), pick="hidden")  # type: ignore[arg-type]
+    policy._object_cloud_S = lambda observation: face_S  # what the segmenter would give
+    observation = Observation(np.zeros((4, 4)), np.eye(3), T_WC, ws)
+    assert np.allclose(policy._first_free(observation, candidates, behind=True), across)
+    assert np.allclose(policy._first_free(observation, candidates[:1], behind=True), along)  # none free: the first

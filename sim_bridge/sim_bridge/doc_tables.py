@@ -19,8 +19,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text, opt_percent,
-                                          paired_rounds, ratio_calibration, view_outcomes, weight_candidates)
+from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text, hidden_side,
+                                          opt_percent, paired_rounds, ratio_calibration, view_outcomes,
+                                          weight_candidates)
 from sim_bridge.sim.report_progress import render as report_progress
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
@@ -31,8 +32,6 @@ ROOT = Path(__file__).resolve().parents[1].parent
 METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
                 "heuristic", "oracle")
 
-
-_ci = ci_text
 
 
 def headline(report: dict) -> list[str]:
@@ -49,8 +48,8 @@ def headline(report: dict) -> list[str]:
         cells = []
         for part in (packed, pile):
             row = part.get(m)
-            cells += ([_ci(row["success_rate"], row["success_rate_ci95"], 100.0),
-                       _ci(row["percent_cleared"], row["percent_cleared_ci95"])] if row else ["-", "-"])
+            cells += ([ci_text(row["success_rate"], row["success_rate_ci95"], 100.0),
+                       ci_text(row["percent_cleared"], row["percent_cleared_ci95"])] if row else ["-", "-"])
         name = f"{m} (the cell's ceiling, not a method)" if m == "oracle" else m
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return lines
@@ -85,17 +84,17 @@ def scaling(table: dict) -> list[str]:
              "test ECE | first grasp, full % | of which collide on the approach | first grasp, full_robust % |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table["rows"]:
-        robust = (_ci(r["robust_first_grasp_success"], r["robust_first_grasp_ci95"], 100.0)
+        robust = (ci_text(r["robust_first_grasp_success"], r["robust_first_grasp_ci95"], 100.0)
                   if "robust_first_grasp_success" in r else "-")
         lines.append(f"| {r.get('run', '')} | {r['train_trials']:,} | {r['hidden_dim']} | "
                      f"{_crop(r)} | {_occupancy(r)} | {r['members']} | {r['steps']} | "
                      f"{r['test_auc']:.3f} | {r['test_ece']:.3f} | "
-                     f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {_collisions(r)} | {robust} |")
+                     f"{ci_text(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {_collisions(r)} | {robust} |")
     ref = table.get("reference_shipped_weights")
     if ref:
         label = table.get("reference_label", "the shipped weights (model card)")
         lines.append(f"| {label} | | | | | | | | | "
-                     f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} | - |")
+                     f"{ci_text(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} | - |")
     return lines
 
 
@@ -125,8 +124,8 @@ def heldout(result: dict) -> list[str]:
              "| method | success % | cleared % | grasps |", "|---|---|---|---|"]
     for m, row in result["rows"].items():
         name = f"{m} (the cell's ceiling)" if m == "oracle" else m
-        lines.append(f"| {name} | {_ci(row['success_rate'], row['success_rate_ci95'], 100.0)} | "
-                     f"{_ci(row['percent_cleared'], row['percent_cleared_ci95'])} | {row['grasps']} |")
+        lines.append(f"| {name} | {ci_text(row['success_rate'], row['success_rate_ci95'], 100.0)} | "
+                     f"{ci_text(row['percent_cleared'], row['percent_cleared_ci95'])} | {row['grasps']} |")
     return lines
 
 
@@ -161,7 +160,7 @@ def stability(table: dict) -> list[str]:
     for label, r in table["rows"].items():
         q, b = r["quantised_1mm"], r["fresh_noise"]
         lines.append(f"| {label} | {r['date']} | `{r['weights']}` | {r['method']} | {r['scenes']} | "
-                     f"{_ci(r['success_rate_A'], r['success_rate_A_ci95'], 100.0)} | "
+                     f"{ci_text(r['success_rate_A'], r['success_rate_A_ci95'], 100.0)} | "
                      f"{100 * q['moved_over_1cm']:.0f} | {q['outcome_flips']} ({100 * (1 - q['outcome_agreement']):.0f} %) | "
                      f"{100 * b['moved_over_1cm']:.0f} | {b['outcome_flips']} ({100 * (1 - b['outcome_agreement']):.0f} %) |")
     return lines
@@ -183,7 +182,7 @@ def planner_confusion(result: dict) -> list[str]:
               f"{s.get('map_ranked_first', '?')} of {s['scenes']} scenes.", "", "| first grasp | success % | scenes without an accepted candidate |",
               "|---|---|---|"]
     for name, r in s["first_grasp"].items():
-        lines.append(f"| {name.replace('_', ' ')} | {_ci(r['success_rate'], r['ci95'], 100.0)} | "
+        lines.append(f"| {name.replace('_', ' ')} | {ci_text(r['success_rate'], r['ci95'], 100.0)} | "
                      f"{r['no_accepted_candidate']} |")
     return lines
 
@@ -241,8 +240,8 @@ def cell(result: dict) -> list[str]:
 
 
 def _hand_row(method: str, f: dict) -> str:
-    return (f"| the benchmark's `{method}` (free hand) | {_ci(f['success_rate'], f['success_rate_ci95'], 100.0)} | "
-            f"{_ci(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |")
+    return (f"| the benchmark's `{method}` (free hand) | {ci_text(f['success_rate'], f['success_rate_ci95'], 100.0)} | "
+            f"{ci_text(f['percent_cleared'], f['percent_cleared_ci95'])} | {f['grasps']} |")
 
 
 def _setting(c: dict) -> str:
@@ -253,8 +252,8 @@ def _setting(c: dict) -> str:
 
 def _cell_row(c: dict) -> str:
     return (f"| the main command's cell (arm, ROS, planner; {_setting(c)}) | "
-            f"{_ci(c['success_rate'], c['success_rate_ci95'], 100.0)} | "
-            f"{_ci(c['percent_cleared'], c['percent_cleared_ci95'])} | {c['grasps']} |")
+            f"{ci_text(c['success_rate'], c['success_rate_ci95'], 100.0)} | "
+            f"{ci_text(c['percent_cleared'], c['percent_cleared_ci95'])} | {c['grasps']} |")
 
 
 def first_grasp_readme(table: dict) -> list[str]:
@@ -267,10 +266,10 @@ def first_grasp_readme(table: dict) -> list[str]:
              "| weights | first grasp, success % | of which collide on the approach |", "|---|---|---|"]
     for r in shipped:
         lines.append(f"| {r['run']} ({r['train_trials']:,} training trials, {_crop(r)}) | "
-                     f"{_ci(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {_collisions(r)} |")
+                     f"{ci_text(r['first_grasp_success'], r['first_grasp_ci95'], 100.0)} | {_collisions(r)} |")
     if ref:
         lines.append(f"| {table.get('reference_label', 'reference')} | "
-                     f"{_ci(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} |")
+                     f"{ci_text(ref['first_grasp_success'], ref['first_grasp_ci95'], 100.0)} | {_collisions(ref)} |")
     return lines
 
 
@@ -344,6 +343,9 @@ BLOCKS = (
     Block("depth12_clutter_dev", "docs/training.md", "docs/benchmarks/depth12_clutter_dev.json", paired_rounds),
     Block("r12_pile_dev", "docs/training.md", "docs/benchmarks/r12_pile_dev.json", paired_rounds),
     Block("r12_report_packed", "docs/training.md", "docs/benchmarks/r12_report_packed.json", paired_rounds),
+    Block("hidden_side_offline", "docs/training.md", "docs/benchmarks/hidden_side_offline.json", hidden_side),
+    Block("hidden_pile_dev", "docs/training.md", "docs/benchmarks/hidden_pile_dev.json", paired_rounds),
+    Block("hidden_pile_full_dev", "docs/training.md", "docs/benchmarks/hidden_pile_full_dev.json", paired_rounds),
 )
 
 

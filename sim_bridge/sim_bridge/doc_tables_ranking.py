@@ -4,8 +4,8 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 
 from __future__ import annotations
 
-__all__ = ["candidate_coverage", "candidate_picks", "approach_ranking", "weight_candidates", "paired_rounds", "ci_text",
-           "opt_percent", "view_outcomes"]
+__all__ = ["candidate_coverage", "candidate_picks", "hidden_side", "approach_ranking", "weight_candidates",
+           "paired_rounds", "ci_text", "opt_percent", "view_outcomes"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -233,4 +233,25 @@ def view_outcomes(result: dict) -> list[str]:
                   f"{p['min_angle_deg']:.0f} deg across the view: {100 * p['success_rate']:.1f} % against the MAP's "
                   f"{100 * p['map_success_rate']:.1f} % on the same {p['scenes']} scenes (only it {p['only_it']}, only "
                   f"the MAP {p['only_map']}; sign test p = {p['sign_test_p']:.2g})."]
+    return lines
+
+
+def hidden_side(result: dict) -> list[str]:
+    """The first of a scene's ranked candidates free of the continued object cloud, per depth, against the MAP
+    (sim_bridge.sim.hidden_side)."""
+    lines = [f"Measured {result['date']} on {result['machine']}: per scene the first {result['top']} posterior "
+             "candidates of each data set (the proposing weights' MAP first), executed from the same state; the first "
+             "free of the object cloud continued d behind itself, paired with the MAP (95 % Wilson intervals, sign "
+             f"test). Blocked: the share of candidates the test refuses (closing within {result['along_view_deg']:.0f} "
+             "deg of the view: along it).", "",
+             "| data | MAP % | d | blocked | blocked along the view | first free % | only it / only the MAP | p |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, data in result["data"].items():
+        map_cell = f"{ci_text(data['map_success_rate'], data['map_ci95'], 100.0)} ({data['scenes']} scenes)"
+        for k, row in enumerate(data["depths"]):
+            lines.append(f"| {f'`{name}`' if k == 0 else ''} | {map_cell if k == 0 else ''} | "
+                         f"{100 * row['depth_m']:.0f} cm | {100 * row['blocked_share']:.0f} % | "
+                         f"{100 * row['blocked_share_along_view']:.0f} % | "
+                         f"{ci_text(row['first_free_success_rate'], row['first_free_ci95'], 100.0)} | "
+                         f"{row['only_it']} / {row['only_map']} | {row['sign_test_p']:.2g} |")
     return lines

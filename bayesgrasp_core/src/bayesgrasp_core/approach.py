@@ -17,6 +17,20 @@ Measured against the simulator (8 packed test scenes, 512 prior and posterior sa
 noisy side view): 35 % called blocked; P(collision | blocked) = 0.90, P(collision | free) = 0.36 (the rest is
 occluded geometry a single view cannot show); success 0.05 when blocked, 0.36 when free. Wider fingers or margins
 did not lower the misses (0.34-0.36) but rejected more good grasps.
+
+**The unseen side as a prior** (:func:`continue_behind`, the ``full_hidden`` method). One side view shows the near
+side of every object, and the misses above are what it did not show. Continuing every observed
+point p (above the table) away from the camera's optical centre c, horizontally,
+
+.. math:: p + t\,u, \quad u = \frac{(p - c)_{xy}}{\lVert (p - c)_{xy} \rVert}, \quad t \in \{\delta, 2\delta,
+   \dots, d\},
+
+assumes each object extends at least d behind what was seen. Measured in session 21 (docs/training.md, "The unseen
+side as a prior"): offline, among the posterior's top 10 candidates on the rounds' scenes of training objects, the
+first free of the continued cloud (d = 3 cm) beat the MAP by 5 points on piles and 3 on sparse scenes, and was level
+on packed ones (``docs/benchmarks/hidden_side_offline.json``); in the benchmark, on the test objects' piles, the
+``full_hidden`` method was level with ``full_checked`` (``docs/benchmarks/hidden_pile_dev.json``). So one fixed
+extent is not the test objects' hidden side; it stays a candidate method.
 """
 
 from __future__ import annotations
@@ -25,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["HandGeometry", "approach_blocked"]
+__all__ = ["HandGeometry", "HiddenSide", "approach_blocked", "continue_behind"]
 
 
 @dataclass
@@ -44,6 +58,46 @@ class HandGeometry:
     table_clearance_m: float = 0.004
     """Points lower than this above the table are the table, not obstacles."""
     min_points: int = 3
+
+
+@dataclass
+class HiddenSide:
+    """How far every observed point is continued away from the camera (metres; see the module docstring)."""
+
+    depth_m: float = 0.03
+    """d: the least extent assumed behind each seen point."""
+    step_m: float = 0.01
+    """delta: the spacing of the copies (below the finger width, so that no finger fits between two)."""
+
+    def __post_init__(self) -> None:
+        if not (self.depth_m >= 0.0 and self.step_m > 0.0):
+            raise ValueError(f"HiddenSide needs depth_m >= 0 and step_m > 0, got {self.depth_m}, {self.step_m}")
+
+
+def continue_behind(points_S: np.ndarray, camera_S: np.ndarray, table_z_S_m: float, hidden: HiddenSide | None = None,
+                    geometry: HandGeometry | None = None) -> np.ndarray:
+    """The observed points above the table with their copies continued behind them, away from the camera.
+
+    Args:
+        points_S: (N, 3) observed scene points in S (metres).
+        camera_S: (3,) the camera's optical centre in S.
+        table_z_S_m: the table's height in S; points within ``geometry.table_clearance_m`` of it are left out.
+
+    Returns:
+        (M, 3) with M = N' (1 + floor(d / delta)), N' the points above the table: those points first.
+    """
+    h = hidden if hidden is not None else HiddenSide()
+    g = geometry if geometry is not None else HandGeometry()
+    pts = np.asarray(points_S, dtype=np.float64)
+    pts = pts[pts[:, 2] > table_z_S_m + g.table_clearance_m]
+    away = pts[:, :2] - np.asarray(camera_S, dtype=np.float64)[:2]
+    away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
+    copies = [pts]
+    for k in range(1, int(np.floor(h.depth_m / h.step_m + 1e-9)) + 1):
+        moved = pts.copy()
+        moved[:, :2] += k * h.step_m * away
+        copies.append(moved)
+    return np.concatenate(copies)
 
 
 def approach_blocked(points_S: np.ndarray, x_S: np.ndarray, yaw_rad: np.ndarray, table_z_S_m: float,

@@ -18,6 +18,10 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``full_checked``: the full method's candidates (the MAP, then the gHMC samples best first), the first whose
   top-down approach is free in the observed points (:mod:`bayesgrasp_core.approach`; the MAP when none is): what
   the ROS cell's planner does with the arm, not part of the paper's method;
+* ``full_hidden``: as ``full_checked``, the swept volume against the object cloud plan() encoded and its
+  continuation behind itself, away from the camera (:func:`bayesgrasp_core.approach.continue_behind`: every object
+  assumed to extend at least :class:`~bayesgrasp_core.approach.HiddenSide` ``depth_m`` beyond what the view saw); a
+  candidate method;
 * ``full_occupancy``: the occupancy ranking (what infer_node served until 2026-12-17; it serves ``full``'s ranking
   since): the full method's candidates (the MAP and the gHMC samples) ranked by log posterior minus
   ``OCCUPANCY_RANKING_WEIGHT`` (lambda = 100) x the occupancy network's maximum in the hand's swept volume
@@ -35,7 +39,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from bayesgrasp_core.approach import HandGeometry, approach_blocked
+from bayesgrasp_core.approach import HandGeometry, HiddenSide, approach_blocked, continue_behind
 from bayesgrasp_core.candidates import ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
@@ -48,9 +52,9 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "MODEL_FREE_METHODS", "UPPER_BOUNDS", "PosteriorPolicy",
            "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "uniform_prior", "prior_only",
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "uniform_prior", "prior_only",
            "one_ratio", "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest",)
+CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -63,16 +67,17 @@ UPPER_BOUNDS = ("oracle",)
 
 
 class PosteriorPolicy:
-    """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked") as the
-    grasp; None when no object is seen."""
+    """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked"; "hidden":
+    free of the points continued behind themselves) as the grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
-                 hand: HandGeometry | None = None) -> None:
+                 hand: HandGeometry | None = None, hidden: HiddenSide | None = None) -> None:
         if pick not in self.PICKS:
             raise ValueError(f"pick must be one of {self.PICKS}, got {pick!r}")
         self.hand = hand if hand is not None else HandGeometry()
+        self.hidden = hidden if hidden is not None else HiddenSide()
         self.models, self.config, self.pick = models, config, pick
         self.plan_ms: list[float] = []
 
@@ -87,8 +92,8 @@ class PosteriorPolicy:
             self.plan_ms.append(1000.0 * (time.perf_counter() - t0))
         if self.pick == "best_sample":
             h = result.samples[0]
-        elif self.pick == "checked":
-            h = self._first_free(observation, result.candidates())
+        elif self.pick in ("checked", "hidden"):
+            h = self._first_free(observation, result.candidates(), behind=self.pick == "hidden")
         elif self.pick == "robust":
             h = self._most_robust(observation, result.candidates())
         elif self.pick == "ranked":
@@ -125,11 +130,17 @@ class PosteriorPolicy:
                                        observation.workspace.T_WS, self.config.cloud)
         return points_S
 
-    def _first_free(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
-        """The first candidate (C, 5) whose approach is free in the observed points; the first when none is."""
-        blocked = approach_blocked(observation_cloud_S(observation), candidates[:, :3],
-                                   np.arctan2(candidates[:, 4], candidates[:, 3]),
-                                   observation.workspace.table_height_S_m, self.hand)
+    def _first_free(self, observation: Observation, candidates: np.ndarray, behind: bool = False) -> np.ndarray:
+        """The first candidate (C, 5) whose approach is free in the frame's points (with behind: in the object cloud
+        plan() encoded and its continuation away from the camera); the first when none is."""
+        table_z = observation.workspace.table_height_S_m
+        if behind:
+            camera_S = camera_centre_S(observation.T_WC, observation.workspace.T_WS)
+            points_S = continue_behind(self._object_cloud_S(observation), camera_S, table_z, self.hidden, self.hand)
+        else:
+            points_S = observation_cloud_S(observation)
+        blocked = approach_blocked(points_S, candidates[:, :3], np.arctan2(candidates[:, 4], candidates[:, 3]),
+                                   table_z, self.hand)
         free = np.flatnonzero(~blocked)
         return candidates[free[0] if len(free) else 0]
 
@@ -157,6 +168,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="best_sample")
     if method == "full_checked":
         return PosteriorPolicy(models, paper, pick="checked")
+    if method == "full_hidden":
+        return PosteriorPolicy(models, paper, pick="hidden")
     if method == "full_robust":
         return PosteriorPolicy(models, paper, pick="robust")
     if method == "full_likeliest":
