@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+REPORT_TIMEOUT_S = 900
+"""The quick report's budget, for its subprocess and for the test (pytest.ini's 600 s cut it on a loaded machine)."""
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(REPORT_TIMEOUT_S + 30)]
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -20,7 +22,7 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
     reliability = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "reliability.json"
     proc = subprocess.run(["ros2", "run", "sim_bridge", "report", "--quick", "--out", str(out), "--reliability",
                            str(reliability), "--heldout", str(reliability.parent / "heldout.json")], env=ros_env,
-                          capture_output=True, text=True, timeout=900)
+                          capture_output=True, text=True, timeout=REPORT_TIMEOUT_S)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
     from bayesgrasp_core.posterior import GraspModels

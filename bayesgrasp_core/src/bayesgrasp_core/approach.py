@@ -26,11 +26,11 @@ point p (above the table) away from the camera's optical centre c, horizontally,
    \dots, d\},
 
 assumes each object extends at least d behind what was seen. Measured in session 21 (docs/training.md, "The unseen
-side as a prior"): offline, among the posterior's top 10 candidates on the rounds' scenes of training objects, the
-first free of the continued cloud (d = 3 cm) beat the MAP by 5 points on piles and 3 on sparse scenes, and was level
-on packed ones (``docs/benchmarks/hidden_side_offline.json``); in the benchmark, on the test objects' piles, the
-``full_hidden`` method was level with ``full_checked`` (``docs/benchmarks/hidden_pile_dev.json``). So one fixed
-extent is not the test objects' hidden side; it stays a candidate method.
+side as a prior"): offline, among the posterior's top 10 candidates, the first free of the continued cloud (d = 3 cm)
+beat the MAP by 3 to 5.5 points on sparse scenes and piles and was level on packed ones
+(``docs/benchmarks/hidden_side_offline.json``); in the benchmark's first grasps on the test objects' piles the
+``full_hidden`` method was 2.8 points ahead of ``full``, not beyond the noise (``hidden_pile_full_dev.json``). It
+stays a candidate method.
 """
 
 from __future__ import annotations

@@ -52,8 +52,8 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "MODEL_FREE_METHODS", "UPPER_BOUNDS", "PosteriorPolicy",
            "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "uniform_prior", "prior_only",
-           "one_ratio", "best_sample", "random", "heuristic", "oracle")
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "uniform_prior",
+           "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
