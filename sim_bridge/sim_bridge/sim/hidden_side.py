@@ -63,7 +63,7 @@ def summarize(blocked: np.ndarray, success: np.ndarray, along: np.ndarray, depth
     rows = []
     for j, d in enumerate(depths_m):
         b = blocked[:, j]
-        first = np.where(b.any(axis=1) & ~b.all(axis=1), np.argmax(~b, axis=1), 0)
+        first = np.argmax(~b, axis=1)  # the first free one; 0 (the MAP) when none is
         chosen = success[np.arange(len(success)), first]
         only_it, only_map = int((chosen & ~map_ok).sum()), int((~chosen & map_ok).sum())
         rows.append({
