@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+from helpers.sim_frames import protocol_observation
 
 from bayesgrasp_core.approach import HandGeometry
 from bayesgrasp_core.approach_occupancy import (OccupancyCheckConfig, approach_occupancy, candidate_occupancies,
@@ -94,20 +95,14 @@ def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world) ->
     """On a seeded packed scene with the shipped weights: the executed grasp is one of plan()'s candidates (the MAP
     or a gHMC sample), the one of highest log posterior minus approach_weight x swept occupancy, the occupancy plan()
     reports being the swept volume's on its own planes; with the weight at 0 it is the MAP."""
-    pytest.importorskip("pybullet")
     from dataclasses import replace
 
     from bayesgrasp_core.perception import depth_to_cloud_S
     from bayesgrasp_core.posterior import GraspModels, GraspPosterior, plan
     from sim_bridge.sim import methods
-    from sim_bridge.sim.harness import HarnessConfig, camera_pose_W, observe
-    from sim_bridge.sim.policies import Observation
 
-    cfg = HarnessConfig()
-    world.new_scene(cfg.scene, seed=3000)
-    T_WC = camera_pose_W(cfg, world.workspace)
-    frame = observe(world, cfg, T_WC)
-    obs = Observation(frame.depth_m, frame.K, T_WC, world.workspace)
+    obs = protocol_observation(world, 3000)
+    T_WC = obs.T_WC
     models = GraspModels.load()
     policy = methods.make_policy("full_occupancy", models, seed=0)
     assert policy.config.approach_weight > 0.0
@@ -132,3 +127,25 @@ def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world) ->
             assert score[k] == pytest.approx(score.max())
         else:
             assert k == 0  # the MAP
+
+
+def test_full_gated_executes_the_first_ranked_candidate_whose_swept_volume_is_free(world) -> None:  # noqa: ANN001
+    """On a seeded packed scene with the shipped weights: with a gate (and no weight) plan() still reads every
+    candidate's swept-volume occupancy, and full_gated executes the first of the first GATE_CANDIDATES ranked
+    candidates (log posterior order) whose occupancy is at most the gate, the first of them when none is."""
+    from bayesgrasp_core.candidates import ranked_rows
+    from bayesgrasp_core.posterior import GraspModels, plan
+    from sim_bridge.sim import methods
+
+    obs = protocol_observation(world, 3001)
+    policy = methods.make_policy("full_gated", GraspModels.load(), seed=0)
+    gate = policy.config.approach_gate
+    assert gate is not None and policy.config.approach_weight == 0.0
+    result = plan(obs.depth_m, obs.K, obs.T_WC, obs.workspace.T_WS, policy.models, policy.config)
+    assert result.approach_gate == gate and np.any(result.sample_approach_occupancy > 0.0)
+    _, rows = ranked_rows(result, methods.GATE_CANDIDATES)
+    by_log_posterior = sorted(rows, key=lambda r: r.log_posterior, reverse=True)
+    free = [r for r in by_log_posterior if r.approach_occupancy <= gate]
+    expected = free[0] if free else by_log_posterior[0]
+    grasp = policy(obs)
+    assert np.allclose(grasp.x_S, expected.h[:3]) and grasp.yaw_rad == pytest.approx(expected.yaw)

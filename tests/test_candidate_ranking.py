@@ -1,6 +1,7 @@
 """The candidates' ranking (bayesgrasp_core.candidates): by log posterior minus approach_weight x the swept volume's
-occupancy (and miss_weight x how empty the region between the fingers is); the best grasp is the first of them, or
-the MAP when the weights are 0 (the paper's choice)."""
+occupancy (and miss_weight x how empty the region between the fingers is), the approach gate moving the candidates
+whose swept volume's occupancy exceeds it behind the others; the best grasp is the first of them, or the MAP when the
+weights are 0 and there is no gate (the paper's choice)."""
 
 from __future__ import annotations
 
@@ -65,6 +66,36 @@ def test_the_miss_weight_moves_a_grasp_that_closes_on_air_down_the_list() -> Non
     result.approach_weight = 0.0  # the miss term alone also ranks (the MAP is then not the best grasp)
     best, rows = ranked_rows(result, 10)
     assert best == rows[0] and best.h[0] == pytest.approx(0.15)  # 3.0 - 0: the MAP closes on the object
+
+
+def test_the_gate_moves_the_blocked_candidates_behind_the_free_ones_in_the_papers_order() -> None:
+    result = _result(0.0)
+    result.approach_gate = 0.4  # occupancies: the MAP 0.9, the samples 0.0, 0.5, 0.0
+    best, rows = ranked_rows(result, 10)
+    assert [r.log_posterior for r in rows] == [2.5, 1.0, 3.0, 2.9]  # free by log p^, then blocked by log p^
+    assert best == rows[0] and best.approach_occupancy == 0.0
+    best_two, rows_two = ranked_rows(result, 2)  # it looks no further than the list: the MAP and the best sample
+    assert [r.log_posterior for r in rows_two] == [3.0, 2.9] and best_two == rows_two[0]  # none free: the first
+    result.approach_gate = 0.95  # every candidate free: the paper's order and the MAP
+    best, rows = ranked_rows(result, 10)
+    assert [r.log_posterior for r in rows] == [3.0, 2.9, 2.5, 1.0] and best.h[0] == pytest.approx(0.15)
+
+
+def test_full_gated_executes_the_first_free_of_the_ranked_candidates() -> None:
+    from sim_bridge.sim.methods import GATE_CANDIDATES, PosteriorPolicy
+
+    result = _result(0.0)
+    result.approach_gate = 0.4
+    assert GATE_CANDIDATES >= 4 and np.allclose(PosteriorPolicy._top_ranked(result), _h(0.10, 0.0))
+    result.approach_gate = None  # the paper's ranking: the MAP
+    assert np.allclose(PosteriorPolicy._top_ranked(result), result.h_map)
+
+
+@pytest.mark.parametrize("gate", [0.0, 1.0, -0.1, math.nan])
+def test_a_gate_outside_zero_one_is_refused_with_a_reason(gate: float) -> None:
+    with pytest.raises(ValueError, match="approach_gate"):
+        PlanConfig(approach_gate=gate)
+    assert PlanConfig(approach_gate=0.1).checks_approach and not PlanConfig().checks_approach
 
 
 @pytest.mark.parametrize("weight", [-1.0, math.inf, math.nan])

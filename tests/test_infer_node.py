@@ -204,7 +204,8 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
 @pytest.mark.parametrize("params, reason", [
     (["-p", "weights_dir:=/no/such/weights"], "configure failed: no /no/such/weights/configs.json"),
     (["-p", "approach_weight:=-1.0"], "configure failed: approach_weight must be finite and >= 0, got -1.0"),
-    (["-p", "miss_weight:=-1.0"], "configure failed: miss_weight must be finite and >= 0, got -1.0")])
+    (["-p", "miss_weight:=-1.0"], "configure failed: miss_weight must be finite and >= 0, got -1.0"),
+    (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5")])
 def test_bad_parameters_fail_configure_with_the_reason(params: list[str], reason: str) -> None:
     proc = _start([*params, "-p", "service:=/bayesgrasp/unconfigured"])
     try:

@@ -242,6 +242,10 @@ def test_cloud_has_2048_points_in_the_workspace_and_typed_errors() -> None:
         depth_to_cloud_S(depth, mask[:10], K, T_WC, T_WS)
     with pytest.raises(InvalidFrameError):
         depth_to_cloud_S(depth, mask, np.zeros((3, 3)), T_WC, T_WS)
+    # the floor: every point of this flat object lies 9 cm up, so a floor below keeps them and one above drops them
+    assert np.array_equal(pts, depth_to_cloud_S(depth, mask, K, T_WC, T_WS, CloudConfig(floor_z_S_m=0.085))[0])
+    with pytest.raises(InsufficientPointsError, match="0 valid object points"):
+        depth_to_cloud_S(depth, mask, K, T_WC, T_WS, CloudConfig(floor_z_S_m=0.095))
 
 
 def test_weights_round_trip_and_clear_errors(tmp_path: Path) -> None:

@@ -44,6 +44,33 @@ def test_train_commands_end_to_end(tmp_path: Path) -> None:
     card = (weights / "MODEL_CARD.md").read_text()
     assert "## Metrics (test split)" in card and "segmentation IoU" in card
     _fine_tune_from(weights, common, tmp_path)
+    _segmenter_for(weights, common, tmp_path)
+
+
+def _segmenter_for(weights: Path, common: list[str], tmp_path: Path) -> None:
+    """The U-Net fine-tuned from exported weights (--init-from, its architecture kept) and exported with their
+    occupancy network and members (--occupancy-from, --ratio-from: scripts/train_segmenter.sh's steps)."""
+    import torch
+
+    from bayesgrasp_core.posterior import GraspModels
+
+    runs, out = tmp_path / "seg_runs", tmp_path / "seg_weights"
+    _run("bayesgrasp_core.train.segmentation", *common[:4], "--out", str(runs), "--init-from", str(weights),
+         "--steps", "2", "--learning-rate", "1e-4")
+    assert json.loads((runs / "segmenter.config.json").read_text())["init_from"] == str(weights)
+    _run("bayesgrasp_core.train.export", "--runs", str(runs), "--to", str(out), "--occupancy-from", str(weights),
+         "--ratio-from", str(weights), "--train-data", common[1], "--test-data", common[3])
+    base, new = GraspModels.load(weights), GraspModels.load(out)
+    kept = base.ratio.members[1].state_dict()
+    assert len(new.ratio.members) == 2 and all(torch.equal(t, kept[k])
+                                               for k, t in new.ratio.members[1].state_dict().items())
+    moved = base.segmenter.state_dict()
+    gap = max(float((t - moved[k]).abs().max()) for k, t in new.segmenter.state_dict().items())
+    assert 0.0 < gap < 0.01  # two small steps from the exported U-Net
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.segmentation", *common[:4], "--out",
+                          str(tmp_path / "none"), "--init-from", str(tmp_path / "nowhere")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "no readable segmenter" in bad.stderr
 
 
 def _fine_tune_from(weights: Path, common: list[str], tmp_path: Path) -> None:

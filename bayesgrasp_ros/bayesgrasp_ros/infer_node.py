@@ -118,6 +118,9 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "(bayesgrasp_core.plan_types); 0: by log posterior, the MAP is the best grasp (the paper's)"),
             ("miss_weight", PlanConfig.miss_weight,
              "mu of the ranking's miss term: - mu x (1 - the occupancy between the open fingers); 0: off"),
+            ("approach_gate", 0.0,
+             "tau in (0, 1): candidates whose swept volume's occupancy exceeds it rank behind the others, the best "
+             "grasp is the first free one (bayesgrasp_core.plan_types, the benchmark's full_gated); 0: no gate"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),
@@ -156,7 +159,8 @@ class FramePlanner:
         models, results = node.models, node.results
         if models is None or results is None:
             return "the node is not configured"
-        cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight, miss_weight=node.miss_weight)
+        cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight, miss_weight=node.miss_weight,
+                         approach_gate=node.approach_gate)
         cfg.set_num_samples(num_samples)
         T_WC, points_S, viewpoint = None, frame.points_S, None
         if points_S is None:
@@ -209,6 +213,7 @@ class InferNode(LifecycleNode):
         self.models: GraspModels | None = None
         self.approach_weight: float = PlanConfig.approach_weight
         self.miss_weight: float = PlanConfig.miss_weight
+        self.approach_gate: float | None = PlanConfig.approach_gate
         self.camera_pose: CameraPose | None = None
         self.results: ResultPublisher | None = None
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
@@ -242,9 +247,12 @@ class InferNode(LifecycleNode):
                                         float(self.p("max_timeout_s")))
             self.candidate_config = CandidateConfig(float(self.p("dedup_position_m")), float(self.p("dedup_yaw_rad")))
             self.planner = FramePlanner(self, int(self.p("plan_cache_size")))
+            gate = float(self.p("approach_gate"))
             checked = PlanConfig(approach_weight=float(self.p("approach_weight")),
-                                 miss_weight=float(self.p("miss_weight")))  # refuses bad weights with the reason
+                                 miss_weight=float(self.p("miss_weight")),
+                                 approach_gate=None if gate == 0.0 else gate)  # refuses bad values with the reason
             self.approach_weight, self.miss_weight = checked.approach_weight, checked.miss_weight
+            self.approach_gate = checked.approach_gate
             if not self.p("timeout_s") > 0 or not self.p("max_frame_age_s") >= 0:
                 raise ValueError("timeout_s must be > 0 and max_frame_age_s >= 0")
         except (WeightsError, ValueError, OSError, ParameterError) as err:

@@ -4,8 +4,8 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 
 from __future__ import annotations
 
-__all__ = ["candidate_coverage", "candidate_picks", "hidden_side", "approach_ranking", "weight_candidates",
-           "paired_rounds", "ci_text", "opt_percent", "view_outcomes"]
+__all__ = ["candidate_coverage", "candidate_picks", "hidden_side", "occupancy_gate", "segmentation",
+           "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent", "view_outcomes"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -251,7 +251,47 @@ def hidden_side(result: dict) -> list[str]:
         for k, row in enumerate(data["depths"]):
             lines.append(f"| {f'`{name}`' if k == 0 else ''} | {map_cell if k == 0 else ''} | "
                          f"{100 * row['depth_m']:.0f} cm | {100 * row['blocked_share']:.0f} % | "
-                         f"{100 * row['blocked_share_along_view']:.0f} % | "
+                         f"{opt_percent(row['blocked_share_along_view'])} | "
                          f"{ci_text(row['first_free_success_rate'], row['first_free_ci95'], 100.0)} | "
                          f"{row['only_it']} / {row['only_map']} | {row['sign_test_p']:.2g} |")
+    return lines
+
+
+def occupancy_gate(result: dict) -> list[str]:
+    """The first of a scene's ranked candidates whose swept volume's occupancy is at most tau, per tau (and with the
+    continued cloud's verdict added), against the MAP (sim_bridge.sim.occupancy_gate)."""
+    depth_cm = 100 * result["hidden_depth_m"]
+    lines = [f"Measured {result['date']} on {result['machine']}: per scene the first {result['top']} posterior "
+             "candidates of each data set (the proposing weights' MAP first), executed from the same state; the first "
+             f"whose swept volume's occupancy (weights `{result['weights_fingerprint'][:12]}...`) is at most tau, "
+             f"and the first that is also free of the object cloud continued {depth_cm:.0f} cm behind itself "
+             "(\"or hidden\"), paired with the MAP (95 % Wilson intervals, sign test). Blocked: the share of "
+             "candidates the test refuses. AUC: of minus the occupancy, for the trials' success, over all "
+             "candidates.", "",
+             "| data | MAP % | AUC | test | blocked | first free % | only it / only the MAP | p |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, data in result["data"].items():
+        rows = [(f"tau = {r['gate']:.2f}", r) for r in data["gates"]]
+        if "hidden_only" in data:
+            rows.append((f"hidden {depth_cm:.0f} cm alone", data["hidden_only"]))
+            rows += [(f"tau = {r['gate']:.2f} or hidden", r) for r in data["gates_with_hidden"]]
+        head = (f"`{name}`", f"{ci_text(data['map_success_rate'], data['map_ci95'], 100.0)} ({data['scenes']} scenes)",
+                f"{data['auc_free_occupancy']:.3f}")
+        for k, (label, row) in enumerate(rows):
+            cells = head if k == 0 else ("", "", "")
+            lines.append(f"| {' | '.join(cells)} | {label} | {100 * row['blocked_share']:.0f} % | "
+                         f"{ci_text(row['first_free_success_rate'], row['first_free_ci95'], 100.0)} | "
+                         f"{row['only_it']} / {row['only_map']} | {row['sign_test_p']:.2g} |")
+    return lines
+
+
+def segmentation(result: dict) -> list[str]:
+    """Each U-Net's pooled precision, recall and IoU against the simulator's masks
+    (bayesgrasp_core.train.segmentation_eval)."""
+    lines = [f"Measured {result['date']} on {result['machine']}: pixel counts pooled over every frame of each data "
+             "set, the U-Net at its serving threshold against the simulator's object mask.", "",
+             "| U-Net | weights | data | frames | precision % | recall % | IoU % |", "|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        lines.append(f"| {r['weights']} | `{r['fingerprint'][:12]}...` | `{r['data']}` | {r['frames']} | "
+                     f"{100 * r['precision']:.1f} | {100 * r['recall']:.1f} | {100 * r['iou']:.1f} |")
     return lines

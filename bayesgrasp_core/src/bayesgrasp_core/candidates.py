@@ -1,10 +1,11 @@
 """The candidates of a RequestGrasp answer: ``candidates`` the MAP and the best samples ranked by their score, without
-duplicates, and ``best`` the first of them. The score (:mod:`bayesgrasp_core.plan_types`) is s(h) = log p^(h) -
-lambda x (the occupancy of the hand's swept volume) with the lambda the plan was made with; with lambda = 0 it is
-the log posterior and ``best`` is the MAP (Riemannian gradient ascent's optimum, the paper's grasp; a posterior
-sample can then score higher than the MAP and rank above it: the ascent is local). Duplicates: two grasps whose
-positions agree within ``dedup_position_m`` per axis and yaws within ``dedup_yaw_rad`` are one (the MAP ascent
-starts from the best samples, and a sample already at an optimum comes back as the MAP)."""
+duplicates (with an approach gate, those whose approach it blocks behind the others), and ``best`` the first of them.
+The score (:mod:`bayesgrasp_core.plan_types`) is s(h) = log p^(h) - lambda x (the occupancy of the hand's swept
+volume) with the lambda the plan was made with; with lambda = 0 it is the log posterior and ``best`` is the MAP
+(Riemannian gradient ascent's optimum, the paper's grasp; a posterior sample can then score higher than the MAP and
+rank above it: the ascent is local). Duplicates: two grasps whose positions agree within ``dedup_position_m`` per axis
+and yaws within ``dedup_yaw_rad`` are one (the MAP ascent starts from the best samples, and a sample already at an
+optimum comes back as the MAP)."""
 
 from __future__ import annotations
 
@@ -50,7 +51,8 @@ def _same(a: Row, b: Row, cfg: CandidateConfig) -> bool:
 
 def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = CandidateConfig()) -> tuple[Row, list[Row]]:
     """(the best grasp, the ranked unique candidates with the MAP among them, at most max_candidates >= 1): the
-    samples of highest score fill the list; best is its first row, or the MAP when the plan's weights are 0."""
+    samples of highest score fill the list; with the plan's approach gate those whose swept volume's occupancy
+    exceeds it then go behind the others; best is its first row, or the MAP when the plan has no weight and no gate."""
     weight, miss = float(result.approach_weight), float(result.miss_weight)
 
     def scores(log_post, swept, closing):  # noqa: ANN001, ANN202 - floats or (N,) arrays alike
@@ -83,4 +85,7 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
         if not any(_same(row, k, cfg) for k in kept):
             kept.append(row)
     ranked = sorted(kept, key=lambda r: r.score, reverse=True)
-    return (ranked[0] if weight > 0.0 or miss > 0.0 else best), ranked
+    gate = result.approach_gate
+    if gate is not None:  # the free candidates first, each group in the score's order (sorted() is stable)
+        ranked = sorted(ranked, key=lambda r: r.approach_occupancy > gate)
+    return (ranked[0] if weight > 0.0 or miss > 0.0 or gate is not None else best), ranked

@@ -2,7 +2,8 @@ r"""From a depth frame to the object cloud P in the workspace frame S (the paper
 
 Back-projection (pinhole, REP 103 optical frame): a pixel (u, v) with depth z gives
 :math:`p_C = z\,((u - c_x)/f_x, (v - c_y)/f_y, 1)` and :math:`p_S = T_{SW} T_{WC}\, p_C`. Pixels with no reading
-(0, NaN, inf) or outside the mask are dropped, and so are points outside the workspace box. P has exactly
+(0, NaN, inf) or outside the mask are dropped, and so are points outside the workspace box (and, with
+``floor_z_S_m`` > 0, those at or below that height: the table top). P has exactly
 ``num_points`` (2048) points: a uniform random subset without replacement when there are more valid points; when
 there are fewer but at least ``min_points``, all of them plus uniform draws with replacement (duplicates are
 harmless to the encoder's mean pooling); fewer than ``min_points`` raise :class:`InsufficientPointsError`, an empty
@@ -47,6 +48,9 @@ class CloudConfig:
     """Fewer valid object points than this is an error."""
     workspace_size_m: float = 0.30
     """Points outside [0, size]^3 in S are dropped."""
+    floor_z_S_m: float = 0.0
+    """Points at or below this height in S are dropped too: the table top plus a margin drops the table pixels a mask
+    lets through (0: the workspace box alone)."""
     seed: int = 0
     """Seed of the subsampling."""
 
@@ -77,6 +81,8 @@ def depth_to_cloud_S(
         raise EmptyMaskError("no object pixel in the mask (empty workspace?)")
     p_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(depth_m.astype(np.float64), K, valid))
     inside = np.all((p_S >= 0.0) & (p_S <= cfg.workspace_size_m), axis=1)
+    if cfg.floor_z_S_m > 0.0:
+        inside &= p_S[:, 2] > cfg.floor_z_S_m
     p_S = p_S[inside]
     n = len(p_S)
     if n < cfg.min_points:

@@ -24,6 +24,12 @@ With a miss weight :math:`\mu > 0` the score also pays for a grasp that would cl
 where :math:`C(h)` is the region between the open fingers at the grasp
 (:func:`bayesgrasp_core.approach_occupancy.closing_occupancy`). The swept-volume term alone favours candidates in
 empty space, and as a scene empties more of them close on nothing.
+
+The approach gate (``approach_gate`` :math:`\tau`, session 22) keeps the ranking's order but moves every candidate
+whose swept volume's occupancy exceeds :math:`\tau` behind those that do not: among the K candidates of highest
+score, the best grasp is the first with :math:`\max_{p \in V(h)} p(o{=}1 \mid p, P) \le \tau` (the first of
+them when none is). Unlike a weight it never trades a free candidate's rank against another free one's, and it looks
+no further than the K the answer holds (docs/training.md, "The occupancy gate").
 """
 
 from __future__ import annotations
@@ -38,7 +44,8 @@ from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
-__all__ = ["APPROACH_WEIGHT", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT", "PRIORS", "PlanConfig", "PlanResult"]
+__all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT", "PRIORS", "PlanConfig",
+           "PlanResult"]
 
 PRIORS = ("occupancy", "uniform")
 OCCUPANCY_RANKING_WEIGHT = 100.0
@@ -51,6 +58,9 @@ the occupancy ranking loses to the MAP in clutter removal on development scenes 
 candidates by their approach")."""
 MISS_WEIGHT = 0.0
 """The serving mu of the miss term (see the module docstring)."""
+APPROACH_GATE = 0.1
+"""The tau of the gated methods (``full_gated``): chosen offline on development data (docs/training.md, "The
+occupancy gate"); a PlanConfig has no gate unless given one."""
 
 
 @dataclass
@@ -90,6 +100,8 @@ class PlanConfig:
     miss_weight: float = MISS_WEIGHT
     """mu of the ranking score's miss term, mu x (1 - the closing region's occupancy), nats per unit of probability
     (see the module docstring); 0 leaves it out."""
+    approach_gate: float | None = None
+    """tau of the approach gate, a probability in (0, 1) (see the module docstring); None: no gate."""
     approach_check: OccupancyCheckConfig = field(default_factory=OccupancyCheckConfig)
     """The grids of the swept volume and of the closing region the ranking reads."""
     seed: int = 0
@@ -101,6 +113,13 @@ class PlanConfig:
             raise ValueError(f"approach_weight must be finite and >= 0, got {self.approach_weight}")
         if not (math.isfinite(self.miss_weight) and self.miss_weight >= 0.0):
             raise ValueError(f"miss_weight must be finite and >= 0, got {self.miss_weight}")
+        if self.approach_gate is not None and not 0.0 < self.approach_gate < 1.0:
+            raise ValueError(f"approach_gate must lie in (0, 1) (None: no gate), got {self.approach_gate}")
+
+    @property
+    def checks_approach(self) -> bool:
+        """Whether plan() reads the occupancy of the candidates' swept volumes (a weight or a gate needs it)."""
+        return self.approach_weight > 0.0 or self.approach_gate is not None
 
     def samples_per_chain(self) -> int:
         """Posterior samples each gHMC chain keeps (its transitions after the burn-in, at least 1)."""
@@ -120,9 +139,10 @@ class PlanResult:
     samples (P, 5) with their log posteriors and log ratios (P,), and per-stage wall times (ms; ``frame_to_map`` is the
     sum of the stages up to the MAP).
 
-    The approach check (``approach_weight`` > 0 in the config, see the module docstring): the maximum occupancy in
-    the hand's swept volume of the MAP, of every posterior sample (N,) and of every prior sample (P,), and the weight
-    the candidates are ranked with. Without the check the occupancies are zeros and the weight is 0. The same for the
+    The approach check (``approach_weight`` > 0 or an ``approach_gate`` in the config, see the module docstring): the
+    maximum occupancy in the hand's swept volume of the MAP, of every posterior sample (N,) and of every prior sample
+    (P,), and the weight and the gate the candidates are ranked with. Without the check the occupancies are zeros, the
+    weight is 0 and the gate None. The same for the
     miss term (``miss_weight`` > 0): the closing region's maximum occupancy of each and the weight."""
 
     h_map: np.ndarray
@@ -146,6 +166,7 @@ class PlanResult:
     closing_occupancy_map: float = 0.0
     sample_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     prior_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    approach_gate: float | None = None
 
     def candidates(self) -> np.ndarray:
         """The MAP, then the posterior samples best first: (1 + N, 5)."""

@@ -415,7 +415,7 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     n = len(samples)
     h_all = torch.cat([h_map[None], samples, h_prior]).detach().numpy().astype(np.float64)
     occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
-                                         approach=cfg.approach_weight > 0.0, closing=cfg.miss_weight > 0.0)
+                                         approach=cfg.checks_approach, closing=cfg.miss_weight > 0.0)
     lap("approach_check")
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
@@ -426,4 +426,4 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=float(occ[0]),
         sample_approach_occupancy=occ[1:1 + n], prior_approach_occupancy=occ[1 + n:], miss_weight=cfg.miss_weight,
         closing_occupancy_map=float(closing[0]), sample_closing_occupancy=closing[1:1 + n],
-        prior_closing_occupancy=closing[1 + n:])
+        prior_closing_occupancy=closing[1 + n:], approach_gate=cfg.approach_gate)

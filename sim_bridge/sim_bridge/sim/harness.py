@@ -150,7 +150,7 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
                 break
             hand.park()
             frame = observe(world, cfg, T_WC)
-            grasp = policy(Observation(frame.depth_m, frame.K, T_WC, world.workspace))
+            grasp = policy(Observation(frame.depth_m, frame.K, T_WC, world.workspace, frame.mask))
             if grasp is None:
                 log.end_reason = "no grasp"
                 break

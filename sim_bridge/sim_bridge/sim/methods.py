@@ -22,6 +22,16 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   continuation behind itself, away from the camera (:func:`bayesgrasp_core.approach.continue_behind`: every object
   assumed to extend at least :class:`~bayesgrasp_core.approach.HiddenSide` ``depth_m`` beyond what the view saw); a
   candidate method;
+* ``full_gated``: the full method's ranked candidates (the MAP and the gHMC samples by log posterior, the first
+  ``GATE_CANDIDATES`` of :func:`bayesgrasp_core.candidates.ranked_rows`), the first whose swept volume's occupancy
+  (the occupancy network's maximum over the hand's swept volume, :mod:`bayesgrasp_core.approach_occupancy`) is at
+  most :data:`~bayesgrasp_core.plan_types.APPROACH_GATE` (``PlanConfig.approach_gate``; the first of them when none
+  is); not the paper's; a candidate method;
+* ``full_true_mask``: NOT a method but a diagnostic that cheats: ``full`` on the simulator's object mask instead of
+  the U-Net's (what the models were trained on: the data engine's clouds come from the true mask), so that the
+  difference to ``full`` is what the segmentation costs;
+* ``full_floor``: ``full`` on an object cloud without the points at most ``FLOOR_MARGIN_M`` above the table (the
+  table pixels the U-Net's mask lets through, ``CloudConfig.floor_z_S_m``); a candidate method;
 * ``full_occupancy``: the occupancy ranking (what infer_node served until 2026-12-17; it serves ``full``'s ranking
   since): the full method's candidates (the MAP and the gHMC samples) ranked by log posterior minus
   ``OCCUPANCY_RANKING_WEIGHT`` (lambda = 100) x the occupancy network's maximum in the hand's swept volume
@@ -43,18 +53,20 @@ from bayesgrasp_core.approach import HandGeometry, HiddenSide, approach_blocked,
 from bayesgrasp_core.candidates import ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
-from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
+from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, PlanResult, camera_centre_S, plan
-from bayesgrasp_core.plan_types import OCCUPANCY_RANKING_WEIGHT
+from bayesgrasp_core.plan_types import APPROACH_GATE, OCCUPANCY_RANKING_WEIGHT
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
-__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "METHODS", "MODEL_FREE_METHODS", "UPPER_BOUNDS", "PosteriorPolicy",
-           "make_policy"]
+__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS", "MODEL_FREE_METHODS",
+           "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "uniform_prior",
-           "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden")
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "full_gated",
+           "full_true_mask", "full_floor", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
+           "heuristic", "oracle")
+CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_gated", "full_true_mask",
+                                      "full_floor")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -62,6 +74,10 @@ DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
 MODEL_FREE_METHODS = ("random", "heuristic", "oracle")
 """Methods whose policy does not take the learned models (:func:`make_policy` ignores them): their rounds do not
 depend on the weights, so their runs record no fingerprint (:mod:`sim_bridge.sim.run_records`)."""
+GATE_CANDIDATES = 10
+"""How many of the ranked candidates ``full_gated`` looks at (the offline study's top 10, docs/training.md)."""
+FLOOR_MARGIN_M = 0.003
+"""How far above the table ``full_floor`` drops the object cloud's points (metres)."""
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
@@ -73,19 +89,21 @@ class PosteriorPolicy:
     PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
-                 hand: HandGeometry | None = None, hidden: HiddenSide | None = None) -> None:
+                 hand: HandGeometry | None = None, hidden: HiddenSide | None = None, true_mask: bool = False) -> None:
         if pick not in self.PICKS:
             raise ValueError(f"pick must be one of {self.PICKS}, got {pick!r}")
         self.hand = hand if hand is not None else HandGeometry()
         self.hidden = hidden if hidden is not None else HiddenSide()
-        self.models, self.config, self.pick = models, config, pick
+        self.models, self.config, self.pick, self.true_mask = models, config, pick, true_mask
         self.plan_ms: list[float] = []
 
     def __call__(self, observation: Observation) -> Grasp | None:
         t0 = time.perf_counter()
+        if self.true_mask and observation.true_mask is None:
+            raise ValueError("full_true_mask needs the simulator's object mask (Observation.true_mask)")
         try:
             result = plan(observation.depth_m, observation.K, observation.T_WC, observation.workspace.T_WS,
-                          self.models, self.config)
+                          self.models, self.config, mask=observation.true_mask if self.true_mask else None)
         except PerceptionError:
             return None
         finally:
@@ -114,8 +132,10 @@ class PosteriorPolicy:
     @staticmethod
     def _top_ranked(result: PlanResult) -> np.ndarray:
         """The first of the ranked candidates (:func:`bayesgrasp_core.candidates.ranked_rows`: by log p^ minus the
-        plan's approach_weight x the swept volume's occupancy)."""
-        best, _ = ranked_rows(result, 2)  # the MAP and the sample of highest score: the best is one of them
+        plan's approach_weight x the swept volume's occupancy; with the plan's approach gate, the first free one of
+        the first ``GATE_CANDIDATES``)."""
+        # without a gate the best is the MAP or the sample of highest score: one of the first 2
+        best, _ = ranked_rows(result, 2 if result.approach_gate is None else GATE_CANDIDATES)
         return np.asarray(best.h, dtype=np.float64)
 
     @staticmethod
@@ -157,6 +177,11 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
     map_only = replace(paper, posterior_chains=0)  # the MAP needs no gHMC samples
     if method == "full":
         return PosteriorPolicy(models, map_only)
+    if method == "full_floor":
+        floor = CloudConfig(floor_z_S_m=paper.table_height_m + FLOOR_MARGIN_M)
+        return PosteriorPolicy(models, replace(map_only, cloud=floor))
+    if method == "full_true_mask":
+        return PosteriorPolicy(models, map_only, true_mask=True)
     if method == "uniform_prior":
         return PosteriorPolicy(models, replace(map_only, prior="uniform"))
     if method == "prior_only":
@@ -174,6 +199,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="robust")
     if method == "full_likeliest":
         return PosteriorPolicy(models, paper, pick="likeliest")
+    if method == "full_gated":
+        return PosteriorPolicy(models, replace(paper, approach_gate=APPROACH_GATE), pick="ranked")
     if method == "full_occupancy":
         return PosteriorPolicy(models, PlanConfig(seed=seed, approach_weight=OCCUPANCY_RANKING_WEIGHT), pick="ranked")
     raise AssertionError(f"{method!r} is in METHODS but has no policy here")

@@ -29,12 +29,15 @@ __all__ = ["Observation", "Grasp", "Policy", "RandomPolicy", "HeuristicPolicy", 
 
 @dataclass
 class Observation:
-    """What a policy sees: depth (H, W) float32 metres (0/NaN = no reading), K (3, 3), T_WC (4, 4), workspace."""
+    """What a policy sees: depth (H, W) float32 metres (0/NaN = no reading), K (3, 3), T_WC (4, 4), workspace; and,
+    privileged, the simulator's object mask (H, W) bool, which only the diagnostic method ``full_true_mask`` reads
+    (None where the caller has none)."""
 
     depth_m: np.ndarray
     K: np.ndarray
     T_WC: np.ndarray
     workspace: WorkspaceConfig
+    true_mask: np.ndarray | None = None
 
 
 @dataclass

@@ -104,7 +104,7 @@ def render(result: dict) -> list[str]:
              f"(scene seeds {result['seeds'][0]}-{result['seeds'][1]}, {result['rounds']['packed']} packed / "
              f"{result['rounds']['pile']} pile rounds), {which} beside the previous report's "
              f"(`{(result['report_weights_fingerprint'] or '?')[:12]}...`, {result['report_date']}) on the same "
-             "scenes (`docs/benchmarks/report_progress.json`; 95 % Wilson intervals).", "",
+             f"scenes (`{result.get('path', 'docs/benchmarks/report_progress.json')}`; 95 % Wilson intervals).", "",
              "| scenes | method | success %: now | success %: before | cleared %: now | cleared %: before |",
              "|---|---|---|---|---|---|"]
     for r in result["rows"]:
@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         if not path.exists():
             parser.error(f"{what} {path} does not exist")
     try:
-        result = progress(args.sim, json.loads(args.report.read_text()))
+        result = {**progress(args.sim, json.loads(args.report.read_text())), "path": str(args.out)}
     except (ValueError, KeyError) as err:
         parser.error(str(err))
     save_json(args.out, result)

@@ -45,7 +45,8 @@ import torch
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.posterior import GraspModels, WeightsError
-from bayesgrasp_core.train.common import binary_auc, load_scenes, save_json, scene_viewpoints_S, SOURCE_KEY
+from bayesgrasp_core.train.common import (binary_auc, load_scenes, proposal_indices, save_json, scene_viewpoints_S,
+                                          SOURCE_KEY)
 from bayesgrasp_core.train.ratio import DEPTH_KEYS, encode_scenes, member_logits, scene_depth_views, success_probability
 from sim_bridge.sim.approach_ranking import sign_test_p
 
@@ -150,9 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(args.threads)
     try:
         manifests = [json.loads((d / "manifest.json").read_text()) for d in args.data]
-        names = [m["proposals"] for m in manifests]
-        if any("posterior" not in n for n in names):
-            raise ValueError("every --data directory needs the posterior proposal")
+        posterior_index = proposal_indices(args.data, ["posterior"])[:, 0]  # every directory needs the posterior
         outcome_names = manifests[0]["outcomes"]
         if any(m["outcomes"] != outcome_names for m in manifests):
             raise ValueError("the directories name their outcomes differently")
@@ -164,7 +163,6 @@ def main(argv: list[str] | None = None) -> int:
         scenes = load_scenes(args.data, keys)
     except (FileNotFoundError, KeyError, ValueError, json.JSONDecodeError, WeightsError) as err:
         parser.error(str(err))
-    posterior_index = np.array([n.index("posterior") for n in names])
     scores = None if models is None else predicted_success(models, scenes)
     result = {"date": datetime.date.today().isoformat(), "machine": machine_description(),
               "data": [str(d) for d in args.data],

@@ -19,8 +19,8 @@ import torch
 
 from bayesgrasp_core.frames import camera_centre_S
 
-__all__ = ["load_scenes", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "scene_probabilities", "Checkpoint",
-           "run_steps", "binary_auc", "save_json", "add_data_arguments"]
+__all__ = ["load_scenes", "proposal_indices", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "scene_probabilities",
+           "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
@@ -57,6 +57,20 @@ def load_scenes(directory: Path | str | Sequence[Path | str], keys: list[str],
     if max_scenes is not None:
         arrays = {k: v[:max_scenes] for k, v in arrays.items()}
     return arrays
+
+
+def proposal_indices(directories: Sequence[Path | str], names: Sequence[str]) -> np.ndarray:
+    """(D, len(names)) int64: each data directory's index of each named proposal (``grasp_proposal`` values; the
+    manifest of every directory names its own). Raises ValueError naming the directory and its proposals when one
+    lacks a name, FileNotFoundError when one has no manifest."""
+    out = np.zeros((len(directories), len(names)), dtype=np.int64)
+    for i, directory in enumerate(directories):
+        proposals = json.loads((Path(directory) / "manifest.json").read_text())["proposals"]
+        unknown = sorted(set(names) - set(proposals))
+        if unknown:
+            raise ValueError(f"{directory}: no proposal {unknown}; its proposals are {proposals}")
+        out[i] = [proposals.index(n) for n in names]
+    return out
 
 
 VIEW_KEYS = ["T_WC", "T_WS"]

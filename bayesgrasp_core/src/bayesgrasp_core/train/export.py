@@ -28,12 +28,13 @@ def _config(path: Path) -> dict:
 
 
 def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = None,
-           occupancy_from: Path | None = None) -> GraspModels:
+           occupancy_from: Path | None = None, ratio_from: Path | None = None) -> GraspModels:
     """Build GraspModels from the checkpoints in runs and save them into to; with segmenter_from, the segmenter of
     that weights directory instead of runs/segmenter.pt (ratio and occupancy runs that keep the shipped U-Net); with
     occupancy_from, that directory's occupancy network instead of runs/occupancy.pt (a ratio fine-tuned over it:
-    ``train.ratio --init-from``)."""
-    loaded = {d: GraspModels.load(d) for d in {segmenter_from, occupancy_from} if d is not None}  # each dir once
+    ``train.ratio --init-from``); with ratio_from, that directory's ensemble instead of runs/ratio_seed*.pt (a
+    segmenter trained for weights that keep their occupancy network and members)."""
+    loaded = {d: GraspModels.load(d) for d in {segmenter_from, occupancy_from, ratio_from} if d is not None}
     if segmenter_from is not None:
         segmenter = loaded[segmenter_from].segmenter
     else:
@@ -42,8 +43,8 @@ def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = Non
         segmenter.load_state_dict(torch.load(runs / "segmenter.pt", weights_only=True)["model"])
     occupancy = (loaded[occupancy_from].occupancy if occupancy_from is not None
                  else load_occupancy_checkpoint(runs / "occupancy.pt"))
-    ratio_members = []
-    for k in range(members):
+    ratio_members = [] if ratio_from is None else list(loaded[ratio_from].ratio.members)
+    for k in range(members if ratio_from is None else 0):
         path = runs / f"ratio_seed{k}.pt"
         member = RatioNet(RatioConfig(**_config(path)["model"]))
         member.load_state_dict(torch.load(path, weights_only=True)["model"])
@@ -57,7 +58,8 @@ def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = Non
         if (runs / f"{name}.config.json").exists():
             shutil.copy(runs / f"{name}.config.json", to / f"train_{name}.config.json")
     for source, names in ((segmenter_from, ("segmenter_metrics.json", "train_segmenter.config.json")),
-                          (occupancy_from, ("occupancy_metrics.json", "train_occupancy.config.json"))):
+                          (occupancy_from, ("occupancy_metrics.json", "train_occupancy.config.json")),
+                          (ratio_from, ("ratio_metrics.json", "ratio_reliability.png", "train_ratio_seed0.config.json"))):
         for name in names if source is not None else ():
             if (source / name).exists() and not (to / name).exists():
                 shutil.copy(source / name, to / name)
@@ -188,10 +190,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--segmenter-from", type=Path, default=None, help="take the segmenter from this weights directory")
     parser.add_argument("--occupancy-from", type=Path, default=None,
                         help="take the occupancy network from this weights directory (a fine-tuned ratio over it)")
+    parser.add_argument("--ratio-from", type=Path, default=None,
+                        help="take the ratio ensemble from this weights directory (a segmenter trained for it)")
     parser.add_argument("--recipe", type=Path, default=None,
                         help="the script that made these weights, embedded verbatim in the model card")
     args = parser.parse_args(argv)
-    export(args.runs, args.to, args.members, args.segmenter_from, args.occupancy_from)
+    export(args.runs, args.to, args.members, args.segmenter_from, args.occupancy_from, args.ratio_from)
     write_model_card(args.to, args.train_data, args.test_data, args.note, args.recipe)
     size = sum(p.stat().st_size for p in args.to.glob("*.safetensors"))
     print(f"wrote {args.to} ({size / 1e6:.2f} MB of safetensors)")

@@ -40,8 +40,9 @@ import torch
 from bayesgrasp_core.models.convonet import ConvONet, Planes
 from bayesgrasp_core.models.depth_view import DepthView, depth_view_of
 from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
-from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, run_steps, save_json,
-                                          scene_probabilities, scene_viewpoints_S, SOURCE_KEY, VIEW_KEYS)
+from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, proposal_indices,
+                                          run_steps, save_json, scene_probabilities, scene_viewpoints_S, SOURCE_KEY,
+                                          VIEW_KEYS)
 from bayesgrasp_core.train.member_inputs import widen_state
 
 if TYPE_CHECKING:
@@ -100,16 +101,10 @@ def keep_trials(scenes: dict[str, np.ndarray], directories: list[Path], proposal
     same number in every scene (the fewest any scene has, in trial order), and only the scenes that have some (the
     posterior proposal falls back to another where the segmenter saw nothing); scenes keyed as
     :func:`load_scenes`'s output with ``grasp_proposal``. Raises ValueError for an unknown name or no trial left."""
-    import json
-
     keep = np.zeros(scenes["grasp_proposal"].shape, dtype=bool)
-    for i, directory in enumerate(directories):
-        names = json.loads((Path(directory) / "manifest.json").read_text())["proposals"]
-        unknown = sorted(set(proposals) - set(names))
-        if unknown:
-            raise ValueError(f"{directory}: no proposal {unknown}; its proposals are {names}")
+    for i, indices in enumerate(proposal_indices(directories, proposals)):
         rows = scenes[SOURCE_KEY] == i
-        keep[rows] = np.isin(scenes["grasp_proposal"][rows], [names.index(n) for n in proposals])
+        keep[rows] = np.isin(scenes["grasp_proposal"][rows], indices)
     has = keep.any(axis=1)
     if not has.any():
         raise ValueError(f"no scene has a trial of {proposals}")

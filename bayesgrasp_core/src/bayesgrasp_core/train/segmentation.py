@@ -11,6 +11,7 @@ resumes.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,7 @@ from torch.nn import functional as F
 from bayesgrasp_core.posterior import Segmenter, SegmenterConfig
 from bayesgrasp_core.train.common import add_data_arguments, Checkpoint, load_scenes, run_steps, save_json
 
-__all__ = ["SegTrainConfig", "train_segmenter", "segmentation_iou"]
+__all__ = ["SegTrainConfig", "train_segmenter", "segmentation_iou", "load_segmenter_weights"]
 
 
 @dataclass
@@ -33,6 +34,20 @@ class SegTrainConfig:
     learning_rate: float = 2e-3
     seed: int = 0
     checkpoint_every: int = 50
+    init_from: str | None = None
+    """A weights directory whose U-Net the training starts from (fine-tuning; its configuration is the model's)."""
+
+
+def load_segmenter_weights(directory: Path) -> tuple[SegmenterConfig, dict[str, torch.Tensor]]:
+    """The U-Net configuration and state of a weights directory (configs.json, segmenter.safetensors: safe to load);
+    ValueError naming the file when one is missing or unreadable."""
+    from safetensors.torch import load_file
+
+    try:
+        config = SegmenterConfig(**json.loads((directory / "configs.json").read_text())["segmenter"])
+        return config, load_file(str(directory / "segmenter.safetensors"))
+    except (OSError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{directory}: no readable segmenter ({err})") from err
 
 
 def _depth_batch(depth_mm: np.ndarray) -> torch.Tensor:
@@ -57,6 +72,11 @@ def train_segmenter(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
     torch.manual_seed(cfg.seed)
     data = load_scenes(train_dir, ["depth_mm", "mask"])
     model = Segmenter(cfg.model)
+    if cfg.init_from is not None:
+        config, state = load_segmenter_weights(Path(cfg.init_from))
+        if config != cfg.model:
+            raise ValueError(f"{cfg.init_from}: its segmenter is {config}, the training's {cfg.model}")
+        model.load_state_dict(state)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
     d = cfg.model.downsample
 
@@ -81,9 +101,28 @@ def train_segmenter(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_data_arguments(parser)
-    parser.add_argument("--steps", type=int, default=SegTrainConfig.steps)
+    defaults, model = SegTrainConfig(), SegmenterConfig()
+    parser.add_argument("--steps", type=int, default=defaults.steps)
+    parser.add_argument("--batch-size", type=int, default=defaults.batch_size)
+    parser.add_argument("--learning-rate", type=float, default=defaults.learning_rate)
+    parser.add_argument("--base", type=int, default=model.base, help="channels of the U-Net's first level")
+    parser.add_argument("--levels", type=int, default=model.depth, help="the U-Net's levels")
+    parser.add_argument("--downsample", type=int, default=model.downsample, help="the input is depth[::d, ::d]")
+    parser.add_argument("--init-from", type=Path, default=None,
+                        help="a weights directory: fine-tune its U-Net (its configuration replaces --base, --levels, "
+                             "--downsample)")
     args = parser.parse_args(argv)
-    metrics = train_segmenter(args.train, args.test, args.out, SegTrainConfig(steps=args.steps))
+    if min(args.steps, args.batch_size, args.base, args.levels, args.downsample) < 1 or not args.learning_rate > 0:
+        parser.error("--steps, --batch-size, --base, --levels and --downsample must be >= 1, --learning-rate > 0")
+    model = SegmenterConfig(downsample=args.downsample, base=args.base, depth=args.levels)
+    if args.init_from is not None:
+        try:
+            model = load_segmenter_weights(args.init_from)[0]
+        except ValueError as err:
+            parser.error(str(err))
+    cfg = SegTrainConfig(model=model, steps=args.steps, batch_size=args.batch_size, learning_rate=args.learning_rate,
+                         init_from=None if args.init_from is None else str(args.init_from))
+    metrics = train_segmenter(args.train, args.test, args.out, cfg)
     print(f"segmenter: test IoU {metrics['test_iou']:.3f} on {metrics['test_scenes']} scenes "
           f"({metrics['steps']} steps, {metrics['train_wall_s']:.0f} s)")
     return 0
