@@ -142,8 +142,8 @@ class PlanResult:
     The approach check (``approach_weight`` > 0 or an ``approach_gate`` in the config, see the module docstring): the
     maximum occupancy in the hand's swept volume of the MAP, of every posterior sample (N,) and of every prior sample
     (P,), and the weight and the gate the candidates are ranked with. Without the check the occupancies are zeros, the
-    weight is 0 and the gate None. The same for the
-    miss term (``miss_weight`` > 0): the closing region's maximum occupancy of each and the weight."""
+    weight is 0 and the gate None. The same for the miss term (``miss_weight`` > 0): the closing region's maximum
+    occupancy of each and the weight."""
 
     h_map: np.ndarray
     log_posterior_map: float
