@@ -10,8 +10,8 @@ serves the cloud of the U-Net's mask instead (:func:`bayesgrasp_core.perception.
 occupancy gate, and what the segmentation costs"). This writes a copy of every shard whose ``points_S`` (and
 ``points_valid``, the valid object points it came from) are the weights' U-Net cloud of the same frame; every other
 array (the occupancy queries and labels, the grasp trials) is the shard's. A scene whose U-Net mask leaves too few
-points keeps its shard cloud and counts as ``kept_true_mask`` in the manifest's ``recloud`` entry. Resumable: shards
-already written are skipped.
+points keeps its shard cloud and counts in ``kept_true_mask_this_run`` of the manifest's ``recloud`` entry.
+Resumable: shards already written are skipped.
 """
 
 from __future__ import annotations
