@@ -15,7 +15,8 @@
 # depth chain's round R-1 (round 10's plain members for R = 11, the new channel at zero weight).
 #   scripts/train_packed_round.sh [R]          # R = 11 by default; writes runs/train_round${R}/weights
 #   DEPTH=1 scripts/train_packed_round.sh 11   # writes runs/train_round11_depth/weights
-# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, SCENES, STEPS, LR, DEPTH; DATA_ONLY=1 stops after step 1.
+# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, SCENES, STEPS, LR, DEPTH; DATA_ONLY=1 stops after step 1;
+# START (whose posterior makes round R's data; must exist: scripts/train_unet_round.sh passes its own chain's).
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -26,7 +27,7 @@ DATA="${DATA:-data}"
 SUFFIX=""; [[ "$DEPTH" == 1 ]] && SUFFIX="_depth"
 RUNS="${RUNS:-runs/train_round$ROUND$SUFFIX}"
 WEIGHTS="${WEIGHTS:-$RUNS/weights}"
-START="runs/train_round$((ROUND - 1))/weights"  # whose posterior makes round R's data
+START="${START:-runs/train_round$((ROUND - 1))/weights}"  # whose posterior makes round R's data
 BASE="runs/train_round10/weights"  # the occupancy network and the segmenter of every packed round
 WORKERS="${WORKERS:-$(nproc)}"
 SCENES="${SCENES:-600}"
@@ -34,7 +35,9 @@ STEPS="${STEPS:-1000}"
 LR="${LR:-3e-4}"
 HERE="$(dirname "${BASH_SOURCE[0]}")"
 # 1. the data
-if [[ ! -f "$START/configs.json" ]]; then
+if [[ ! -f "$START/configs.json" && "$START" != "runs/train_round$((ROUND - 1))/weights" ]]; then
+  echo "no weights at START='$START' (no configs.json): only the default chain regenerates itself" >&2; exit 2
+elif [[ ! -f "$START/configs.json" ]]; then
   if [[ "$ROUND" == 11 ]]; then DATA="$DATA" WORKERS="$WORKERS" bash "$HERE/train_round10.sh"
   else DATA="$DATA" WORKERS="$WORKERS" bash "$HERE/train_packed_round.sh" "$((ROUND - 1))"; fi
 fi

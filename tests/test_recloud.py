@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -48,3 +50,52 @@ def test_the_cloud_is_the_masks_and_the_rest_of_the_shard_is_kept() -> None:
 def test_a_directory_without_shards_or_the_same_out_is_refused(tmp_path) -> None:  # noqa: ANN001
     with pytest.raises(SystemExit):
         main(["--data", str(tmp_path), "--weights", str(tmp_path), "--out", str(tmp_path / "out")])
+
+
+def test_a_resume_into_another_unets_directory_is_refused(tmp_path) -> None:  # noqa: ANN001
+    from bayesgrasp_core.train.recloud import BEGUN_FILE, begun_by_another_unet, segmenter_sha256
+
+    weights = tmp_path / "weights"
+    weights.mkdir()
+    (weights / "segmenter.safetensors").write_bytes(b"unet a")
+    sha_a = segmenter_sha256(weights)
+    out = tmp_path / "out"
+    assert begun_by_another_unet(out, sha_a) is None  # a new directory
+    out.mkdir()
+    (out / BEGUN_FILE).write_text(json.dumps({"segmenter_sha256": sha_a}))
+    assert begun_by_another_unet(out, sha_a) is None  # the same U-Net resumes
+    (weights / "segmenter.safetensors").write_bytes(b"unet b")
+    reason = begun_by_another_unet(out, segmenter_sha256(weights))
+    assert reason is not None and "another U-Net" in reason and sha_a[:12] in reason
+    (out / BEGUN_FILE).write_text("{not json")
+    assert "not readable" in begun_by_another_unet(out, sha_a)
+
+
+def test_main_names_the_unet_before_the_first_shard_and_refuses_another(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    import bayesgrasp_core.train.recloud as recloud
+
+    data = tmp_path / "data"
+    data.mkdir()
+    np.savez_compressed(data / "shard_00000.npz", **_shard())
+    (data / "manifest.json").write_text(json.dumps({"scenes": 1}))
+    weights = tmp_path / "weights"
+    weights.mkdir()
+    (weights / "segmenter.safetensors").write_bytes(b"unet a")
+
+    class Models:
+        segmenter = BlockMask()
+
+        def fingerprint(self) -> str:
+            return "f" * 64
+
+    monkeypatch.setattr(recloud.GraspModels, "load", staticmethod(lambda _path: Models()))
+    out = tmp_path / "out"
+    assert main(["--data", str(data), "--weights", str(weights), "--out", str(out)]) == 0
+    begun = json.loads((out / recloud.BEGUN_FILE).read_text())
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert begun["segmenter_sha256"] == manifest["recloud"]["segmenter_sha256"] == recloud.segmenter_sha256(weights)
+    with np.load(out / "shard_00000.npz") as shard:
+        assert shard["points_valid"][0] == 1600  # the stand-in U-Net's block
+    (weights / "segmenter.safetensors").write_bytes(b"unet b")
+    with pytest.raises(SystemExit):
+        main(["--data", str(data), "--weights", str(weights), "--out", str(out)])

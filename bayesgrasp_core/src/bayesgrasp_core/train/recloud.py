@@ -11,12 +11,16 @@ occupancy gate, and what the segmentation costs"). This writes a copy of every s
 ``points_valid``, the valid object points it came from) are the weights' U-Net cloud of the same frame; every other
 array (the occupancy queries and labels, the grasp trials) is the shard's. A scene whose U-Net mask leaves too few
 points keeps its shard cloud and counts in ``kept_true_mask_this_run`` of the manifest's ``recloud`` entry.
-Resumable: shards already written are skipped.
+Resumable: shards already written are skipped. ``recloud.json`` in the output, written before the first shard, names
+the U-Net by the sha256 of its ``segmenter.safetensors`` (also in the manifest's entry): a resume into a directory
+another U-Net began is refused, so that one directory never mixes two U-Nets' clouds (weights directories that share
+their U-Net, as round 12's candidates do, share its directories).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -27,7 +31,11 @@ from tqdm import tqdm
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import GraspModels, Segmenter, WeightsError
 
-__all__ = ["recloud_shard", "main"]
+__all__ = ["recloud_shard", "segmenter_sha256", "main"]
+
+SEGMENTER_FILE = "segmenter.safetensors"
+BEGUN_FILE = "recloud.json"
+"""Written into the output before its first shard: which U-Net (``segmenter_sha256``) makes its clouds."""
 
 
 def recloud_shard(arrays: dict[str, np.ndarray], segmenter: Segmenter,
@@ -50,6 +58,27 @@ def recloud_shard(arrays: dict[str, np.ndarray], segmenter: Segmenter,
     return out, kept
 
 
+def segmenter_sha256(weights_dir: Path) -> str:
+    """sha256 (hex) of a weights directory's U-Net file: the same U-Net gives the same value wherever it lies."""
+    return hashlib.sha256((weights_dir / SEGMENTER_FILE).read_bytes()).hexdigest()
+
+
+def begun_by_another_unet(out: Path, sha256: str) -> str | None:
+    """The reason a resume into ``out`` would mix two U-Nets' clouds, or None (a new directory, the same U-Net, or
+    one written before the U-Net was named)."""
+    begun = out / BEGUN_FILE
+    if not begun.is_file():
+        return None
+    try:
+        before = json.loads(begun.read_text())["segmenter_sha256"]
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        return f"{begun} is not readable ({err!r}); remove {out} to re-make it"
+    if before == sha256:
+        return None
+    return (f"{out} holds clouds of another U-Net (segmenter sha256 {before[:12]}..., these weights' {sha256[:12]}...);"
+            " remove it or choose another --out")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", type=Path, required=True, help="a data-engine directory (shards and manifest)")
@@ -65,7 +94,14 @@ def main(argv: list[str] | None = None) -> int:
         models = GraspModels.load(args.weights)
     except (WeightsError, OSError) as err:
         parser.error(str(err))
+    if not (args.weights / SEGMENTER_FILE).is_file():
+        parser.error(f"{args.weights}: no {SEGMENTER_FILE} (the U-Net that makes the clouds)")
+    sha256 = segmenter_sha256(args.weights)
+    reason = begun_by_another_unet(args.out, sha256)
+    if reason:
+        parser.error(reason)
     args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / BEGUN_FILE).write_text(json.dumps({"segmenter_sha256": sha256, "weights": str(args.weights)}))
     kept = 0
     for path in tqdm(shards, desc=f"recloud {args.data.name}", unit="shard"):
         target = args.out / path.name
@@ -80,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         (args.out / f".{path.name}").rename(target)  # meets half a shard
     manifest = json.loads((args.data / "manifest.json").read_text())
     manifest["recloud"] = {"source": str(args.data), "weights": str(args.weights),
-                           "weights_fingerprint": models.fingerprint(), "kept_true_mask_this_run": kept}
+                           "weights_fingerprint": models.fingerprint(), "segmenter_sha256": sha256,
+                           "kept_true_mask_this_run": kept}
     (args.out / "manifest.json").write_text(json.dumps(manifest, indent=2))
     print(f"wrote {args.out}: {len(shards)} shards, {kept} scenes kept their shard cloud in this run")
     return 0
