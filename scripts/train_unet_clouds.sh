@@ -11,7 +11,7 @@
 #   3. fine-tunes $BASE's six members $STEPS steps at $LR on those clouds (round 12's recipe and shares);
 #   4. exports them with $BASE's occupancy network and U-Net to $WEIGHTS, this script in the card.
 #   scripts/train_unet_clouds.sh            # writes runs/train_unet_clouds/weights
-# Environment overrides: DATA, RUNS, WEIGHTS, BASE, STEPS, LR, WORKERS.
+# Environment overrides: DATA, RUNS, WEIGHTS, BASE, STEPS, LR, WORKERS; DATA_ONLY=1 stops after step 2.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -38,6 +38,7 @@ for d in "${SOURCES[@]}" test_v2; do
   python -m bayesgrasp_core.train.recloud --data "$DATA/$d" --weights "$BASE" --out "$DATA/${d}_unet"
   [[ "$d" == test_v2 ]] || TRAIN+=("$DATA/${d}_unet")
 done
+[[ "${DATA_ONLY:-0}" == 1 ]] && exit 0
 # 3. the members
 python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares "${SHARES[@]}" --test "$DATA/test_v2_unet" \
   --out "$RUNS" --init-from "$BASE" --members 6 --steps "$STEPS" --learning-rate "$LR"

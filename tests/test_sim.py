@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -151,6 +152,16 @@ def test_grasp_on_a_single_box_succeeds_and_air_fails(world: SimWorld) -> None:
     world.restore_state(state)
     into_table = hand.execute(np.array([0.02, 0.02, 0.03]), 0.0)  # 2 cm into the table: collision on the way
     assert not into_table.success and into_table.outcome == GraspOutcome.COLLISION_APPROACH
+    assert into_table.touched == ("table",) and result.touched == () and air.touched == ()
+    assert result.contact_S is None and into_table.contact_S[2] == pytest.approx(world.workspace.table_height_S_m,
+                                                                                abs=0.005)
+    world.restore_state(state)
+    off_side = x_S + 0.02 * np.array([-math.sin(yaw), math.cos(yaw), 0.0])  # a finger comes down on the box's top
+    on_top = hand.execute(off_side, yaw)
+    assert on_top.outcome == GraspOutcome.COLLISION_APPROACH and on_top.touched == ("target",)
+    world.restore_state(state)
+    beside = hand.execute(x_S + 0.05 * np.array([-math.sin(yaw), math.cos(yaw), 0.0]), yaw)  # grasp point off the box
+    assert beside.outcome == GraspOutcome.COLLISION_APPROACH and beside.touched == ("other object",)
 
 
 class ScriptedPolicy:
@@ -173,6 +184,11 @@ class AlwaysAir:
         return Grasp(np.array([0.02, 0.28, 0.2]), 0.0)
 
 
+class TableDiver:
+    def __call__(self, observation: Observation) -> Grasp | None:
+        return Grasp(np.array([0.02, 0.02, 0.03]), 0.0)  # 2 cm into the table
+
+
 def test_harness_metrics_are_exact_on_scripted_policies(world: SimWorld) -> None:
     cfg = HarnessConfig(scene=_single("box"), noise=NoiseConfig(enabled=False))
     a = run_round(world, ScriptedPolicy(world), cfg, 0)
@@ -184,7 +200,12 @@ def test_harness_metrics_are_exact_on_scripted_policies(world: SimWorld) -> None
     assert (s["grasps"], s["successes"], s["objects_placed"], s["objects_cleared"]) == (4, 1, 2, 1)
     assert s["success_rate"] == 0.25 and s["percent_cleared"] == 50.0
     assert s["success_rate_ci95"] == pytest.approx(list(wilson_interval(1, 4)))
-    assert s["outcomes"] == {"missed": 3, "success": 1}
+    assert s["outcomes"] == {"missed": 3, "success": 1} and s["touched"] == {}
+    into_table = replace(cfg, max_attempts_per_round=1)
+    c = run_round(world, TableDiver(), into_table, 2)
+    assert c.attempts[0]["touched"] == ["table"] and "touched" not in a.attempts[0]
+    assert len(c.attempts[0]["contact_S"]) == 3 and "contact_S" not in a.attempts[1]
+    assert summarize([a, c])["touched"] == {"collision_on_approach: table": 1}
 
 
 def test_wilson_interval_known_values() -> None:

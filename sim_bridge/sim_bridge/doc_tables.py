@@ -23,6 +23,7 @@ from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
 from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text, hidden_side,
                                           occupancy_gate, paired_rounds, ratio_calibration, segmentation,
                                           view_outcomes, weight_candidates)
+from sim_bridge.sim.collision_sides import render as collision_sides
 from sim_bridge.sim.report_progress import render as report_progress
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
@@ -270,6 +271,17 @@ BLOCKS = (
     Block("unet_clouds_packed_dev", "docs/training.md", "docs/benchmarks/unet_clouds_packed_dev.json", paired_rounds),
     Block("unet_clouds_pile_dev", "docs/training.md", "docs/benchmarks/unet_clouds_pile_dev.json", paired_rounds),
     Block("r12_report_progress", "docs/training.md", "docs/benchmarks/r12_report_progress.json", report_progress),
+    Block("r12u_report_progress", "docs/training.md", "docs/benchmarks/r12u_report_progress.json", report_progress),
+    Block("unet_report_packed", "docs/training.md", "docs/benchmarks/unet_report_packed.json", paired_rounds),
+    Block("unet_report_pile", "docs/training.md", "docs/benchmarks/unet_report_pile.json", paired_rounds),
+    Block("collision_sides_dev", "docs/training.md", "docs/benchmarks/collision_sides_dev.json", collision_sides),
+    Block("slid_packed_dev", "docs/training.md", "docs/benchmarks/slid_packed_dev.json", paired_rounds),
+    Block("slid_pile_dev", "docs/training.md", "docs/benchmarks/slid_pile_dev.json", paired_rounds),
+    Block("hidden_unet_packed_dev", "docs/training.md", "docs/benchmarks/hidden_unet_packed_dev.json", paired_rounds),
+    Block("hidden_unet_pile_dev", "docs/training.md", "docs/benchmarks/hidden_unet_pile_dev.json", paired_rounds),
+    Block("unet_occ_packed_dev", "docs/training.md", "docs/benchmarks/unet_occ_packed_dev.json", paired_rounds),
+    Block("unet_occ_pile_dev", "docs/training.md", "docs/benchmarks/unet_occ_pile_dev.json", paired_rounds),
+    Block("occ_hidden_pile_dev", "docs/training.md", "docs/benchmarks/occ_hidden_pile_dev.json", paired_rounds),
 )
 
 

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from sim_bridge.sim.geometry import grasp_pose_S
+from sim_bridge.sim.geometry import grasp_pose_S, invert_transform, transform_points
 from sim_bridge.sim.hand_motion import FreeHand, GripperConfig
 from sim_bridge.sim.world import SIM_TIME_STEP_S
 
-__all__ = ["GripperConfig", "GraspOutcome", "GraspResult", "EarlyStop", "FrankaHand"]
+__all__ = ["GripperConfig", "GraspOutcome", "GraspResult", "EarlyStop", "FrankaHand", "TOUCHED_KINDS"]
 
 
 class GraspOutcome(str, enum.Enum):
@@ -58,14 +58,24 @@ class EarlyStop:
     """A grasp counts as lost after this many lift steps with no object between both fingers."""
 
 
+TOUCHED_KINDS = ("table", "target", "other object")
+"""What a collision outcome's hand touched (:attr:`GraspResult.touched`): the table; the target, an object whose
+axis-aligned bounding box holds the grasp point in x and y (a diagnostic: a long object lying diagonally holds more
+than itself); or another object."""
+
+
 @dataclass
 class GraspResult:
-    """A trial's outcome: success flag, outcome label, the held object's body id (or -1), final opening (m)."""
+    """A trial's outcome: success flag, outcome label, the held object's body id (or -1), final opening (m), and for
+    a collision outcome what the hand touched (a sorted tuple of ``TOUCHED_KINDS``; empty otherwise)."""
 
     success: bool
     outcome: GraspOutcome
     object_id: int
     opening_m: float
+    touched: tuple[str, ...] = ()
+    contact_S: np.ndarray | None = None
+    """For a collision outcome, the mean of the hand's contact points with what it touched (3,), metres in S."""
 
 
 class FrankaHand(FreeHand):
@@ -84,10 +94,35 @@ class FrankaHand(FreeHand):
         self.teleport(T_pre, cfg.max_opening_m)
         pb.performCollisionDetection(physicsClientId=self.world.client)
         if self.contacts():
-            return GraspResult(False, GraspOutcome.COLLISION_PREGRASP, -1, cfg.max_opening_m)
+            return GraspResult(False, GraspOutcome.COLLISION_PREGRASP, -1, cfg.max_opening_m, self.touched(x_S),
+                               self.contact_point_S())
         if not self.move_linear(T_grasp, cfg.abort_on_contact):
-            return GraspResult(False, GraspOutcome.COLLISION_APPROACH, -1, self.opening_m())
+            return GraspResult(False, GraspOutcome.COLLISION_APPROACH, -1, self.opening_m(), self.touched(x_S),
+                               self.contact_point_S())
         return self.close_and_lift(early)
+
+    def contact_point_S(self) -> np.ndarray | None:
+        """The mean of the hand's current contact points with other bodies (3,), metres in S; None without one."""
+        points_W = [p[5] for p in pb.getContactPoints(bodyA=self.body, physicsClientId=self.world.client)
+                    if p[2] != self.body]
+        if not points_W:
+            return None
+        T_SW = invert_transform(self.world.workspace.T_WS)
+        return transform_points(T_SW, np.asarray(points_W, dtype=float)).mean(axis=0)
+
+    def touched(self, grasp_S: np.ndarray) -> tuple[str, ...]:
+        """What the hand touches now, of ``TOUCHED_KINDS`` (sorted; empty when nothing); the target by the grasp
+        point ``grasp_S`` (3,), metres in S."""
+        grasp_W = transform_points(self.world.workspace.T_WS, np.asarray(grasp_S, dtype=float)[None])[0]
+        kinds = set()
+        for body in {body for _link, body in self.contacts()}:
+            if body == self.world.table_id:
+                kinds.add("table")
+                continue
+            low_W, high_W = (np.asarray(v) for v in pb.getAABB(body, physicsClientId=self.world.client))
+            holds = bool(np.all(low_W[:2] <= grasp_W[:2]) and np.all(grasp_W[:2] <= high_W[:2]))
+            kinds.add("target" if holds else "other object")
+        return tuple(sorted(kinds))
 
     def close_and_lift(self, early: EarlyStop | None = None) -> GraspResult:
         """Close at the current pose, lift straight up, and judge the grasp (the trial after a free approach).

@@ -14,7 +14,10 @@ object is left, the policy returns no grasp, or 2 grasps fail in a row.
 Metrics over all rounds: success rate = successful / executed grasps; percent cleared = objects removed by
 successful grasps / objects placed (objects that fall out of the workspace are logged, not counted as cleared).
 Both with a 95 % Wilson score interval (grasps, resp. objects, as Bernoulli trials). Each round is a JSON line in
-``rounds.jsonl``; ``summary.json`` holds the totals and the failure breakdown by outcome.
+``rounds.jsonl`` (a collision's attempt names what the hand touched, ``touched``: the table, the target, another object;
+:data:`~sim_bridge.sim.gripper.TOUCHED_KINDS`; and where, ``contact_S``, metres);
+``summary.json`` holds the totals and the failure breakdown by outcome (``outcomes``) and by what collisions touched
+(``touched``).
 """
 
 from __future__ import annotations
@@ -157,6 +160,10 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
             result = hand.execute(grasp.x_S, grasp.yaw_rad)
             attempt = {"x_S": [round(float(v), 5) for v in grasp.x_S], "yaw_rad": round(float(grasp.yaw_rad), 5),
                        "success": result.success, "outcome": result.outcome.value}
+            if result.touched:
+                attempt["touched"] = list(result.touched)
+            if result.contact_S is not None:
+                attempt["contact_S"] = [round(float(v), 5) for v in result.contact_S]
             log.attempts.append(attempt)
             hand.park()
             if result.success:
@@ -204,6 +211,8 @@ def summarize(logs: list[RoundLog]) -> dict:
         "percent_cleared": 100.0 * cleared / placed if placed else 0.0,
         "percent_cleared_ci95": [100.0 * pc_lo, 100.0 * pc_hi],
         "outcomes": dict(Counter(a["outcome"] for a in attempts)),
+        "touched": dict(Counter(f"{a['outcome']}: {' and '.join(a['touched'])}"
+                                for a in attempts if a.get("touched"))),
         "end_reasons": dict(Counter(r.end_reason for r in logs)),
         "wall_s": sum(r.wall_s for r in logs),
     }

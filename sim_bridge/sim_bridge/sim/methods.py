@@ -27,6 +27,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   (the occupancy network's maximum over the hand's swept volume, :mod:`bayesgrasp_core.approach_occupancy`) is at
   most :data:`~bayesgrasp_core.plan_types.APPROACH_GATE` (``PlanConfig.approach_gate``; the first of them when none
   is); not the paper's; a candidate method;
+* ``full_slid``: the MAP slid away from the camera along its closing axis as far as the seen front allows, when the
+  hand closes near the line of sight (:func:`bayesgrasp_core.approach_slide.slide_from_view`, the frame's points);
+  a candidate method;
 * ``full_true_mask``: NOT a method but a diagnostic that cheats: ``full`` on the simulator's object mask instead of
   the U-Net's (what the models were trained on: the data engine's clouds come from the true mask), so that the
   difference to ``full`` is what the segmentation costs;
@@ -50,6 +53,7 @@ from dataclasses import replace
 import numpy as np
 
 from bayesgrasp_core.approach import HandGeometry, HiddenSide, approach_blocked, continue_behind
+from bayesgrasp_core.approach_slide import ViewSlide, slide_from_view
 from bayesgrasp_core.candidates import ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
@@ -63,10 +67,10 @@ __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FLOOR_MARGIN_M", "GATE_CANDI
            "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "full_gated",
-           "full_true_mask", "full_floor", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
-           "heuristic", "oracle")
+           "full_true_mask", "full_floor", "full_slid", "uniform_prior", "prior_only", "one_ratio", "best_sample",
+           "random", "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_gated", "full_true_mask",
-                                      "full_floor")
+                                      "full_floor", "full_slid")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -86,7 +90,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked"; "hidden":
     free of the points continued behind themselves) as the grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "slid")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None, hidden: HiddenSide | None = None, true_mask: bool = False) -> None:
@@ -94,6 +98,7 @@ class PosteriorPolicy:
             raise ValueError(f"pick must be one of {self.PICKS}, got {pick!r}")
         self.hand = hand if hand is not None else HandGeometry()
         self.hidden = hidden if hidden is not None else HiddenSide()
+        self.slide = ViewSlide()
         self.models, self.config, self.pick, self.true_mask = models, config, pick, true_mask
         self.plan_ms: list[float] = []
 
@@ -118,6 +123,8 @@ class PosteriorPolicy:
             h = self._top_ranked(result)
         elif self.pick == "likeliest":
             h = self._likeliest(result)
+        elif self.pick == "slid":
+            h = self._slid(observation, result.h_map)
         else:
             h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
@@ -142,6 +149,13 @@ class PosteriorPolicy:
     def _likeliest(result: PlanResult) -> np.ndarray:
         """The candidate (5,) of highest ensemble log ratio among the MAP and the gHMC samples (the MAP wins ties)."""
         return result.candidates()[int(np.argmax(result.candidate_log_ratios()))]
+
+    def _slid(self, observation: Observation, h: np.ndarray) -> np.ndarray:
+        """The grasp (5,) with its position slid away from the camera as far as the frame's points allow."""
+        x_S = slide_from_view(observation_cloud_S(observation), h[:3], float(math.atan2(h[4], h[3])),
+                              camera_centre_S(observation.T_WC, observation.workspace.T_WS),
+                              observation.workspace.table_height_S_m, self.slide, self.hand)
+        return np.concatenate([x_S, h[3:]])
 
     def _object_cloud_S(self, observation: Observation) -> np.ndarray:
         """The object cloud (N, 3) in S that plan() encoded (same segmenter, same cloud settings)."""
@@ -195,6 +209,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="checked")
     if method == "full_hidden":
         return PosteriorPolicy(models, paper, pick="hidden")
+    if method == "full_slid":
+        return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":
         return PosteriorPolicy(models, paper, pick="robust")
     if method == "full_likeliest":
