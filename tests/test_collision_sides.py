@@ -69,3 +69,12 @@ def test_the_command_writes_its_table_and_refuses_runs_without_contact_points(tm
     table = render(out)  # the protocol's camera (azimuth 0) looks from +x: a contact at +x of the grasp is near
     assert table[2].startswith("| run | grasps | collisions | target near | contact from the grasp point")
     assert table[4].startswith("| a (`full`, packed) | 1 | 1 | 1 (100 %) | 0 mm |")
+
+
+def test_the_table_does_not_depend_on_the_order_of_its_json() -> None:
+    run = {"method": "full", "scene_type": "packed", "grasps": 4, "collisions": 2, "located": 2,
+           "median_closing_offset_m": 0.04, "median_closing_view_cos": 0.9}
+    a = {"date": "d", "machine": "m", "near_m": 0.005,
+         "runs": {"x": {**run, "by_kind_and_side": {"target far": 1, "target near": 1}}}}
+    b = {**a, "runs": {"x": {**run, "by_kind_and_side": {"target near": 1, "target far": 1}}}}
+    assert render(a) == render(b) and "| target far | target near |" in render(a)[2]  # ties by name

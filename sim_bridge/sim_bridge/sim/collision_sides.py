@@ -102,7 +102,7 @@ def collision_sides(rounds: list[dict], camera_S: np.ndarray, near_m: float = NE
 def render(result: dict) -> list[str]:
     """The table of a written JSON (``python -m sim_bridge.doc_tables``): per run, the collisions by what and where."""
     keys = sorted({k for run in result["runs"].values() for k in run["by_kind_and_side"]},
-                  key=lambda k: -sum(run["by_kind_and_side"].get(k, 0) for run in result["runs"].values()))
+                  key=lambda k: (-sum(run["by_kind_and_side"].get(k, 0) for run in result["runs"].values()), k))
     lines = [f"Measured {result['date']} on {result['machine']}: the collisions of each run by what the hand touched "
              f"and on which side of the grasp point the contact lay along the camera's view (level within "
              f"{1000 * result['near_m']:.0f} mm; `sim_bridge.sim.collision_sides`).", "",
