@@ -149,3 +149,29 @@ def test_full_gated_executes_the_first_ranked_candidate_whose_swept_volume_is_fr
     expected = free[0] if free else by_log_posterior[0]
     grasp = policy(obs)
     assert np.allclose(grasp.x_S, expected.h[:3]) and grasp.yaw_rad == pytest.approx(expected.yaw)
+
+
+def test_full_hidden_modes_executes_the_first_free_end_point_of_the_map_ascent(world) -> None:  # noqa: ANN001
+    """On a seeded packed scene with the shipped weights: plan() keeps every start's end point of the MAP ascent, best
+    first (the first is the MAP, their log posteriors descending), and full_hidden_modes executes the first of them
+    whose approach is free of the object cloud continued behind itself, with no posterior sampling."""
+    from bayesgrasp_core.approach import approach_blocked, continue_behind
+    from bayesgrasp_core.posterior import GraspModels, camera_centre_S, plan
+    from sim_bridge.sim import methods
+
+    obs = protocol_observation(world, 3002)
+    policy = methods.make_policy("full_hidden_modes", GraspModels.load(), seed=0)
+    assert policy.config.posterior_chains == 0
+    result = plan(obs.depth_m, obs.K, obs.T_WC, obs.workspace.T_WS, policy.models, policy.config)
+    modes = result.mode_candidates()
+    assert modes.shape == (policy.config.map_starts, 5) and len(result.samples) == 0
+    np.testing.assert_allclose(modes[0], result.h_map)
+    assert result.map_mode_log_posterior[0] == pytest.approx(result.log_posterior_map)
+    assert np.all(np.diff(result.map_mode_log_posterior) <= 0.0)
+    table_z = obs.workspace.table_height_S_m
+    points_S = continue_behind(policy._object_cloud_S(obs), camera_centre_S(obs.T_WC, obs.workspace.T_WS), table_z,
+                               policy.hidden, policy.hand)
+    blocked = approach_blocked(points_S, modes[:, :3], np.arctan2(modes[:, 4], modes[:, 3]), table_z, policy.hand)
+    expected = modes[int(np.flatnonzero(~blocked)[0]) if (~blocked).any() else 0]
+    grasp = policy(obs)
+    assert np.allclose(grasp.x_S, expected[:3]) and grasp.yaw_rad == pytest.approx(np.arctan2(expected[4], expected[3]))

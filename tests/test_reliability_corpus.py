@@ -39,6 +39,7 @@ from helpers.nodes import (  # noqa: E402
     FIXTURE,
     FIXTURE_CAMERA_POSE,
     PANDA_READY_Q,
+    UP_S,
     FixtureCamera,
     JointStatePublisher,
     NodeProcess,
@@ -47,8 +48,12 @@ from helpers.nodes import (  # noqa: E402
 )
 
 GOOD_GRASP = ScoredGrasp((0.15, 0.15, 0.08), 0.3, 0.08, 0.0, 0.0, 0.0)
-IMMEDIATE_S = 2.0
-"""An out-of-range request is answered within this (it waits for nothing)."""
+IMMEDIATE_S = 3.0
+"""An out-of-range request is answered within this (it waits for nothing; a plan takes longer here)."""
+STOPPED_S = 5.0
+"""An executable has stopped on the first signal within this: its clean-up gets ``SHUTDOWN_GRACE_S`` (1 s) and
+``ros2 run`` exits after it; the rest is margin for a loaded 2-core machine (a CI run once measured 2.5 s for
+planner_node). A node that waited for a second signal or for its callbacks would be killed at 10 s."""
 
 
 def _candidate(orientation: tuple[float, float, float, float] | None = None) -> GraspCandidate:
@@ -70,6 +75,7 @@ def planner(probe):
     JointStatePublisher(probe)
     proc = NodeProcess("bayesgrasp_ros", "planner_node")
     client = probe.node.create_client(ExecuteGrasp, "/bayesgrasp/execute_grasp")
+    probe.handshake(client, ExecuteGrasp.Request(candidates=[_candidate((0.0, 0.0, 0.0, 1.0))], execute=False))
     yield proc, client
     proc.stop()
     print(proc.output())
@@ -115,6 +121,7 @@ def infer(probe):
     FixtureCamera(probe)
     proc = NodeProcess("bayesgrasp_ros", "infer_node", ros_args=["-p", f"camera_pose_W:={FIXTURE_CAMERA_POSE}"])
     client = probe.node.create_client(RequestGrasp, "/bayesgrasp/request_grasp")
+    probe.handshake(client, RequestGrasp.Request(num_samples=4294967295), within_s=UP_S)
     yield proc, client
     proc.stop()
     print(proc.output())
@@ -295,7 +302,7 @@ def test_item7_every_executable_stops_on_the_first_signal(sig):
             assert proc.alive(), f"{proc.name} exited early: {proc.output()}"
             code, elapsed = proc.stop(sig, timeout_s=10.0)
             text = proc.output()
-            if code is None or elapsed > 2.0 or "Traceback" in text or "RCLError" in text:
+            if code is None or elapsed > STOPPED_S or "Traceback" in text or "RCLError" in text:
                 failures.append(f"{proc.name}: code {code} after {elapsed:.1f} s\n{text[-1500:]}")
         assert not failures, "\n".join(failures)
     finally:

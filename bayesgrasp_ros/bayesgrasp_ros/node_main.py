@@ -17,7 +17,7 @@ __all__ = ["run_node", "limit_torch_threads", "signal_stops", "stopped_by_signal
 
 SHUTDOWN_GRACE_S = 1.0
 """Seconds the clean-up after a signal may take (executor, node, context) before the process exits anyway: every
-executable stops within 2 s of the first SIGINT or SIGTERM."""
+executable stops on the first SIGINT or SIGTERM (docs/reliability.md, "Shutdown")."""
 
 
 def run_node(make_node: Callable[[], Node], name: str, *, threads: int = 1,

@@ -126,6 +126,20 @@ class Probe:
             return None
         return future.result()
 
+    def handshake(self, client: object, request: object, within_s: float = 60.0, per_try_s: float = 3.0) -> object:
+        """Send an idempotent request (one the server refuses at once) until an answer comes back; returns it.
+
+        A new client's first response can be lost: the server sends it once its response writer has matched the
+        client's reader, and Fast DDS waits at most 100 ms for that match, while discovery on a loaded machine takes
+        up to ~3 s (../shared/notes/ros2-jazzy-from-pypi.md). After one answer the path is matched both ways.
+        """
+        end = time.monotonic() + within_s
+        while time.monotonic() < end:
+            answer = self.call(client, request, per_try_s)
+            if answer is not None:
+                return answer
+        raise AssertionError(f"service {client.srv_name} answered none of the requests sent for {within_s:.0f} s")
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()

@@ -167,10 +167,19 @@ class PlanResult:
     sample_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     prior_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     approach_gate: float | None = None
+    map_modes: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    """The end point of every start of the MAP ascent (M, 5), best first: the first is ``h_map`` (M = map_starts)."""
+    map_mode_log_posterior: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Their log posteriors (M,), -inf where the density was not finite."""
 
     def candidates(self) -> np.ndarray:
         """The MAP, then the posterior samples best first: (1 + N, 5)."""
         return np.vstack([self.h_map[None], self.samples])
+
+    def mode_candidates(self) -> np.ndarray:
+        """The MAP ascent's end points best first, the MAP the first (M, 5): candidates that need no posterior
+        sampling (just ``h_map`` (1, 5) for a result without them)."""
+        return self.map_modes if len(self.map_modes) else self.h_map[None]
 
     def candidate_log_ratios(self) -> np.ndarray:
         """The ensemble log ratio of each of :meth:`candidates`: (1 + N,)."""

@@ -322,9 +322,18 @@ class GraspPosterior:
 
     def map_estimate(self, starts: Tensor) -> tuple[Tensor, float]:
         """Riemannian gradient ascent (scaled coordinates) from starts (C, 5): the MAP h (5,) and its log posterior."""
+        modes, log_post = self.map_modes(starts)
+        return modes[0], float(log_post[0])
+
+    def map_modes(self, starts: Tensor) -> tuple[Tensor, Tensor]:
+        """Riemannian gradient ascent (scaled coordinates) from starts (C, 5): every start's end point (C, 5), best
+        first (the first is the MAP; a start whose density is not finite comes last), and their log posteriors (C,)."""
         res = riemannian_gradient_ascent(self.scaled_manifold, self.to_scaled(starts),
                                          lambda hs: self.log_posterior(self.from_scaled(hs)), self.config.map)
-        return self.from_scaled(res.best), float(res.best_log_density)
+        value = torch.where(torch.isfinite(res.log_density), res.log_density, torch.full_like(res.log_density,
+                                                                                             -torch.inf))
+        order = torch.argsort(value, descending=True, stable=True)
+        return self.from_scaled(res.h[order]).detach(), value[order].detach()
 
 
 def _stopwatch(timings: dict[str, float]):  # noqa: ANN202 - lap(name): the ms since the previous lap into timings
@@ -399,7 +408,8 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         prior_log_post = prior_log_ratio + prior_log_prior
     lap("prior_sampling")
     starts = h_prior[torch.argsort(prior_log_post, descending=True)[: cfg.map_starts]]
-    h_map, lp_map = post.map_estimate(starts)
+    map_modes, map_mode_log_post = post.map_modes(starts)
+    h_map, lp_map = map_modes[0], float(map_mode_log_post[0])
     lap("map")
     timings["frame_to_map"] = sum(timings.values())
     if cfg.posterior_chains > 0:
@@ -426,4 +436,5 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=float(occ[0]),
         sample_approach_occupancy=occ[1:1 + n], prior_approach_occupancy=occ[1 + n:], miss_weight=cfg.miss_weight,
         closing_occupancy_map=float(closing[0]), sample_closing_occupancy=closing[1:1 + n],
-        prior_closing_occupancy=closing[1 + n:], approach_gate=cfg.approach_gate)
+        prior_closing_occupancy=closing[1 + n:], approach_gate=cfg.approach_gate,
+        map_modes=map_modes.numpy().astype(np.float64), map_mode_log_posterior=map_mode_log_post.numpy())

@@ -22,6 +22,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   continuation behind itself, away from the camera (:func:`bayesgrasp_core.approach.continue_behind`: every object
   assumed to extend at least :class:`~bayesgrasp_core.approach.HiddenSide` ``depth_m`` beyond what the view saw); a
   candidate method;
+* ``full_hidden_modes``: as ``full_hidden``, among the MAP ascent's end points (best first, the MAP the first:
+  :meth:`~bayesgrasp_core.plan_types.PlanResult.mode_candidates`) instead of the gHMC samples, so that it needs no
+  posterior sampling (the MAP's latency); a candidate method;
 * ``full_gated``: the full method's ranked candidates (the MAP and the gHMC samples by log posterior, the first
   ``GATE_CANDIDATES`` of :func:`bayesgrasp_core.candidates.ranked_rows`), the first whose swept volume's occupancy
   (the occupancy network's maximum over the hand's swept volume, :mod:`bayesgrasp_core.approach_occupancy`) is at
@@ -66,11 +69,11 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS", "MODEL_FREE_METHODS",
            "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden", "full_gated",
-           "full_true_mask", "full_floor", "full_slid", "uniform_prior", "prior_only", "one_ratio", "best_sample",
-           "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_gated", "full_true_mask",
-                                      "full_floor", "full_slid")
+METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
+           "full_hidden_modes", "full_gated", "full_true_mask", "full_floor", "full_slid", "uniform_prior",
+           "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
+CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_gated",
+                                      "full_true_mask", "full_floor", "full_slid")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -90,7 +93,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked"; "hidden":
     free of the points continued behind themselves) as the grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "slid")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "hidden_modes", "slid")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None, hidden: HiddenSide | None = None, true_mask: bool = False) -> None:
@@ -117,6 +120,8 @@ class PosteriorPolicy:
             h = result.samples[0]
         elif self.pick in ("checked", "hidden"):
             h = self._first_free(observation, result.candidates(), behind=self.pick == "hidden")
+        elif self.pick == "hidden_modes":
+            h = self._first_free(observation, result.mode_candidates(), behind=True)
         elif self.pick == "robust":
             h = self._most_robust(observation, result.candidates())
         elif self.pick == "ranked":
@@ -209,6 +214,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="checked")
     if method == "full_hidden":
         return PosteriorPolicy(models, paper, pick="hidden")
+    if method == "full_hidden_modes":
+        return PosteriorPolicy(models, map_only, pick="hidden_modes")
     if method == "full_slid":
         return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":
