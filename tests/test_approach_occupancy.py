@@ -153,15 +153,17 @@ def test_full_gated_executes_the_first_ranked_candidate_whose_swept_volume_is_fr
 
 def test_full_hidden_modes_executes_the_first_free_end_point_of_the_map_ascent(world) -> None:  # noqa: ANN001
     """On a seeded packed scene with the shipped weights: plan() keeps every start's end point of the MAP ascent, best
-    first (the first is the MAP, their log posteriors descending), and full_hidden_modes executes the first of them
-    whose approach is free of the object cloud continued behind itself, with no posterior sampling."""
+    first (the first is the MAP, their log posteriors descending); with the unseen-side check (what full_hidden_modes
+    and infer_node's hidden_side_m serve) the candidates free of the object cloud continued behind itself come first,
+    the flags are the geometric check's, and the executed grasp is the free candidate of highest log posterior."""
     from bayesgrasp_core.approach import approach_blocked, continue_behind
+    from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, ranked_rows
     from bayesgrasp_core.posterior import GraspModels, camera_centre_S, plan
     from sim_bridge.sim import methods
 
-    obs = protocol_observation(world, 3002)
+    obs = protocol_observation(world, 3005)  # a scene whose MAP the unseen side blocks
     policy = methods.make_policy("full_hidden_modes", GraspModels.load(), seed=0)
-    assert policy.config.posterior_chains == 0
+    assert policy.config.posterior_chains == 0 and policy.config.hidden_side is not None
     result = plan(obs.depth_m, obs.K, obs.T_WC, obs.workspace.T_WS, policy.models, policy.config)
     modes = result.mode_candidates()
     assert modes.shape == (policy.config.map_starts, 5) and len(result.samples) == 0
@@ -170,8 +172,17 @@ def test_full_hidden_modes_executes_the_first_free_end_point_of_the_map_ascent(w
     assert np.all(np.diff(result.map_mode_log_posterior) <= 0.0)
     table_z = obs.workspace.table_height_S_m
     points_S = continue_behind(policy._object_cloud_S(obs), camera_centre_S(obs.T_WC, obs.workspace.T_WS), table_z,
-                               policy.hidden, policy.hand)
-    blocked = approach_blocked(points_S, modes[:, :3], np.arctan2(modes[:, 4], modes[:, 3]), table_z, policy.hand)
-    expected = modes[int(np.flatnonzero(~blocked)[0]) if (~blocked).any() else 0]
+                               policy.config.hidden_side, policy.config.hand)
+    best, rows = ranked_rows(result, DEFAULT_MAX_CANDIDATES)
+    h_rows = np.array([r.h for r in rows])
+    blocked = approach_blocked(points_S, h_rows[:, :3], np.arctan2(h_rows[:, 4], h_rows[:, 3]), table_z,
+                               policy.config.hand)
+    assert [r.hidden_blocked for r in rows] == blocked.tolist()
+    assert blocked.tolist() == sorted(blocked.tolist()), "a blocked candidate ranks above a free one"
+    mode_blocked = approach_blocked(points_S, modes[:, :3], np.arctan2(modes[:, 4], modes[:, 3]), table_z,
+                                    policy.config.hand)
+    assert mode_blocked[0] and not mode_blocked.all(), "the scene should exercise the check"
+    assert best is rows[0] and not best.hidden_blocked
+    assert best.log_posterior >= result.map_mode_log_posterior[~mode_blocked].max() - 1e-9
     grasp = policy(obs)
-    assert np.allclose(grasp.x_S, expected[:3]) and grasp.yaw_rad == pytest.approx(np.arctan2(expected[4], expected[3]))
+    assert np.allclose(grasp.x_S, best.h[:3]) and grasp.yaw_rad == pytest.approx(best.yaw)

@@ -152,3 +152,52 @@ def test_full_hidden_passes_over_a_grasp_whose_far_finger_lands_behind_the_seen_
     observation = Observation(np.zeros((4, 4)), np.eye(3), T_WC, ws)
     assert np.allclose(policy._first_free(observation, candidates, behind=True), across)
     assert np.allclose(policy._first_free(observation, candidates[:1], behind=True), along)  # none free: the first
+
+
+def _unseen_side_result(points_S: np.ndarray) -> PlanResult:
+    """Yaw-0 candidates 5 cm apart along x (the palm is 6.5 cm wide across them): the MAP at x 0.15 (log p^ 3.0),
+    samples at 0.10 / 0.20 / 0.25 (2.5 / 2.9 / 1.0), the MAP ascent's other end point at 0.05 (2.8), and an
+    unseen-side check on points_S (table at z 0)."""
+    from bayesgrasp_core.approach import HandGeometry, UnseenSideCheck
+
+    samples = np.array([_h(0.10, 0.0), _h(0.20, 0.0), _h(0.25, 0.0)])
+    log_post = np.array([2.5, 2.9, 1.0])
+    map_modes = np.array([_h(0.15, 0.0), _h(0.05, 0.0)])
+    return PlanResult(h_map=map_modes[0].copy(), log_posterior_map=3.0, log_ratio_map=1.0, log_prior_map=2.0,
+                      samples=samples, sample_log_posterior=log_post, sample_log_ratio=log_post - 1.0,
+                      prior_samples=np.zeros((0, 5)), prior_log_posterior=np.zeros(0), prior_log_ratio=np.zeros(0),
+                      num_object_points=100, timings_ms={}, acceptance_rate=0.5, map_modes=map_modes,
+                      map_mode_log_posterior=np.array([3.0, 2.8]), map_mode_log_ratio=np.array([1.0, 1.2]),
+                      hidden_check=UnseenSideCheck(points_S, 0.0, HandGeometry()))
+
+
+def test_the_unseen_side_check_adds_the_ascents_end_points_and_puts_the_blocked_last() -> None:
+    above_map = np.array([[0.15, 0.15, 0.18 + 0.002 * k] for k in range(5)])  # in the MAP's palm, nobody else's
+    result = _unseen_side_result(above_map)
+    best, rows = ranked_rows(result, 10)
+    assert [round(r.h[0], 2) for r in rows] == [0.20, 0.05, 0.10, 0.25, 0.15]  # free by log p^, the MAP last
+    assert [r.hidden_blocked for r in rows] == [False, False, False, False, True]
+    assert best is rows[0] and best.log_ratio == pytest.approx(1.9)
+    assert rows[1].log_prior == pytest.approx(2.8 - 1.2)  # the end point's terms
+    best_two, rows_two = ranked_rows(result, 2)  # the ascent's end points fill the list before the samples
+    assert [round(r.h[0], 2) for r in rows_two] == [0.05, 0.15] and best_two is rows_two[0]
+    result.hidden_check = None  # no check: the paper's list, without the other end points, and the MAP
+    best, rows = ranked_rows(result, 10)
+    assert [round(r.h[0], 2) for r in rows] == [0.15, 0.20, 0.10, 0.25] and best.h[0] == pytest.approx(0.15)
+
+
+def test_when_the_unseen_side_blocks_every_candidate_the_first_is_the_map() -> None:
+    wall = np.array([[x, 0.15, 0.18] for x in np.arange(0.0, 0.30, 0.005)])  # above every candidate's palm
+    best, rows = ranked_rows(_unseen_side_result(wall), 10)
+    assert all(r.hidden_blocked for r in rows) and best is rows[0] and best.h[0] == pytest.approx(0.15)
+
+
+def test_the_unseen_side_check_needs_a_finite_camera_centre() -> None:
+    from bayesgrasp_core.approach import HiddenSide, UnseenSideCheck
+
+    cloud = np.array([[0.1, 0.1, 0.1]])
+    with pytest.raises(ValueError, match="finite camera centre"):
+        UnseenSideCheck.of_cloud(cloud, np.array([np.nan, 0.0, 0.5]), 0.05, HiddenSide())
+    check = UnseenSideCheck.of_cloud(cloud, np.array([0.1, -0.5, 0.5]), 0.05, HiddenSide(depth_m=0.03, step_m=0.01))
+    np.testing.assert_allclose(check.points_S[-1], [0.1, 0.13, 0.1])  # continued 3 cm away from the camera
+    assert check.blocked(np.zeros((0, 5))).shape == (0,)

@@ -68,7 +68,7 @@ def _stop(proc: subprocess.Popen) -> str:
 class Camera:
     """A test-side camera: publishes whatever frame it is told to, at 5 Hz, from a background executor."""
 
-    def __init__(self) -> None:
+    def __init__(self, service: str = "/bayesgrasp/request_grasp") -> None:
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
         self.node = Node("fake_camera", context=self.context)
@@ -78,7 +78,7 @@ class Camera:
         for topic, kind in (("/bayesgrasp/grasp", PoseStamped), ("/bayesgrasp/posterior_samples", PoseArray),
                             ("/bayesgrasp/markers", MarkerArray)):
             self.node.create_subscription(kind, topic, lambda m, t=topic: self.latest.__setitem__(t, m), LATCHED)
-        self.client = self.node.create_client(RequestGrasp, "/bayesgrasp/request_grasp")
+        self.client = self.node.create_client(RequestGrasp, service)
         self.depth: np.ndarray | None = DEPTH
         self.encoding = "32FC1"
         self.info_size = (DEPTH.shape[1], DEPTH.shape[0])
@@ -205,7 +205,8 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     (["-p", "weights_dir:=/no/such/weights"], "configure failed: no /no/such/weights/configs.json"),
     (["-p", "approach_weight:=-1.0"], "configure failed: approach_weight must be finite and >= 0, got -1.0"),
     (["-p", "miss_weight:=-1.0"], "configure failed: miss_weight must be finite and >= 0, got -1.0"),
-    (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5")])
+    (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5"),
+    (["-p", "hidden_side_m:=-0.01"], "configure failed: hidden_side_m must be finite and >= 0 (0: off), got -0.01")])
 def test_bad_parameters_fail_configure_with_the_reason(params: list[str], reason: str) -> None:
     proc = _start([*params, "-p", "service:=/bayesgrasp/unconfigured"])
     try:
@@ -365,3 +366,30 @@ def test_cloud_input_shared_plans_and_frame_age(camera: Camera) -> None:
         assert not empty.success and "no object in the workspace" in empty.message, empty.message
     finally:
         print(_stop(proc))
+
+
+def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_behind_itself() -> None:
+    """With hidden_side_m > 0 the answer's free candidates come first (checked here against the same frame's object
+    cloud continued behind itself), and best is the first of them."""
+    from bayesgrasp_core.approach import HiddenSide, UnseenSideCheck
+    from bayesgrasp_core.frames import camera_centre_S
+    from bayesgrasp_core.posterior import GraspModels
+
+    service = "/bayesgrasp/request_grasp_hidden_side"
+    proc = _start(["-p", "hidden_side_m:=0.03", "-p", f"service:={service}"])
+    cam = Camera(service)
+    try:
+        resp = cam.request(num_samples=64)
+    finally:
+        cam.close()
+        out = _stop(proc)
+    assert resp.success, (resp.message, out)
+    assert resp.best == resp.candidates[0]
+    mask = GraspModels.load().segmenter.mask(DEPTH)
+    points_S, _ = depth_to_cloud_S(DEPTH, mask, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+    check = UnseenSideCheck.of_cloud(points_S, camera_centre_S(FIXTURE["T_WC"], FIXTURE["T_WS"]),
+                                     PlanConfig().table_height_m, HiddenSide(depth_m=0.03))
+    grasps = [msg_to_scored_grasp(c) for c in resp.candidates]
+    blocked = check.blocked(np.array([[*g.x_S, np.cos(g.yaw_rad), np.sin(g.yaw_rad)] for g in grasps])).tolist()
+    assert blocked == sorted(blocked), blocked  # the free ones first
+    assert not all(blocked), "the fixture scene should leave a candidate free"

@@ -26,7 +26,9 @@
 * It runs :func:`bayesgrasp_core.posterior.plan` (:func:`~bayesgrasp_core.posterior.plan_points` on a cloud) and
   answers the ranked candidates (the MAP and the best posterior samples, each grasp once, by descending score: the
   log posterior minus ``approach_weight`` x the occupancy of the hand's swept volume, :mod:`bayesgrasp_core.plan_types`;
-  ``best`` is the first, or the MAP with ``approach_weight`` 0, the paper's choice, which a sample may then outrank)
+  ``best`` is the first, or the MAP with ``approach_weight`` 0, the paper's choice, which a sample may then outrank;
+  ``hidden_side_m`` > 0 adds the MAP ascent's end points and puts the candidates whose approach hits the object cloud
+  continued that far behind itself last, ``best`` the first free one: :mod:`bayesgrasp_core.approach`)
   with their log posterior, log ratio, log prior, approach occupancy and score, and the per-stage times
   (``stage_names`` / ``stage_ms``). ``map_only`` skips the posterior sampling. Requests beyond ``max_num_samples``,
   ``max_candidates_limit`` or ``max_timeout_s`` (or with a negative timeout or frame age) are answered at once with
@@ -43,6 +45,7 @@ so a long sampling run never blocks the camera. The camera pose T_WC of each fra
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -53,6 +56,8 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
+from bayesgrasp_core.approach import HiddenSide
+from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, CandidateConfig
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, PerceptionError
 from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError,
@@ -61,7 +66,6 @@ from bayesgrasp_core.visualisation import PlanImageWriter
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
-from bayesgrasp_core.candidates import CandidateConfig
 from bayesgrasp_ros.conversions import duration_to_seconds
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
 from bayesgrasp_ros.params import ParameterError, declare, get
@@ -91,7 +95,7 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
     limits, candidates = RequestLimits(), CandidateConfig()
     for name, default, description in (
             ("weights_dir", "", "weights directory; empty: the shipped default"), ("autostart", True, ""),
-            ("continuous", False, ""), ("timeout_s", 5.0, ""), ("num_samples", 320, ""), ("max_candidates", 10, ""),
+            ("continuous", False, ""), ("timeout_s", 5.0, ""), ("num_samples", 320, ""), ("max_candidates", DEFAULT_MAX_CANDIDATES, ""),
             ("max_markers", 64, "sample arrows in the MarkerArray (the best ones)"), ("seed", 0, ""),
             ("max_pending_requests", EXECUTOR_THREADS - THREADS_KEPT_FOR_CALLBACKS,
              "requests that may wait at once; more are answered busy (success = false) at once"),
@@ -121,6 +125,10 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
             ("approach_gate", 0.0,
              "tau in (0, 1): candidates whose swept volume's occupancy exceeds it rank behind the others, the best "
              "grasp is the first free one (bayesgrasp_core.plan_types, the benchmark's full_gated); 0: no gate"),
+            ("hidden_side_m", 0.0,
+             "metres each object is assumed to extend behind what the camera saw: candidates (the MAP ascent's end "
+             "points among them) whose approach hits the object cloud so continued rank behind the others, the best "
+             "grasp is the first free one (bayesgrasp_core.approach, the benchmark's full_hidden_modes); 0: off"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),
@@ -160,7 +168,7 @@ class FramePlanner:
         if models is None or results is None:
             return "the node is not configured"
         cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight, miss_weight=node.miss_weight,
-                         approach_gate=node.approach_gate)
+                         approach_gate=node.approach_gate, hidden_side=node.hidden_side)
         cfg.set_num_samples(num_samples)
         T_WC, points_S, viewpoint = None, frame.points_S, None
         if points_S is None:
@@ -174,11 +182,12 @@ class FramePlanner:
             if models.reads_depth:
                 return ("no grasp: these weights read the depth frame (depth_inputs), which a cloud does not carry: "
                         "subscribe the depth image (mask_topic, or neither topic) instead of cloud_topic")
-            if models.reads_view:  # where the cloud was seen from: its camera's pose at the cloud's stamp
+            if models.reads_view or cfg.hidden_side is not None:  # where the cloud was seen from, at its stamp
                 camera_frame = node.p("cloud_camera_frame")
                 T_cloud = node.camera_pose.T_WC(camera_frame, frame.header.stamp)
                 if T_cloud is None:
-                    return f"no grasp: these weights read the view; {node.camera_pose.missing(camera_frame)}"
+                    needs = "these weights read the view" if models.reads_view else "hidden_side_m needs the view"
+                    return f"no grasp: {needs}; {node.camera_pose.missing(camera_frame)}"
                 viewpoint = camera_centre_S(T_cloud, node.T_WS)
         with self.lock:
             try:
@@ -214,6 +223,7 @@ class InferNode(LifecycleNode):
         self.approach_weight: float = PlanConfig.approach_weight
         self.miss_weight: float = PlanConfig.miss_weight
         self.approach_gate: float | None = PlanConfig.approach_gate
+        self.hidden_side: HiddenSide | None = PlanConfig.hidden_side
         self.camera_pose: CameraPose | None = None
         self.results: ResultPublisher | None = None
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
@@ -253,6 +263,10 @@ class InferNode(LifecycleNode):
                                  approach_gate=None if gate == 0.0 else gate)  # refuses bad values with the reason
             self.approach_weight, self.miss_weight = checked.approach_weight, checked.miss_weight
             self.approach_gate = checked.approach_gate
+            hidden_m = float(self.p("hidden_side_m"))
+            if not (math.isfinite(hidden_m) and hidden_m >= 0.0):
+                raise ValueError(f"hidden_side_m must be finite and >= 0 (0: off), got {hidden_m}")
+            self.hidden_side = HiddenSide(depth_m=hidden_m) if hidden_m > 0.0 else None
             if not self.p("timeout_s") > 0 or not self.p("max_frame_age_s") >= 0:
                 raise ValueError("timeout_s must be > 0 and max_frame_age_s >= 0")
         except (WeightsError, ValueError, OSError, ParameterError) as err:

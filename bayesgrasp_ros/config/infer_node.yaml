@@ -18,6 +18,7 @@ infer_node:
     approach_weight: 0.0             # ranking: log posterior - this x occupancy of the hand's swept volume; 0: the paper's (MAP first)
     miss_weight: 0.0                 # ranking: also - this x (1 - occupancy between the open fingers); 0: off
     approach_gate: 0.0               # ranking: candidates whose swept volume's occupancy exceeds this go last; 0: off
+    hidden_side_m: 0.0               # ranking: candidates whose approach hits the object cloud continued this far behind itself go last; 0: off
     seed: 0
     torch_threads: 1                 # torch intra-op threads: 1 per node (2 cores shared with segmentation_node)
     image_topic: /camera/depth/image_raw

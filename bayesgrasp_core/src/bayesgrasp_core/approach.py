@@ -29,17 +29,22 @@ assumes each object extends at least d behind what was seen. Measured in session
 side as a prior"): offline, among the posterior's top 10 candidates, the first free of the continued cloud (d = 3 cm)
 beat the MAP by 3 to 5.5 points on sparse scenes and piles and was level on packed ones
 (``docs/benchmarks/hidden_side_offline.json``); in the benchmark's first grasps on the test objects' piles the
-``full_hidden`` method was 2.8 points ahead of ``full``, not beyond the noise (``hidden_pile_full_dev.json``). It
-stays a candidate method.
+``full_hidden`` method was 2.8 points ahead of ``full``, not beyond the noise (``hidden_pile_full_dev.json``).
+
+**Served** (session 25, :class:`UnseenSideCheck`): with ``PlanConfig.hidden_side`` set, plan() continues the object
+cloud it encoded behind itself from the camera's optical centre, and the answer's candidates (the MAP ascent's end
+points among them) whose approach hits that cloud rank behind the others
+(:func:`bayesgrasp_core.candidates.ranked_rows`); the benchmark's ``full_hidden_modes`` method is that rule without
+posterior samples (docs/training.md, "The unseen side, served").
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["HandGeometry", "HiddenSide", "approach_blocked", "continue_behind"]
+__all__ = ["HandGeometry", "HiddenSide", "UnseenSideCheck", "approach_blocked", "continue_behind"]
 
 
 @dataclass
@@ -132,3 +137,33 @@ def approach_blocked(points_S: np.ndarray, x_S: np.ndarray, yaw_rad: np.ndarray,
                 & (zt >= -(g.finger_length_m + g.palm_height_m + g.pregrasp_offset_m)) & (zt <= -g.finger_length_m))
         blocked[k] = int(np.count_nonzero(fingers | palm)) >= g.min_points
     return blocked
+
+
+@dataclass(frozen=True)
+class UnseenSideCheck:
+    """The object cloud continued behind itself (:func:`continue_behind`) and the hand it is checked with: which
+    grasps' approach it blocks. Built by :meth:`of_cloud`; plan() keeps one in its result when it checks the unseen
+    side."""
+
+    points_S: np.ndarray
+    """(M, 3) the continued cloud in S (metres)."""
+    table_z_S_m: float
+    hand: HandGeometry = field(default_factory=HandGeometry)
+
+    @classmethod
+    def of_cloud(cls, points_S: np.ndarray, camera_S: np.ndarray, table_z_S_m: float, hidden: HiddenSide,
+                 hand: HandGeometry | None = None) -> "UnseenSideCheck":
+        """The check on an object cloud (N, 3) in S seen from the optical centre camera_S (3,) (metres)."""
+        camera_S = np.asarray(camera_S, dtype=np.float64).reshape(-1)
+        if camera_S.shape != (3,) or not np.isfinite(camera_S).all():
+            raise ValueError(f"the unseen-side check needs a finite camera centre (3,), got {camera_S!r}")
+        hand = hand if hand is not None else HandGeometry()
+        return cls(continue_behind(points_S, camera_S, table_z_S_m, hidden, hand), float(table_z_S_m), hand)
+
+    def blocked(self, h: np.ndarray) -> np.ndarray:
+        """(G,) bool: True where the approach of grasp h (G, 5) = (x, y, z, cos, sin) in S hits the continued
+        cloud."""
+        h = np.atleast_2d(np.asarray(h, dtype=np.float64))
+        if not len(h):
+            return np.zeros(0, dtype=bool)
+        return approach_blocked(self.points_S, h[:, :3], np.arctan2(h[:, 4], h[:, 3]), self.table_z_S_m, self.hand)

@@ -5,18 +5,25 @@ volume) with the lambda the plan was made with; with lambda = 0 it is the log po
 (Riemannian gradient ascent's optimum, the paper's grasp; a posterior sample can then score higher than the MAP and
 rank above it: the ascent is local). Duplicates: two grasps whose positions agree within ``dedup_position_m`` per axis
 and yaws within ``dedup_yaw_rad`` are one (the MAP ascent starts from the best samples, and a sample already at an
-optimum comes back as the MAP)."""
+optimum comes back as the MAP).
+
+With the plan's unseen-side check (``PlanConfig.hidden_side``, :class:`bayesgrasp_core.approach.UnseenSideCheck`) the
+end points of the MAP ascent join the list too, and the candidates whose approach hits the object cloud continued
+behind itself go behind the others (after the gate's groups): ``best`` is then the first free candidate."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bayesgrasp_core.posterior import PlanResult
 
-__all__ = ["CandidateConfig", "Row", "ranked_rows"]
+__all__ = ["DEFAULT_MAX_CANDIDATES", "CandidateConfig", "Row", "ranked_rows"]
+
+DEFAULT_MAX_CANDIDATES = 10
+"""How many candidates an answer holds unless asked otherwise (infer_node's ``max_candidates``)."""
 
 
 @dataclass(frozen=True)
@@ -38,6 +45,8 @@ class Row:
     approach_occupancy: float = 0.0
     score: float = 0.0
     closing_occupancy: float = 0.0
+    hidden_blocked: bool = False
+    """Whether the approach hits the object cloud continued behind itself (False without the unseen-side check)."""
 
     @property
     def yaw(self) -> float:
@@ -51,8 +60,10 @@ def _same(a: Row, b: Row, cfg: CandidateConfig) -> bool:
 
 def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = CandidateConfig()) -> tuple[Row, list[Row]]:
     """(the best grasp, the ranked unique candidates with the MAP among them, at most max_candidates >= 1): the
-    samples of highest score fill the list; with the plan's approach gate those whose swept volume's occupancy
-    exceeds it then go behind the others; best is its first row, or the MAP when the plan has no weight and no gate."""
+    samples of highest score fill the list (with the unseen-side check the MAP ascent's end points first), ranked by
+    score; with the plan's approach gate those whose swept volume's occupancy exceeds it then go behind the others,
+    with the unseen-side check those whose approach it blocks; best is its first row, or the MAP when the plan has no
+    weight, no gate and no unseen-side check."""
     weight, miss = float(result.approach_weight), float(result.miss_weight)
 
     def scores(log_post, swept, closing):  # noqa: ANN001, ANN202 - floats or (N,) arrays alike
@@ -69,23 +80,40 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
     else:  # no posterior sampling: the prior samples
         h, lp, lr = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio
         occ, closing = result.prior_approach_occupancy, result.prior_closing_occupancy
-    lp = np.asarray(lp, dtype=float)
-    occ = np.asarray(occ, dtype=float) if len(occ) == len(lp) else np.zeros(len(lp))
-    closing = np.asarray(closing, dtype=float) if len(closing) == len(lp) else np.zeros(len(lp))
-    score = scores(lp, occ, closing)
-    order = np.argsort(-score, kind="stable")
     kept = [best]
-    for i in order:
-        if len(kept) >= max(1, max_candidates):
-            break
-        row = Row(tuple(float(v) for v in h[i]), float(lp[i]), float(lr[i]), float(lp[i] - lr[i]), float(occ[i]),
-                  float(score[i]), float(closing[i]))
-        if not all(math.isfinite(v) for v in (*row.h, row.log_posterior, row.score)):
-            continue
-        if not any(_same(row, k, cfg) for k in kept):
-            kept.append(row)
+    groups = [_group(h, lp, lr, occ, closing, scores)]
+    if result.hidden_check is not None and len(result.map_modes) == len(result.map_mode_log_ratio):
+        groups.insert(0, _group(result.map_modes, result.map_mode_log_posterior, result.map_mode_log_ratio,
+                                result.map_mode_approach_occupancy, result.map_mode_closing_occupancy, scores))
+    for rows in groups:
+        for row in rows:
+            if len(kept) >= max(1, max_candidates):
+                break
+            if not any(_same(row, k, cfg) for k in kept):
+                kept.append(row)
     ranked = sorted(kept, key=lambda r: r.score, reverse=True)
     gate = result.approach_gate
     if gate is not None:  # the free candidates first, each group in the score's order (sorted() is stable)
         ranked = sorted(ranked, key=lambda r: r.approach_occupancy > gate)
-    return (ranked[0] if weight > 0.0 or miss > 0.0 or gate is not None else best), ranked
+    if result.hidden_check is not None:  # then those the unseen side leaves free first
+        blocked = result.hidden_check.blocked(np.array([r.h for r in ranked]))
+        ranked = sorted((replace(r, hidden_blocked=bool(b)) for r, b in zip(ranked, blocked)),
+                        key=lambda r: r.hidden_blocked)
+    checked = weight > 0.0 or miss > 0.0 or gate is not None or result.hidden_check is not None
+    return (ranked[0] if checked else best), ranked
+
+
+def _group(h, log_post, log_ratio, occupancy, closing, scores) -> list[Row]:  # noqa: ANN001 - arrays of one group
+    """The finite rows (by descending score) of candidates h (N, 5) with their terms (N,) (occupancies: zeros when
+    their length is not N)."""
+    lp = np.asarray(log_post, dtype=float)
+    occ = np.asarray(occupancy, dtype=float) if len(occupancy) == len(lp) else np.zeros(len(lp))
+    closing = np.asarray(closing, dtype=float) if len(closing) == len(lp) else np.zeros(len(lp))
+    score = scores(lp, occ, closing)
+    rows = []
+    for i in np.argsort(-score, kind="stable"):
+        row = Row(tuple(float(v) for v in h[i]), float(lp[i]), float(log_ratio[i]), float(lp[i] - log_ratio[i]),
+                  float(occ[i]), float(score[i]), float(closing[i]))
+        if all(math.isfinite(v) for v in (*row.h, row.log_posterior, row.score)):
+            rows.append(row)
+    return rows

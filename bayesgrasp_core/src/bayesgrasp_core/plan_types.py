@@ -30,6 +30,12 @@ whose swept volume's occupancy exceeds :math:`\tau` behind those that do not: am
 score, the best grasp is the first with :math:`\max_{p \in V(h)} p(o{=}1 \mid p, P) \le \tau` (the first of
 them when none is). Unlike a weight it never trades a free candidate's rank against another free one's, and it looks
 no further than the K the answer holds (docs/training.md, "The occupancy gate").
+
+The unseen-side check (``hidden_side``, session 25; :class:`bayesgrasp_core.approach.UnseenSideCheck`) is geometric:
+the object cloud continued a few centimetres behind itself, away from the camera, stands for the far side a single
+view does not show. The candidates then include every end point of the MAP ascent, and those whose approach hits the
+continued cloud rank behind the others: the best grasp is the candidate of highest score among the free ones (the
+first when none is free).
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bayesgrasp_core.approach import HandGeometry, HiddenSide, UnseenSideCheck
 from bayesgrasp_core.approach_occupancy import OccupancyCheckConfig
 from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
@@ -104,6 +111,11 @@ class PlanConfig:
     """tau of the approach gate, a probability in (0, 1) (see the module docstring); None: no gate."""
     approach_check: OccupancyCheckConfig = field(default_factory=OccupancyCheckConfig)
     """The grids of the swept volume and of the closing region the ranking reads."""
+    hidden_side: HiddenSide | None = None
+    """The unseen-side check: how far the object cloud is continued behind itself (see the module docstring);
+    None: off. It needs the camera's optical centre (plan() has it; plan_points() needs its viewpoint_S)."""
+    hand: HandGeometry = field(default_factory=HandGeometry)
+    """The hand the unseen-side check sweeps."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -171,6 +183,13 @@ class PlanResult:
     """The end point of every start of the MAP ascent (M, 5), best first: the first is ``h_map`` (M = map_starts)."""
     map_mode_log_posterior: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """Their log posteriors (M,), -inf where the density was not finite."""
+    map_mode_log_ratio: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Their ensemble log ratios (M,)."""
+    map_mode_approach_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Their swept volumes' and closing regions' occupancies (M,) (zeros without the approach check / miss term)."""
+    map_mode_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    hidden_check: UnseenSideCheck | None = None
+    """The unseen-side check the candidates are ranked with (the config's ``hidden_side``); None: none."""
 
     def candidates(self) -> np.ndarray:
         """The MAP, then the posterior samples best first: (1 + N, 5)."""

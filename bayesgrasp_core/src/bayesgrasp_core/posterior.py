@@ -41,6 +41,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from bayesgrasp_core.approach import UnseenSideCheck
 from bayesgrasp_core.approach_occupancy import candidate_occupancies
 from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
@@ -391,13 +392,17 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         points_S: (N, 3) object points in the workspace frame, metres (N >= 1; plan() passes cfg.cloud.num_points).
         num_object_points: the valid object points the cloud came from (N when None).
         timings: stages already timed (ms), continued here.
-        viewpoint_S: (3,) the camera's optical centre in S (metres), for weights that read the view.
+        viewpoint_S: (3,) the camera's optical centre in S (metres), for weights that read the view and for the
+            unseen-side check (``hidden_side``: a ValueError without it).
         depth: the frame the cloud came from (:meth:`GraspModels.depth_view`), for weights that read it.
     """
     cfg = config if config is not None else PlanConfig()
     timings = {} if timings is None else timings
     lap = _stopwatch(timings)
 
+    if cfg.hidden_side is not None and viewpoint_S is None:
+        raise ValueError("the unseen-side check (PlanConfig.hidden_side) needs the camera's optical centre "
+                         "(viewpoint_S)")
     n_valid = len(points_S) if num_object_points is None else num_object_points
     post = GraspPosterior(models, points_S, cfg, viewpoint_S, depth)
     lap("encoding")
@@ -419,13 +424,16 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     lap("posterior_sampling")
     order = torch.argsort(log_post, descending=True)
     samples = samples[order]
-    with torch.no_grad():  # the MAP's terms and the samples' ratios in one batch
-        log_r, log_p = post.log_terms(torch.cat([h_map[None], samples]))
-    lr_map, lpr_map, sample_log_ratio = float(log_r[0]), float(log_p[0]), log_r[1:]
-    n = len(samples)
-    h_all = torch.cat([h_map[None], samples, h_prior]).detach().numpy().astype(np.float64)
+    n, n_prior = len(samples), len(h_prior)
+    with torch.no_grad():  # the MAP's terms and the samples' and the ascent's end points' ratios in one batch
+        log_r, log_p = post.log_terms(torch.cat([h_map[None], samples, map_modes]))
+    lr_map, lpr_map, sample_log_ratio = float(log_r[0]), float(log_p[0]), log_r[1:1 + n]
+    h_all = torch.cat([h_map[None], samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
     occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
                                          approach=cfg.checks_approach, closing=cfg.miss_weight > 0.0)
+    modes = slice(1 + n + n_prior, None)
+    hidden_check = (None if cfg.hidden_side is None else
+                    UnseenSideCheck.of_cloud(points_S, viewpoint_S, cfg.table_height_m, cfg.hidden_side, cfg.hand))
     lap("approach_check")
     return PlanResult(
         h_map=h_map.numpy().astype(np.float64), log_posterior_map=lp_map, log_ratio_map=lr_map,
@@ -434,7 +442,9 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(),
         prior_log_ratio=prior_log_ratio.numpy(), num_object_points=n_valid, timings_ms=timings,
         acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=float(occ[0]),
-        sample_approach_occupancy=occ[1:1 + n], prior_approach_occupancy=occ[1 + n:], miss_weight=cfg.miss_weight,
-        closing_occupancy_map=float(closing[0]), sample_closing_occupancy=closing[1:1 + n],
-        prior_closing_occupancy=closing[1 + n:], approach_gate=cfg.approach_gate,
-        map_modes=map_modes.numpy().astype(np.float64), map_mode_log_posterior=map_mode_log_post.numpy())
+        sample_approach_occupancy=occ[1:1 + n], prior_approach_occupancy=occ[1 + n:modes.start],
+        miss_weight=cfg.miss_weight, closing_occupancy_map=float(closing[0]), sample_closing_occupancy=closing[1:1 + n],
+        prior_closing_occupancy=closing[1 + n:modes.start], approach_gate=cfg.approach_gate,
+        map_modes=map_modes.numpy().astype(np.float64), map_mode_log_posterior=map_mode_log_post.numpy(),
+        map_mode_log_ratio=log_r[1 + n:].numpy(), map_mode_approach_occupancy=occ[modes],
+        map_mode_closing_occupancy=closing[modes], hidden_check=hidden_check)

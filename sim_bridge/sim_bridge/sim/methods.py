@@ -22,9 +22,11 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   continuation behind itself, away from the camera (:func:`bayesgrasp_core.approach.continue_behind`: every object
   assumed to extend at least :class:`~bayesgrasp_core.approach.HiddenSide` ``depth_m`` beyond what the view saw); a
   candidate method;
-* ``full_hidden_modes``: as ``full_hidden``, among the MAP ascent's end points (best first, the MAP the first:
-  :meth:`~bayesgrasp_core.plan_types.PlanResult.mode_candidates`) instead of the gHMC samples, so that it needs no
-  posterior sampling (the MAP's latency); a candidate method;
+* ``full_hidden_modes``: what infer_node serves with ``hidden_side_m`` > 0 and no posterior samples: plan() with
+  the unseen-side check (``PlanConfig.hidden_side``), the best of :func:`bayesgrasp_core.candidates.ranked_rows`
+  over ``DEFAULT_MAX_CANDIDATES`` (the MAP ascent's end points, then prior samples, by log posterior; the first whose
+  approach is free of the object cloud continued behind itself), so that it needs no posterior sampling (the MAP's
+  latency); a candidate method;
 * ``full_gated``: the full method's ranked candidates (the MAP and the gHMC samples by log posterior, the first
   ``GATE_CANDIDATES`` of :func:`bayesgrasp_core.candidates.ranked_rows`), the first whose swept volume's occupancy
   (the occupancy network's maximum over the hand's swept volume, :mod:`bayesgrasp_core.approach_occupancy`) is at
@@ -57,7 +59,7 @@ import numpy as np
 
 from bayesgrasp_core.approach import HandGeometry, HiddenSide, approach_blocked, continue_behind
 from bayesgrasp_core.approach_slide import ViewSlide, slide_from_view
-from bayesgrasp_core.candidates import ranked_rows
+from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
@@ -93,7 +95,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked"; "hidden":
     free of the points continued behind themselves) as the grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "hidden_modes", "slid")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "slid")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None, hidden: HiddenSide | None = None, true_mask: bool = False) -> None:
@@ -120,8 +122,6 @@ class PosteriorPolicy:
             h = result.samples[0]
         elif self.pick in ("checked", "hidden"):
             h = self._first_free(observation, result.candidates(), behind=self.pick == "hidden")
-        elif self.pick == "hidden_modes":
-            h = self._first_free(observation, result.mode_candidates(), behind=True)
         elif self.pick == "robust":
             h = self._most_robust(observation, result.candidates())
         elif self.pick == "ranked":
@@ -145,9 +145,12 @@ class PosteriorPolicy:
     def _top_ranked(result: PlanResult) -> np.ndarray:
         """The first of the ranked candidates (:func:`bayesgrasp_core.candidates.ranked_rows`: by log p^ minus the
         plan's approach_weight x the swept volume's occupancy; with the plan's approach gate, the first free one of
-        the first ``GATE_CANDIDATES``)."""
-        # without a gate the best is the MAP or the sample of highest score: one of the first 2
-        best, _ = ranked_rows(result, 2 if result.approach_gate is None else GATE_CANDIDATES)
+        the first ``GATE_CANDIDATES``; with its unseen-side check, the first free one of the answer infer_node gives
+        by default, ``DEFAULT_MAX_CANDIDATES``)."""
+        # without a gate or a check the best is the MAP or the sample of highest score: one of the first 2
+        count = (DEFAULT_MAX_CANDIDATES if result.hidden_check is not None else
+                 GATE_CANDIDATES if result.approach_gate is not None else 2)
+        best, _ = ranked_rows(result, count)
         return np.asarray(best.h, dtype=np.float64)
 
     @staticmethod
@@ -215,7 +218,7 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
     if method == "full_hidden":
         return PosteriorPolicy(models, paper, pick="hidden")
     if method == "full_hidden_modes":
-        return PosteriorPolicy(models, map_only, pick="hidden_modes")
+        return PosteriorPolicy(models, replace(map_only, hidden_side=HiddenSide()), pick="ranked")
     if method == "full_slid":
         return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":
