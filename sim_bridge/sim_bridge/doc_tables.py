@@ -282,6 +282,7 @@ BLOCKS = (
     Block("unet_occ_packed_dev", "docs/training.md", "docs/benchmarks/unet_occ_packed_dev.json", paired_rounds),
     Block("unet_occ_pile_dev", "docs/training.md", "docs/benchmarks/unet_occ_pile_dev.json", paired_rounds),
     Block("occ_hidden_pile_dev", "docs/training.md", "docs/benchmarks/occ_hidden_pile_dev.json", paired_rounds),
+    Block("occ_report_progress", "docs/training.md", "docs/benchmarks/occ_report_progress.json", report_progress),
     Block("occ_report_packed", "docs/training.md", "docs/benchmarks/occ_report_packed.json", paired_rounds),
     Block("occ_report_pile", "docs/training.md", "docs/benchmarks/occ_report_pile.json", paired_rounds),
     Block("hidden_modes_packed_dev", "docs/training.md", "docs/benchmarks/hidden_modes_packed_dev.json", paired_rounds),
