@@ -95,7 +95,8 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
     limits, candidates = RequestLimits(), CandidateConfig()
     for name, default, description in (
             ("weights_dir", "", "weights directory; empty: the shipped default"), ("autostart", True, ""),
-            ("continuous", False, ""), ("timeout_s", 5.0, ""), ("num_samples", 320, ""), ("max_candidates", DEFAULT_MAX_CANDIDATES, ""),
+            ("continuous", False, ""), ("timeout_s", 5.0, ""), ("num_samples", 320, ""),
+            ("max_candidates", DEFAULT_MAX_CANDIDATES, ""),
             ("max_markers", 64, "sample arrows in the MarkerArray (the best ones)"), ("seed", 0, ""),
             ("max_pending_requests", EXECUTOR_THREADS - THREADS_KEPT_FOR_CALLBACKS,
              "requests that may wait at once; more are answered busy (success = false) at once"),
