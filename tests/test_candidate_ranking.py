@@ -201,3 +201,18 @@ def test_the_unseen_side_check_needs_a_finite_camera_centre() -> None:
     check = UnseenSideCheck.of_cloud(cloud, np.array([0.1, -0.5, 0.5]), 0.05, HiddenSide(depth_m=0.03, step_m=0.01))
     np.testing.assert_allclose(check.points_S[-1], [0.1, 0.13, 0.1])  # continued 3 cm away from the camera
     assert check.blocked(np.zeros((0, 5))).shape == (0,)
+
+
+def test_the_gate_and_the_unseen_side_together_put_the_candidates_free_of_both_first() -> None:
+    """full_gated_hidden's ranking (infer_node's approach_gate and hidden_side_m together)."""
+    from sim_bridge.sim.methods import PosteriorPolicy
+
+    result = _unseen_side_result(np.array([[0.15, 0.15, 0.18 + 0.002 * k] for k in range(5)]))  # blocks the MAP
+    result.approach_gate = 0.4
+    result.approach_occupancy_map = 0.9
+    result.sample_approach_occupancy = np.array([0.0, 0.5, 0.0])  # x 0.10, 0.20, 0.25
+    result.map_mode_approach_occupancy = np.array([0.9, 0.0])  # the MAP, x 0.05
+    best, rows = ranked_rows(result, 10)
+    assert [round(r.h[0], 2) for r in rows] == [0.05, 0.10, 0.25, 0.20, 0.15]
+    assert [r.hidden_blocked for r in rows] == [False, False, False, False, True]
+    assert best is rows[0] and np.allclose(PosteriorPolicy._top_ranked(result), _h(0.05, 0.0))

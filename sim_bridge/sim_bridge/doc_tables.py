@@ -287,6 +287,7 @@ BLOCKS = (
     Block("occ_report_pile", "docs/training.md", "docs/benchmarks/occ_report_pile.json", paired_rounds),
     Block("hidden_modes_packed_dev", "docs/training.md", "docs/benchmarks/hidden_modes_packed_dev.json", paired_rounds),
     Block("hidden_modes_pile_dev", "docs/training.md", "docs/benchmarks/hidden_modes_pile_dev.json", paired_rounds),
+    Block("gated_hidden_packed_dev", "docs/training.md", "docs/benchmarks/gated_hidden_packed_dev.json", paired_rounds),
 )
 
 

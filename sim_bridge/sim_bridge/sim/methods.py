@@ -27,6 +27,10 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   over ``DEFAULT_MAX_CANDIDATES`` (the MAP ascent's end points, then prior samples, by log posterior; the first whose
   approach is free of the object cloud continued behind itself), so that it needs no posterior sampling (the MAP's
   latency); a candidate method;
+* ``full_gated_hidden``: as ``full_hidden_modes`` with the occupancy gate too (``SCREEN_GATE``): the candidates free
+  of both first, so the best is the MAP ascent's first end point (by log posterior) whose swept volume's occupancy is
+  at most tau and whose approach misses the continued cloud, where one is; infer_node's ``approach_gate`` and
+  ``hidden_side_m`` together; a candidate method;
 * ``full_gated``: the full method's ranked candidates (the MAP and the gHMC samples by log posterior, the first
   ``GATE_CANDIDATES`` of :func:`bayesgrasp_core.candidates.ranked_rows`), the first whose swept volume's occupancy
   (the occupancy network's maximum over the hand's swept volume, :mod:`bayesgrasp_core.approach_occupancy`) is at
@@ -69,13 +73,13 @@ from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS", "MODEL_FREE_METHODS",
-           "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
+           "SCREEN_GATE", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
-           "full_hidden_modes", "full_gated", "full_true_mask", "full_floor", "full_slid", "uniform_prior",
+           "full_hidden_modes", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid", "uniform_prior",
            "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_gated",
-                                      "full_true_mask", "full_floor", "full_slid")
+CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_gated_hidden",
+                                      "full_gated", "full_true_mask", "full_floor", "full_slid")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -85,6 +89,9 @@ MODEL_FREE_METHODS = ("random", "heuristic", "oracle")
 depend on the weights, so their runs record no fingerprint (:mod:`sim_bridge.sim.run_records`)."""
 GATE_CANDIDATES = 10
 """How many of the ranked candidates ``full_gated`` looks at (the offline study's top 10, docs/training.md)."""
+SCREEN_GATE = 0.05
+"""The tau of ``full_gated_hidden``: the best "tau or hidden" row of the offline gate study on the U-Net's clouds
+(development data; docs/training.md, "The occupancy gate")."""
 FLOOR_MARGIN_M = 0.003
 """How far above the table ``full_floor`` drops the object cloud's points (metres)."""
 UPPER_BOUNDS = ("oracle",)
@@ -219,6 +226,9 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="hidden")
     if method == "full_hidden_modes":
         return PosteriorPolicy(models, replace(map_only, hidden_side=HiddenSide()), pick="ranked")
+    if method == "full_gated_hidden":
+        return PosteriorPolicy(models, replace(map_only, approach_gate=SCREEN_GATE, hidden_side=HiddenSide()),
+                               pick="ranked")
     if method == "full_slid":
         return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":
