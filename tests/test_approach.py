@@ -72,3 +72,20 @@ def test_continue_behind_leaves_the_table_out_and_depth_zero_is_the_cloud() -> N
                                wall)
     with pytest.raises(ValueError, match="step_m > 0"):
         HiddenSide(step_m=0.0)
+
+
+def test_full_hidden_margin_moves_only_the_fingers_inner_faces_in() -> None:
+    """The margin method's hand: its fingers' inner faces FINGER_MARGIN_M further in, the outer faces where they
+    were; a point just inside a default finger's inner face blocks it only with the margin."""
+    from bayesgrasp_core.posterior import GraspModels
+    from sim_bridge.sim.methods import FINGER_MARGIN_M, make_policy
+
+    hand, default = make_policy("full_hidden_margin", GraspModels.load()).config.hand, HandGeometry()
+    assert hand.opening_m / 2 == pytest.approx(default.opening_m / 2 - FINGER_MARGIN_M)
+    assert hand.opening_m / 2 + hand.finger_thickness_m == pytest.approx(default.opening_m / 2
+                                                                         + default.finger_thickness_m)
+    x_S = np.array([[0.15, 0.15, 0.05]])  # yaw 0: the fingers close along -y_S (TCP y = -y_S)
+    inside = np.array([[0.15, 0.15 + default.opening_m / 2 - 0.6 * FINGER_MARGIN_M, 0.06 + 0.001 * k]
+                       for k in range(5)])  # between the default fingers, within the margin of one of them
+    assert not approach_blocked(inside, x_S, np.zeros(1), 0.0, default)[0]
+    assert approach_blocked(inside, x_S, np.zeros(1), 0.0, hand)[0]

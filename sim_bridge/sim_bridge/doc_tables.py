@@ -288,6 +288,7 @@ BLOCKS = (
     Block("hidden_modes_packed_dev", "docs/training.md", "docs/benchmarks/hidden_modes_packed_dev.json", paired_rounds),
     Block("hidden_modes_pile_dev", "docs/training.md", "docs/benchmarks/hidden_modes_pile_dev.json", paired_rounds),
     Block("gated_hidden_packed_dev", "docs/training.md", "docs/benchmarks/gated_hidden_packed_dev.json", paired_rounds),
+    Block("hidden_margin_packed_dev", "docs/training.md", "docs/benchmarks/hidden_margin_packed_dev.json", paired_rounds),
     Block("collision_sides_occ_dev", "docs/training.md", "docs/benchmarks/collision_sides_occ_dev.json",
           collision_sides),
 )

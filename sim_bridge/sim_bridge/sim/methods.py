@@ -27,6 +27,9 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   over ``DEFAULT_MAX_CANDIDATES`` (the MAP ascent's end points, then prior samples, by log posterior; the first whose
   approach is free of the object cloud continued behind itself), so that it needs no posterior sampling (the MAP's
   latency); a candidate method;
+* ``full_hidden_margin``: as ``full_hidden_modes`` with the fingers' inner faces ``FINGER_MARGIN_M`` further in for
+  the check (``PlanConfig.hand``): a point of the seen or continued cloud that close inside a finger also blocks; a
+  candidate method;
 * ``full_gated_hidden``: as ``full_hidden_modes`` with the occupancy gate too (``SCREEN_GATE``): the candidates free
   of both first, so the best is the MAP ascent's first end point (by log posterior) whose swept volume's occupancy is
   at most tau and whose approach misses the continued cloud, where one is; infer_node's ``approach_gate`` and
@@ -72,14 +75,14 @@ from bayesgrasp_core.plan_types import APPROACH_GATE, OCCUPANCY_RANKING_WEIGHT
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
-__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS", "MODEL_FREE_METHODS",
-           "SCREEN_GATE", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
+__all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS",
+           "MODEL_FREE_METHODS", "SCREEN_GATE", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
-           "full_hidden_modes", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid", "uniform_prior",
-           "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
-CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_gated_hidden",
-                                      "full_gated", "full_true_mask", "full_floor", "full_slid")
+           "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor",
+           "full_slid", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
+CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
+                                      "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -92,6 +95,9 @@ GATE_CANDIDATES = 10
 SCREEN_GATE = 0.05
 """The tau of ``full_gated_hidden``: the best "tau or hidden" row of the offline gate study on the U-Net's clouds
 (development data; docs/training.md, "The occupancy gate")."""
+FINGER_MARGIN_M = 0.005
+"""How far inside the open fingers' inner faces ``full_hidden_margin`` also counts a point as blocking (metres): the
+depth noise's scale, against collisions with the target's seen side."""
 FLOOR_MARGIN_M = 0.003
 """How far above the table ``full_floor`` drops the object cloud's points (metres)."""
 UPPER_BOUNDS = ("oracle",)
@@ -226,6 +232,10 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, paper, pick="hidden")
     if method == "full_hidden_modes":
         return PosteriorPolicy(models, replace(map_only, hidden_side=HiddenSide()), pick="ranked")
+    if method == "full_hidden_margin":
+        hand = HandGeometry(opening_m=HandGeometry.opening_m - 2.0 * FINGER_MARGIN_M,  # the outer faces stay
+                            finger_thickness_m=HandGeometry.finger_thickness_m + FINGER_MARGIN_M)
+        return PosteriorPolicy(models, replace(map_only, hidden_side=HiddenSide(), hand=hand), pick="ranked")
     if method == "full_gated_hidden":
         return PosteriorPolicy(models, replace(map_only, approach_gate=SCREEN_GATE, hidden_side=HiddenSide()),
                                pick="ranked")
