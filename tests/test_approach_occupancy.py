@@ -165,7 +165,7 @@ def test_full_hidden_modes_executes_the_first_free_end_point_of_the_map_ascent(w
     policy = methods.make_policy("full_hidden_modes", GraspModels.load(), seed=0)
     assert policy.config.posterior_chains == 0 and policy.config.hidden_side is not None
     result = plan(obs.depth_m, obs.K, obs.T_WC, obs.workspace.T_WS, policy.models, policy.config)
-    modes = result.mode_candidates()
+    modes = result.map_modes
     assert modes.shape == (policy.config.map_starts, 5) and len(result.samples) == 0
     np.testing.assert_allclose(modes[0], result.h_map)
     assert result.map_mode_log_posterior[0] == pytest.approx(result.log_posterior_map)

@@ -195,11 +195,6 @@ class PlanResult:
         """The MAP, then the posterior samples best first: (1 + N, 5)."""
         return np.vstack([self.h_map[None], self.samples])
 
-    def mode_candidates(self) -> np.ndarray:
-        """The MAP ascent's end points best first, the MAP the first (M, 5): candidates that need no posterior
-        sampling (just ``h_map`` (1, 5) for a result without them)."""
-        return self.map_modes if len(self.map_modes) else self.h_map[None]
-
     def candidate_log_ratios(self) -> np.ndarray:
         """The ensemble log ratio of each of :meth:`candidates`: (1 + N,)."""
         return np.concatenate([[self.log_ratio_map], self.sample_log_ratio])
