@@ -59,17 +59,15 @@ from std_msgs.msg import Header
 from bayesgrasp_core.approach import HiddenSide
 from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, CandidateConfig
 from bayesgrasp_core.frames import pose7_to_matrix
-from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, PerceptionError
-from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, PlanResult, WeightsError,
-                                       camera_centre_S, plan, plan_points)
-from bayesgrasp_core.visualisation import PlanImageWriter
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, WeightsError
 from bayesgrasp_interfaces.srv import RequestGrasp
-from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
+from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import duration_to_seconds
+from bayesgrasp_ros.frame_planner import FramePlanner
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
 from bayesgrasp_ros.params import ParameterError, declare, get
-from bayesgrasp_ros.plan_cache import DEFAULT_CAPACITY, PlanCache
+from bayesgrasp_ros.plan_cache import DEFAULT_CAPACITY
 from bayesgrasp_ros.qos import camera_qos
 from bayesgrasp_ros.request_limits import RequestLimits, check_request
 from bayesgrasp_ros.visualisation import ResultPublisher, candidate_messages
@@ -145,70 +143,6 @@ def _frame_age_error(request: RequestGrasp.Request) -> str | None:
     if age.sec < 0 or not 0 <= age.nanosec < 1_000_000_000:
         return f"invalid request: negative or malformed max_frame_age (sec {age.sec}, nanosec {age.nanosec})"
     return None
-
-
-class FramePlanner:
-    """plan() on infer_node's frames: one plan per frame and settings (:class:`PlanCache`), one at a time (the plan
-    lock), published by the node's :class:`ResultPublisher`; PNGs of plans with ``debug_dir``."""
-
-    def __init__(self, node: "InferNode", capacity: int) -> None:
-        self.node = node
-        self.cache: PlanCache = PlanCache(capacity)
-        self.lock = threading.Lock()
-        self._plan_images = PlanImageWriter(lambda text: node.get_logger().warn(text, throttle_duration_sec=5.0))
-
-    def plan(self, frame: Frame, num_samples: int) -> tuple[PlanResult | str, bool]:
-        """(the plan on the frame, or the reason there is none; True when another request computed it)."""
-        key = (frame.header.stamp.sec, frame.header.stamp.nanosec, frame.received_s, num_samples)
-        return self.cache.get(key, lambda: self._compute(frame, num_samples))
-
-    def _compute(self, frame: Frame, num_samples: int) -> PlanResult | str:
-        """plan() on the frame (num_samples = 0: no posterior sampling) and publish it; a string says why not."""
-        node = self.node
-        models, results = node.models, node.results
-        if models is None or results is None:
-            return "the node is not configured"
-        cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight, miss_weight=node.miss_weight,
-                         approach_gate=node.approach_gate, hidden_side=node.hidden_side)
-        cfg.set_num_samples(num_samples)
-        T_WC, points_S, viewpoint = None, frame.points_S, None
-        if points_S is None:
-            T_WC = node.camera_pose.T_WC(frame.header.frame_id, frame.header.stamp)  # at the frame's stamp: eye-in-hand
-            if T_WC is None:
-                return node.camera_pose.missing(frame.header.frame_id)
-        else:  # the workspace cube only, as depth_to_cloud_S keeps it
-            points_S = points_S[((points_S >= 0.0) & (points_S <= models.occupancy.config.workspace_size_m)).all(1)]
-            if not len(points_S):
-                return "no grasp: no object in the workspace (the object cloud has no point inside it)"
-            if models.reads_depth:
-                return ("no grasp: these weights read the depth frame (depth_inputs), which a cloud does not carry: "
-                        "subscribe the depth image (mask_topic, or neither topic) instead of cloud_topic")
-            if models.reads_view or cfg.hidden_side is not None:  # where the cloud was seen from, at its stamp
-                camera_frame = node.p("cloud_camera_frame")
-                T_cloud = node.camera_pose.T_WC(camera_frame, frame.header.stamp)
-                if T_cloud is None:
-                    needs = "these weights read the view" if models.reads_view else "hidden_side_m needs the view"
-                    return f"no grasp: {needs}; {node.camera_pose.missing(camera_frame)}"
-                viewpoint = camera_centre_S(T_cloud, node.T_WS)
-        with self.lock:
-            try:
-                result = (plan_points(points_S, models, cfg, viewpoint_S=viewpoint) if T_WC is None else
-                          plan(frame.depth_m, frame.K, T_WC, node.T_WS, models, cfg, mask=frame.mask))
-            except (EmptyMaskError, InsufficientPointsError) as err:
-                return f"no grasp: no object in the workspace ({err})"
-            except PerceptionError as err:
-                return f"no grasp: {err}"
-            except (RuntimeError, ValueError) as err:
-                node.get_logger().error(f"inference failed: {err}\n{traceback.format_exc()}")
-                return f"inference failed: {err}"
-        if node.p("debug_dir") and T_WC is not None:  # a PNG per plan, drawn in the writer's thread
-            stamp = frame.header.stamp
-            self._plan_images.submit(node.p("debug_dir"), f"plan_{stamp.sec}_{stamp.nanosec:09d}", frame.depth_m,
-                                     frame.K, T_WC, node.T_WS, result, frame.mask, models.segmenter.mask)
-        header = Header(stamp=frame.header.stamp, frame_id=node.p("workspace_frame"))
-        best, candidates = candidate_messages(result, header, int(node.p("max_candidates")), node.candidate_config)
-        results.publish(result, header, best, candidates)
-        return result
 
 
 class InferNode(LifecycleNode):

@@ -265,13 +265,13 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     order = torch.argsort(log_post, descending=True)
     samples = samples[order]
     n, n_prior = len(samples), len(h_prior)
-    with torch.no_grad():  # the MAP's terms and the samples' and the ascent's end points' ratios in one batch
-        log_r, log_p = post.log_terms(torch.cat([h_map[None], samples, map_modes]))
-    lr_map, lpr_map, sample_log_ratio = float(log_r[0]), float(log_p[0]), log_r[1:1 + n]
-    h_all = torch.cat([h_map[None], samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
+    with torch.no_grad():  # the samples' and the ascent's end points' terms in one batch; the MAP is end point 0
+        log_r, log_p = post.log_terms(torch.cat([samples, map_modes]))
+    lr_map, lpr_map, sample_log_ratio = float(log_r[n]), float(log_p[n]), log_r[:n]
+    h_all = torch.cat([samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
     occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
                                          approach=cfg.checks_approach, closing=cfg.miss_weight > 0.0)
-    modes = slice(1 + n + n_prior, None)
+    modes = slice(n + n_prior, None)
     hidden_check = (None if cfg.hidden_side is None else
                     UnseenSideCheck.of_cloud(points_S, viewpoint_S, cfg.table_height_m, cfg.hidden_side, cfg.hand))
     lap("approach_check")
@@ -281,10 +281,10 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         sample_log_ratio=sample_log_ratio.numpy(),
         prior_samples=h_prior.numpy(), prior_log_posterior=prior_log_post.numpy(),
         prior_log_ratio=prior_log_ratio.numpy(), num_object_points=n_valid, timings_ms=timings,
-        acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=float(occ[0]),
-        sample_approach_occupancy=occ[1:1 + n], prior_approach_occupancy=occ[1 + n:modes.start],
-        miss_weight=cfg.miss_weight, closing_occupancy_map=float(closing[0]), sample_closing_occupancy=closing[1:1 + n],
-        prior_closing_occupancy=closing[1 + n:modes.start], approach_gate=cfg.approach_gate,
+        acceptance_rate=acceptance, approach_weight=cfg.approach_weight, approach_occupancy_map=float(occ[modes][0]),
+        sample_approach_occupancy=occ[:n], prior_approach_occupancy=occ[n:modes.start],
+        miss_weight=cfg.miss_weight, closing_occupancy_map=float(closing[modes][0]), sample_closing_occupancy=closing[:n],
+        prior_closing_occupancy=closing[n:modes.start], approach_gate=cfg.approach_gate,
         map_modes=map_modes.numpy().astype(np.float64), map_mode_log_posterior=map_mode_log_post.numpy(),
-        map_mode_log_ratio=log_r[1 + n:].numpy(), map_mode_approach_occupancy=occ[modes],
+        map_mode_log_ratio=log_r[n:].numpy(), map_mode_approach_occupancy=occ[modes],
         map_mode_closing_occupancy=closing[modes], hidden_check=hidden_check)
