@@ -98,7 +98,7 @@ def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world) ->
     from dataclasses import replace
 
     from bayesgrasp_core.perception import depth_to_cloud_S
-    from bayesgrasp_core.posterior import GraspModels, GraspPosterior, plan
+    from bayesgrasp_core.posterior import GraspModels, GraspPosterior, camera_centre_S, plan
     from sim_bridge.sim import methods
 
     obs = protocol_observation(world, 3000)
@@ -111,7 +111,8 @@ def test_full_occupancy_executes_the_candidate_of_best_penalised_score(world) ->
     log_post = np.concatenate([[result.log_posterior_map], result.sample_log_posterior])
     points_S, _ = depth_to_cloud_S(obs.depth_m, models.segmenter.mask(obs.depth_m), obs.K, T_WC,
                                    obs.workspace.T_WS, policy.config.cloud)
-    occupancy = approach_occupancy(models.occupancy, GraspPosterior(models, points_S, policy.config).planes,
+    occupancy = approach_occupancy(models.occupancy, GraspPosterior(models, points_S, policy.config,
+                                                                  camera_centre_S(T_WC, obs.workspace.T_WS)).planes,
                                    candidates[:, :3], np.arctan2(candidates[:, 4], candidates[:, 3]),
                                    obs.workspace.table_height_S_m)
     assert occupancy.shape == (len(candidates),) and np.all((occupancy >= 0.0) & (occupancy <= 1.0))

@@ -11,7 +11,7 @@ import torch
 from bayesgrasp_core.decision import RobustConfig, neighbourhood, robust_choice, robust_scores
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.perception import depth_to_cloud_S
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, camera_centre_S
 
 
 def test_neighbourhood_moves_along_the_jaw_axes_and_turns_the_yaw() -> None:
@@ -38,7 +38,7 @@ def _posterior(members: int) -> tuple[GraspPosterior, np.ndarray]:
     if members == 1:
         models = GraspModels(models.segmenter, models.occupancy, RatioEnsemble([models.ratio.members[0]]))
     points, _ = depth_to_cloud_S(depth, frame["mask"], frame["K"], frame["T_WC"], frame["T_WS"])
-    return GraspPosterior(models, points, PlanConfig()), points
+    return GraspPosterior(models, points, PlanConfig(), camera_centre_S(frame["T_WC"], frame["T_WS"])), points
 
 
 def test_scores_are_the_neighbourhood_mean_of_the_posterior_terms() -> None:

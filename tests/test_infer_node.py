@@ -310,16 +310,18 @@ def test_camera_pose_from_tf_static_and_map_only(camera: Camera) -> None:
 
 
 def test_cloud_input_shared_plans_and_frame_age(camera: Camera) -> None:
-    """infer_node on an object cloud topic (no depth, no camera pose): a grasp on the fixture's cloud; requests sent
-    at once share one plan (the answers name the same frame); a request with max_frame_age is answered on the
-    newest frame; an empty cloud is "no object"; a negative max_frame_age is refused with the reason."""
+    """infer_node on an object cloud topic (no depth; the camera's pose as camera_pose_W, since the shipped weights
+    read the view the cloud was seen from): a grasp on the fixture's cloud; requests sent at once share one plan (the
+    answers name the same frame); a request with max_frame_age is answered on the newest frame; an empty cloud is "no
+    object"; a negative max_frame_age is refused with the reason."""
     from bayesgrasp_interfaces.srv import RequestGrasp as Srv
     from bayesgrasp_ros.conversions import points_to_cloud_msg
     from sensor_msgs.msg import PointCloud2
 
     proc = subprocess.Popen(["ros2", "run", "bayesgrasp_ros", "infer_node", "--ros-args",
                              "-p", "cloud_topic:=/cloud_test/object_points", "-p", "service:=/cloud_test/request_grasp",
-                             "-p", "grasp_topic:=/cloud_test/grasp"],
+                             "-p", "grasp_topic:=/cloud_test/grasp",
+                             "-p", f"camera_pose_W:={_pose7(FIXTURE['T_WC'])}"],
                             env=dict(os.environ, PYTHONUNBUFFERED="1"), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])

@@ -17,7 +17,7 @@ from bayesgrasp_core.benchmarks import plan_latency
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio, fused_heads
 from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
 from bayesgrasp_core.perception import depth_to_cloud_S
-from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, plan, plan_points
+from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, camera_centre_S, plan, plan_points
 from bayesgrasp_ros.camera_input import DepthCamera
 from bayesgrasp_ros.conversions import points_to_cloud_msg
 from bayesgrasp_ros.plan_cache import PlanCache
@@ -28,6 +28,8 @@ from helpers.msg_strategies import grasp_requests, messages, object_clouds
 FIXTURE_PATH = Path(__file__).parent / "fixtures" / "scene_test_seed0.npz"
 FIXTURE = np.load(FIXTURE_PATH)
 DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
+VIEWPOINT_S = camera_centre_S(FIXTURE["T_WC"], FIXTURE["T_WS"])
+"""The fixture camera's optical centre in S: the shipped weights read the view a cloud was seen from."""
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +44,7 @@ def cloud(models: GraspModels) -> np.ndarray:
 
 
 def test_fused_heads_equal_the_ensemble_values_and_gradients(models: GraspModels, cloud: np.ndarray) -> None:
-    post = GraspPosterior(models, cloud)
+    post = GraspPosterior(models, cloud, viewpoint_S=VIEWPOINT_S)
     h = post.sample_prior(16, torch.Generator().manual_seed(0))[None].requires_grad_(True)
     psi = models.occupancy.point_features(post.planes, h[..., :3])
     reference = models.ratio(post.planes, psi, h)
@@ -62,7 +64,7 @@ def test_fused_heads_equal_the_ensemble_for_either_crop(models: GraspModels, clo
     ensemble = RatioEnsemble([RatioNet(RatioConfig(crop_kind=crop_kind, occupancy_inputs=occupancy_inputs))
                               for _ in range(3)])
     ensemble.bind_occupancy(models.occupancy)
-    post = GraspPosterior(models, cloud)
+    post = GraspPosterior(models, cloud, viewpoint_S=VIEWPOINT_S)
     h = post.sample_prior(8, torch.Generator().manual_seed(1))[None]
     psi = models.occupancy.point_features(post.planes, h[..., :3])
     assert fused_heads(ensemble) is not None
@@ -80,7 +82,7 @@ def test_plan_points_is_plan_after_its_cloud_stage(models: GraspModels) -> None:
     cfg = PlanConfig(posterior_chains=2, seed=3)
     full = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models, cfg, mask=FIXTURE["mask"])
     points, n = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], cfg.cloud)
-    from_cloud = plan_points(points, models, cfg, n)
+    from_cloud = plan_points(points, models, cfg, n, viewpoint_S=VIEWPOINT_S)
     np.testing.assert_allclose(from_cloud.h_map, full.h_map, atol=1e-6)
     np.testing.assert_allclose(from_cloud.samples, full.samples, atol=1e-6)
     assert from_cloud.num_object_points == full.num_object_points
@@ -162,7 +164,7 @@ def test_fuzzed_object_clouds_never_raise(msg: PointCloud2) -> None:
 
 
 def test_candidates_and_markers_from_a_plan(models: GraspModels, cloud: np.ndarray) -> None:
-    result = plan_points(cloud, models, PlanConfig(posterior_chains=0))
+    result = plan_points(cloud, models, PlanConfig(posterior_chains=0), viewpoint_S=VIEWPOINT_S)
     header = Header(frame_id="workspace")
     best, candidates = candidate_messages(result, header, 5, CandidateConfig())
     assert 1 <= len(candidates) <= 5 and best.pose.header.frame_id == "workspace"

@@ -26,6 +26,7 @@ infer_node:
     camera_pose_topic: /camera/depth/pose     # latched PoseStamped of the optical frame in world (if camera_pose_W unset)
     mask_topic: ""                   # "": segment here; /bayesgrasp/mask: use segmentation_node's (the cell, the launch file)
     cloud_topic: ""                  # /bayesgrasp/object_points: plan on segmentation_node's object cloud (fastest; docs/latency.md)
+    cloud_camera_frame: camera_depth_optical_frame  # on cloud_topic: its pose (TF or camera_pose_W) says where the cloud was seen from (the shipped weights read it)
     debug_dir: ""                    # a directory: one PNG per plan there (docs/visualisation.md); "": off
     max_frame_age_s: 0.0             # 0: a frame received after the request; > 0: the newest frame if at most this old
     plan_cache_size: 8               # plans kept: requests on the same frame and settings share one

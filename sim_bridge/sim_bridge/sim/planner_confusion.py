@@ -37,7 +37,8 @@ from bayesgrasp_core.frames import transform_points
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.perception import PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.planning import PANDA_READY_Q, PlanningConfig, plan_grasp_motion, top_down_grasp_pose
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, plan
+from bayesgrasp_core.posterior import (DEFAULT_WEIGHTS_DIR, GraspModels, GraspPosterior, PlanConfig, camera_centre_S,
+                                       plan)
 from bayesgrasp_core.candidates import ranked_rows
 from sim_bridge.sim.geometry import camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
@@ -91,8 +92,8 @@ def measure_scene(world: SimWorld, models: GraspModels, cfg: HarnessConfig, plan
     table_z = world.workspace.table_height_S_m
     scene_S = observation_cloud_S(Observation(frame.depth_m, frame.K, T_WC, world.workspace))
     blocked = approach_blocked(scene_S, h_all[:, :3], yaw_all, table_z)
-    occupancy = approach_occupancy(models.occupancy, GraspPosterior(models, points_S, plan_cfg).planes,
-                                   h_all[:, :3], yaw_all, table_z)
+    planes = GraspPosterior(models, points_S, plan_cfg, camera_centre_S(T_WC, T_WS)).planes  # the view: see plan()
+    occupancy = approach_occupancy(models.occupancy, planes, h_all[:, :3], yaw_all, table_z)
     yaw_WS = math.atan2(T_WS[1, 0], T_WS[0, 0])
     hand = FrankaHand(world, cfg.gripper)
     hand.park()
