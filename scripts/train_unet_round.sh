@@ -14,7 +14,8 @@
 #      earlier packed round 0.15, rounds 8, 9, the replay and round 10's piles 0.2 0.2 0.15 0.15 (relative shares);
 #   4. exports them with round R-1's occupancy network and U-Net to $WEIGHTS, this script in the card.
 #   scripts/train_unet_round.sh [R]      # R = 13 by default; writes runs/train_unet_round${R}/weights
-# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, SCENES, STEPS, LR; DATA_ONLY=1 stops after step 2.
+# Environment overrides: DATA, RUNS, WEIGHTS, WORKERS, SCENES, STEPS, LR, START (round 13's starting weights, e.g. the
+# shipped round12_unet_occ); DATA_ONLY=1 stops after step 2.
 set -euo pipefail
 ROUND="${1:-13}"
 [[ "$ROUND" =~ ^[0-9]+$ && "$ROUND" -ge 13 ]] || { echo "round must be an integer >= 13, got '$ROUND'" >&2; exit 2; }
@@ -30,7 +31,7 @@ LR="${LR:-3e-4}"
 HERE="$(dirname "${BASH_SOURCE[0]}")"
 # 1. round R-1's weights, and the data
 if [[ "$ROUND" == 13 ]]; then
-  START=weights/candidates/round12_unet
+  START="${START:-weights/candidates/round12_unet}"
   if [[ ! -f "$START/configs.json" ]]; then
     START=runs/train_unet_clouds/weights
     [[ -f "$START/configs.json" ]] || DATA="$DATA" WORKERS="$WORKERS" bash "$HERE/train_unet_clouds.sh"
