@@ -6,6 +6,7 @@ weights are 0 and there is no gate (the paper's choice)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -121,8 +122,6 @@ def test_a_negative_sample_count_is_refused() -> None:
 
 
 def test_the_likeliest_candidate_is_the_one_of_highest_log_ratio_the_map_winning_ties() -> None:
-    from dataclasses import replace
-
     from sim_bridge.sim.methods import PosteriorPolicy
 
     result = _result(0.0)  # log r: the MAP 1.0, the samples 1.5, 1.9, 0.0
@@ -216,3 +215,27 @@ def test_the_gate_and_the_unseen_side_together_put_the_candidates_free_of_both_f
     assert [round(r.h[0], 2) for r in rows] == [0.05, 0.10, 0.25, 0.20, 0.15]
     assert [r.hidden_blocked for r in rows] == [False, False, False, False, True]
     assert best is rows[0] and np.allclose(PosteriorPolicy._top_ranked(result), _h(0.05, 0.0))
+
+
+def test_full_memory_passes_over_the_grasps_that_failed_earlier_in_its_round() -> None:
+    from sim_bridge.sim.methods import MEMORY_RADIUS_M, PosteriorPolicy
+    from sim_bridge.sim.policies import Grasp
+
+    modes = np.array([_h(0.15, 0.3), _h(0.155, 0.3 + math.pi), _h(0.15, 0.3 + math.pi / 2)])
+    result = replace(_result(0.0), map_modes=modes, map_mode_log_posterior=np.array([3.0, 2.8, 2.0]),
+                     prior_samples=np.array([_h(0.05, 0.0), _h(0.20, 0.0)]), prior_log_posterior=np.array([0.5, 1.5]))
+    policy = PosteriorPolicy.__new__(PosteriorPolicy)
+    policy.start_round()
+    assert np.allclose(policy._not_failed(result), modes[0])  # nothing failed yet: the MAP, as full
+    policy.record_outcome(Grasp(np.array(modes[0][:3]), 0.3), success=True)
+    assert np.allclose(policy._not_failed(result), modes[0])  # a success is no reason to move
+    policy.record_outcome(Grasp(np.array(modes[0][:3]), 0.3), success=False)
+    # the second end point is the same grasp turned by pi (a symmetric hand), 5 mm off: the third, turned 90 deg
+    assert MEMORY_RADIUS_M > 0.005 and np.allclose(policy._not_failed(result), modes[2])
+    policy.record_outcome(Grasp(np.array(modes[2][:3]), 0.3 + math.pi / 2), success=False)
+    assert np.allclose(policy._not_failed(result), _h(0.20, 0.0))  # then the prior samples, best first
+    policy.record_outcome(Grasp(np.array(_h(0.20, 0.0)[:3]), 0.0), success=False)
+    policy.record_outcome(Grasp(np.array(_h(0.05, 0.0)[:3]), 0.0), success=False)
+    assert np.allclose(policy._not_failed(result), modes[0])  # every candidate failed before: the MAP
+    policy.start_round()
+    assert policy.failed == []

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sim_bridge.doc_tables import objects_left
-from sim_bridge.sim.objects_left import by_objects_left, dataset_object_counts, main
+from sim_bridge.sim.objects_left import after_outcome, by_objects_left, dataset_object_counts, main
 
 
 def _attempt(outcome: str) -> dict:
@@ -34,6 +34,21 @@ def test_each_grasp_counts_against_the_objects_left_before_it() -> None:
     assert 0.0 < low < 0.5 < high < 1.0
 
 
+def test_each_grasp_counts_by_the_attempt_before_it_repeating_a_failure_or_not() -> None:
+    moved = dict(_attempt("success"), x_S=[0.1, 0.15, 0.07])  # 5 cm from the failure before it
+    turned = dict(_attempt("collision_on_approach"), yaw_rad=1.5)  # the same spot, the hand turned 86 deg
+    flipped = dict(_attempt("success"), yaw_rad=1.5 + 3.1)  # that one turned by about pi: the same grasp again
+    rounds = ROUNDS + [{"objects_placed": 1, "attempts": [_attempt("missed"), moved]},
+                       {"objects_placed": 1, "attempts": [_attempt("missed"), turned, flipped]}]
+    table = after_outcome(rounds)
+    assert (table["after_success"]["grasps"], table["after_success"]["successes"]) == (2, 0)
+    # the first round's miss -> success and collision -> success, the second round's collision -> collision, and
+    # the pi-flipped grasp repeating the turned one
+    assert (table["repeating_a_failure"]["grasps"], table["repeating_a_failure"]["successes"]) == (4, 3)
+    assert (table["after_other_failure"]["grasps"], table["after_other_failure"]["successes"]) == (2, 1)
+    assert sum(v["grasps"] for v in table.values()) == sum(len(r["attempts"]) - 1 for r in rounds)
+
+
 def test_the_command_writes_the_json_the_docs_render(tmp_path: Path) -> None:
     run = tmp_path / "run"
     run.mkdir()
@@ -49,6 +64,9 @@ def test_the_command_writes_the_json_the_docs_render(tmp_path: Path) -> None:
     assert "two rounds" in text and "| run | 3 left | 2 left | 1 left |" in text
     assert "| full (2 rounds) | 100 (1) | 25 (4) | 50 (2) |" in text
     assert f"| `{data}` | 1 | 0 | 0 | 1 | 2 |" in text
+    assert f"(`{out}`)" in text and "| run | after a success | repeating the failure before it |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| full | "))
+    assert row.startswith("| full | 0.0 [") and "66.7 [" in row and row.endswith("(3) | - |")
 
 
 def test_what_is_not_a_run_or_a_data_set_is_refused(tmp_path: Path) -> None:

@@ -208,6 +208,28 @@ def test_harness_metrics_are_exact_on_scripted_policies(world: SimWorld) -> None
     assert summarize([a, c])["touched"] == {"collision_on_approach: table": 1}
 
 
+class RememberingPolicy(ScriptedPolicy):
+    """ScriptedPolicy that keeps what the harness tells a policy that remembers its round."""
+
+    def __init__(self, world: SimWorld) -> None:
+        super().__init__(world)
+        self.events: list[object] = []
+
+    def start_round(self) -> None:
+        self.events.append("start")
+
+    def record_outcome(self, grasp: Grasp, success: bool) -> None:
+        self.events.append((tuple(np.round(grasp.x_S, 3)), success))
+
+
+def test_the_harness_tells_a_remembering_policy_its_round_and_every_outcome(world: SimWorld) -> None:
+    cfg = HarnessConfig(scene=_single("box"), noise=NoiseConfig(enabled=False))
+    policy = RememberingPolicy(world)
+    log = run_round(world, policy, cfg, 0)
+    assert policy.events[0] == "start" and len(policy.events) == 1 + len(log.attempts) == 3
+    assert policy.events[1] == ((0.02, 0.02, 0.2), False) and policy.events[2][1] is True
+
+
 def test_wilson_interval_known_values() -> None:
     lo, hi = wilson_interval(81, 100)
     assert lo == pytest.approx(0.7222, abs=1e-3) and hi == pytest.approx(0.8749, abs=1e-3)

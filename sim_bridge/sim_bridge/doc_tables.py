@@ -135,7 +135,8 @@ def objects_left(result: dict) -> list[str]:
     """Each grasp's success by the objects left in its scene, and the training sets' scenes by object count
     (docs/benchmarks/objects_left.json)."""
     counts = sorted({int(k) for run in result["runs"].values() for k in run["by_objects_left"]}, reverse=True)
-    lines = [f"Measured {result['date']} on {result['machine']}: {result['what']} (`docs/benchmarks/objects_left.json`). "
+    source = result.get("out", "docs/benchmarks/objects_left.json")  # tables made before it was recorded: that one
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['what']} (`{source}`). "
              "Success % of the grasps made with that many objects left (grasps).", "",
              "| run | " + " | ".join(f"{k} left" for k in counts) + " |", "|---|" + "---|" * len(counts)]
     for label, run in result["runs"].items():
@@ -143,6 +144,17 @@ def objects_left(result: dict) -> list[str]:
         kept = f"; measured {run['measured']['date']} on {run['measured']['machine']}" if run.get("measured") else ""
         lines.append(f"| {label} ({run['rounds']} rounds{kept}) | " + " | ".join(
             f"{100 * c['success_rate']:.0f} ({c['grasps']})" if c else "-" for c in cells) + " |")
+    after = {label: run["after_outcome"] for label, run in result["runs"].items() if "after_outcome" in run}
+    if after:
+        keys = ("after_success", "repeating_a_failure", "after_other_failure")
+        lines += ["", "Every grasp but a round's first, by the attempt before it: success % [95 % interval] (grasps); "
+                  "a grasp repeats a failure when it lies within full_memory's radius and yaw of it.", "",
+                  "| run | after a success | repeating the failure before it | after another failure |",
+                  "|---|---|---|---|"]
+        for label, row in after.items():
+            lines.append(f"| {label} | " + " | ".join(
+                f"{ci_text(row[k]['success_rate'], row[k]['success_rate_ci95'], 100.0)} "
+                f"({row[k]['grasps']})" if row[k]["grasps"] else "-" for k in keys) + " |")
     if result.get("datasets"):
         sizes = range(1, max(int(k) for d in result["datasets"].values() for k in d) + 1)
         lines += ["", "| training set | " + " | ".join(f"scenes of {k}" for k in sizes) + " |",
@@ -291,6 +303,15 @@ BLOCKS = (
     Block("hidden_margin_packed_dev", "docs/training.md", "docs/benchmarks/hidden_margin_packed_dev.json", paired_rounds),
     Block("collision_sides_occ_dev", "docs/training.md", "docs/benchmarks/collision_sides_occ_dev.json",
           collision_sides),
+    Block("onpolicy13_packed_dev", "docs/training.md", "docs/benchmarks/onpolicy13_packed_dev.json", paired_rounds),
+    Block("onpolicy13_pile_dev", "docs/training.md", "docs/benchmarks/onpolicy13_pile_dev.json", paired_rounds),
+    Block("objects_left_occ", "docs/training.md", "docs/benchmarks/objects_left_occ.json", objects_left),
+    Block("memory_packed_dev", "docs/training.md", "docs/benchmarks/memory_packed_dev.json", paired_rounds),
+    Block("members12_packed_dev", "docs/training.md", "docs/benchmarks/members12_packed_dev.json", paired_rounds),
+    Block("soup_packed_dev", "docs/training.md", "docs/benchmarks/soup_packed_dev.json", paired_rounds),
+    Block("soup_pile_dev", "docs/training.md", "docs/benchmarks/soup_pile_dev.json", paired_rounds),
+    Block("soup_report_packed", "docs/training.md", "docs/benchmarks/soup_report_packed.json", paired_rounds),
+    Block("soup_report_pile", "docs/training.md", "docs/benchmarks/soup_report_pile.json", paired_rounds),
 )
 
 

@@ -140,6 +140,9 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
     T_WC = camera_pose_W(cfg, world.workspace)
     hand = FrankaHand(world, cfg.gripper)
     failures = 0
+    start_round, record_outcome = getattr(policy, "start_round", None), getattr(policy, "record_outcome", None)
+    if start_round is not None:  # a policy that remembers its round (e.g. methods' full_memory)
+        start_round()
     try:
         while True:
             if not world.objects:
@@ -165,6 +168,8 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
             if result.contact_S is not None:
                 attempt["contact_S"] = [round(float(v), 5) for v in result.contact_S]
             log.attempts.append(attempt)
+            if record_outcome is not None:
+                record_outcome(grasp, result.success)
             hand.park()
             if result.success:
                 world.remove_object(result.object_id)

@@ -42,6 +42,10 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 * ``full_slid``: the MAP slid away from the camera along its closing axis as far as the seen front allows, when the
   hand closes near the line of sight (:func:`bayesgrasp_core.approach_slide.slide_from_view`, the frame's points);
   a candidate method;
+* ``full_memory``: ``full`` that remembers its round's failed grasps (the harness tells it each outcome): the best
+  of the MAP ascent's end points, then of the prior samples, by log posterior, farther than ``MEMORY_RADIUS_M`` or
+  ``MEMORY_YAW_RAD`` from every grasp that failed earlier in the round (the MAP when none is), so that a view the
+  failure left unchanged does not get the same grasp again; a candidate method;
 * ``full_true_mask``: NOT a method but a diagnostic that cheats: ``full`` on the simulator's object mask instead of
   the U-Net's (what the models were trained on: the data engine's clouds come from the true mask), so that the
   difference to ``full`` is what the segmentation costs;
@@ -80,9 +84,10 @@ __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MAR
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
            "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor",
-           "full_slid", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
+           "full_slid", "full_memory", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
-                                      "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid")
+                                      "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid",
+                                      "full_memory")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -100,6 +105,11 @@ FINGER_MARGIN_M = 0.005
 depth noise's scale, against collisions with the target's seen side."""
 FLOOR_MARGIN_M = 0.003
 """How far above the table ``full_floor`` drops the object cloud's points (metres)."""
+MEMORY_RADIUS_M = 0.02
+"""``full_memory``: a candidate this close (metres) to a failed grasp's position, at a yaw within ``MEMORY_YAW_RAD`` of
+it (the hand is symmetric: modulo pi), repeats that grasp (the development runs' retries within 2 cm of the failure
+before them succeeded about half as often as the others, docs/training.md)."""
+MEMORY_YAW_RAD = math.radians(30.0)
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
 
@@ -108,7 +118,7 @@ class PosteriorPolicy:
     """plan() on the observation; the MAP, the best gHMC sample, or the first free candidate ("checked"; "hidden":
     free of the points continued behind themselves) as the grasp; None when no object is seen."""
 
-    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "slid")
+    PICKS = ("map", "best_sample", "checked", "robust", "ranked", "likeliest", "hidden", "slid", "memory")
 
     def __init__(self, models: GraspModels, config: PlanConfig, pick: str = "map",
                  hand: HandGeometry | None = None, hidden: HiddenSide | None = None, true_mask: bool = False) -> None:
@@ -119,6 +129,16 @@ class PosteriorPolicy:
         self.slide = ViewSlide()
         self.models, self.config, self.pick, self.true_mask = models, config, pick, true_mask
         self.plan_ms: list[float] = []
+        self.failed: list[Grasp] = []  # pick "memory": this round's failed grasps
+
+    def start_round(self) -> None:
+        """The harness starts a round: forget the previous round's failures."""
+        self.failed = []
+
+    def record_outcome(self, grasp: Grasp, success: bool) -> None:
+        """The harness executed grasp: remember it when it failed."""
+        if not success:
+            self.failed.append(grasp)
 
     def __call__(self, observation: Observation) -> Grasp | None:
         t0 = time.perf_counter()
@@ -143,6 +163,8 @@ class PosteriorPolicy:
             h = self._likeliest(result)
         elif self.pick == "slid":
             h = self._slid(observation, result.h_map)
+        elif self.pick == "memory":
+            h = self._not_failed(result)
         else:
             h = result.h_map
         return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
@@ -170,6 +192,22 @@ class PosteriorPolicy:
     def _likeliest(result: PlanResult) -> np.ndarray:
         """The candidate (5,) of highest ensemble log ratio among the MAP and the gHMC samples (the MAP wins ties)."""
         return result.candidates()[int(np.argmax(result.candidate_log_ratios()))]
+
+    def _not_failed(self, result: PlanResult) -> np.ndarray:
+        """The first of the MAP ascent's end points, then of the prior samples by log posterior (5,), that repeats
+        none of this round's failed grasps; the MAP when every one does."""
+        order = np.argsort(-result.prior_log_posterior, kind="stable")
+        candidates = np.concatenate([result.map_modes, result.prior_samples[order]])
+        if not self.failed:
+            return candidates[0]
+        yaw = np.arctan2(candidates[:, 4], candidates[:, 3])
+        repeats = np.zeros(len(candidates), dtype=bool)
+        for grasp in self.failed:
+            near = np.linalg.norm(candidates[:, :3] - grasp.x_S, axis=1) <= MEMORY_RADIUS_M
+            turn = np.abs(np.remainder(yaw - grasp.yaw_rad + math.pi / 2, math.pi) - math.pi / 2)
+            repeats |= near & (turn <= MEMORY_YAW_RAD)
+        free = np.flatnonzero(~repeats)
+        return candidates[free[0] if len(free) else 0]
 
     def _slid(self, observation: Observation, h: np.ndarray) -> np.ndarray:
         """The grasp (5,) with its position slid away from the camera as far as the frame's points allow."""
@@ -239,6 +277,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
     if method == "full_gated_hidden":
         return PosteriorPolicy(models, replace(map_only, approach_gate=SCREEN_GATE, hidden_side=HiddenSide()),
                                pick="ranked")
+    if method == "full_memory":
+        return PosteriorPolicy(models, map_only, pick="memory")
     if method == "full_slid":
         return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":

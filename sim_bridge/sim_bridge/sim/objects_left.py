@@ -4,6 +4,10 @@ benchmark run directories; and, beside them, how many objects the training sets'
 ``python -m sim_bridge.sim.objects_left --run full runs/report/sim/packed/full --run oracle DIR ...
 [--dataset data/train_v2 ...] [--keep LABEL NEW_LABEL ...] [--keep-datasets] --out docs/benchmarks/objects_left.json``
 
+Beside it, each run's grasps by what came just before them (:func:`after_outcome`): a success, a failure the grasp
+repeats (within ``full_memory``'s radius and yaw of it, :data:`sim_bridge.sim.methods.MEMORY_RADIUS_M`), or a failure
+it does not repeat: a planner that sees an unchanged view gives the same grasp again.
+
 ``--keep`` carries a row of an earlier table over (``--keep-from``, by default the ``--out`` file) under a new label
 (its run directory may be on another machine by now), with the date and machine it was measured on;
 ``--keep-datasets`` carries the earlier table's training-set counts over (the shards need not be here).
@@ -23,6 +27,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import math
 import sys
 from collections import Counter
 from pathlib import Path
@@ -33,8 +38,32 @@ from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.train.common import save_json
 from sim_bridge.sim.harness import read_jsonl
+from sim_bridge.sim.methods import MEMORY_RADIUS_M, MEMORY_YAW_RAD
 
-__all__ = ["by_objects_left", "dataset_object_counts", "keep_runs", "main"]
+__all__ = ["after_outcome", "by_objects_left", "dataset_object_counts", "keep_runs", "main"]
+
+
+def _rate(successes: int, grasps: int) -> dict:
+    return {"grasps": grasps, "successes": successes, "success_rate": successes / grasps if grasps else None,
+            "success_rate_ci95": list(wilson_interval(successes, grasps))}
+
+
+def after_outcome(rounds: list[dict], radius_m: float = MEMORY_RADIUS_M, yaw_rad: float = MEMORY_YAW_RAD) -> dict:
+    """{"after_success", "repeating_a_failure", "after_other_failure"} -> {grasps, successes, success_rate,
+    success_rate_ci95}: every grasp but a round's first, by the attempt before it (a failure is repeated when the grasp
+    lies within radius_m of it at a yaw within yaw_rad, modulo pi: the hand is symmetric)."""
+    counts = {"after_success": [0, 0], "repeating_a_failure": [0, 0], "after_other_failure": [0, 0]}
+    for r in rounds:
+        for before, attempt in zip(r["attempts"], r["attempts"][1:]):
+            if before["success"]:
+                key = "after_success"
+            else:
+                near = np.linalg.norm(np.subtract(attempt["x_S"], before["x_S"])) <= radius_m
+                turn = abs(math.remainder(attempt["yaw_rad"] - before["yaw_rad"], math.pi))
+                key = "repeating_a_failure" if near and turn <= yaw_rad else "after_other_failure"
+            counts[key][0] += bool(attempt["success"])
+            counts[key][1] += 1
+    return {key: _rate(*value) for key, value in counts.items()}
 
 
 def by_objects_left(rounds: list[dict]) -> dict[int, dict]:
@@ -106,8 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/objects_left.json"))
     args = parser.parse_args(argv)
     try:
-        runs = {label: {"dir": d, "rounds": len(rs := _rounds(Path(d))), "by_objects_left": by_objects_left(rs)}
-                for label, d in args.run}
+        runs = {label: {"dir": d, "rounds": len(rs := _rounds(Path(d))), "by_objects_left": by_objects_left(rs),
+                        "after_outcome": after_outcome(rs)} for label, d in args.run}
         datasets = {str(d): dataset_object_counts(d) for d in args.dataset}
         if args.keep or args.keep_datasets:
             earlier_path = args.keep_from or args.out
@@ -120,11 +149,14 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, KeyError, ValueError, json.JSONDecodeError) as err:
         parser.error(str(err))
     save_json(args.out, {"date": datetime.date.today().isoformat(), "machine": machine_description(),
-                         "what": args.what, "runs": runs, "datasets": datasets})
+                         "what": args.what, "out": str(args.out), "runs": runs, "datasets": datasets})
     for label, run in runs.items():
         cells = ", ".join(f"{k} left {100 * v['success_rate']:.0f} % of {v['grasps']}"
                           for k, v in run["by_objects_left"].items())
         print(f"{label}: {cells}")
+        if "after_outcome" in run:  # rows kept from tables made before it existed have none
+            print("  after: " + ", ".join(f"{k} {100 * v['success_rate']:.0f} % of {v['grasps']}" if v["grasps"]
+                                          else f"{k}: none" for k, v in run["after_outcome"].items()))
     for name, counts in datasets.items():
         print(f"{name}: scenes by objects {counts}")
     print(f"wrote {args.out}")
