@@ -84,7 +84,8 @@ __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MAR
 
 METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
            "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor",
-           "full_slid", "full_memory", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
+           "full_slid", "full_memory", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic",
+           "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
                                       "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid",
                                       "full_memory")
@@ -107,8 +108,9 @@ FLOOR_MARGIN_M = 0.003
 """How far above the table ``full_floor`` drops the object cloud's points (metres)."""
 MEMORY_RADIUS_M = 0.02
 """``full_memory``: a candidate this close (metres) to a failed grasp's position, at a yaw within ``MEMORY_YAW_RAD`` of
-it (the hand is symmetric: modulo pi), repeats that grasp (the development runs' retries within 2 cm of the failure
-before them succeeded about half as often as the others, docs/training.md)."""
+it (the hand is symmetric: modulo pi), repeats that grasp (on the development scenes `full`'s grasps that repeated
+the failure just before them succeeded in 41 % of 27, those after another failure in 73 % of 109:
+docs/benchmarks/objects_left_occ.json)."""
 MEMORY_YAW_RAD = math.radians(30.0)
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""

@@ -49,7 +49,9 @@ class Grasp:
 
 
 class Policy(Protocol):
-    """The one interface the harness needs."""
+    """The one interface the harness needs. A policy may also have ``start_round()`` (called as each round starts)
+    and ``record_outcome(grasp, success)`` (called after each executed grasp): the harness calls them when present
+    (:func:`sim_bridge.sim.harness.run_round`; e.g. ``full_memory``)."""
 
     def __call__(self, observation: Observation) -> Grasp | None: ...
 
