@@ -310,6 +310,7 @@ BLOCKS = (
     Block("members12_packed_dev", "docs/training.md", "docs/benchmarks/members12_packed_dev.json", paired_rounds),
     Block("soup_packed_dev", "docs/training.md", "docs/benchmarks/soup_packed_dev.json", paired_rounds),
     Block("soup_pile_dev", "docs/training.md", "docs/benchmarks/soup_pile_dev.json", paired_rounds),
+    Block("soup_packed_dev400", "docs/training.md", "docs/benchmarks/soup_packed_dev400.json", paired_rounds),
     Block("soup_report_packed", "docs/training.md", "docs/benchmarks/soup_report_packed.json", paired_rounds),
     Block("soup_report_pile", "docs/training.md", "docs/benchmarks/soup_report_pile.json", paired_rounds),
 )
