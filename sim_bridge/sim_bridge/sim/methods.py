@@ -205,9 +205,7 @@ class PosteriorPolicy:
         yaw = np.arctan2(candidates[:, 4], candidates[:, 3])
         repeats = np.zeros(len(candidates), dtype=bool)
         for grasp in self.failed:
-            near = np.linalg.norm(candidates[:, :3] - grasp.x_S, axis=1) <= MEMORY_RADIUS_M
-            turn = np.abs(np.remainder(yaw - grasp.yaw_rad + math.pi / 2, math.pi) - math.pi / 2)
-            repeats |= near & (turn <= MEMORY_YAW_RAD)
+            repeats |= repeats_grasp(candidates[:, :3], yaw, grasp)
         free = np.flatnonzero(~repeats)
         return candidates[free[0] if len(free) else 0]
 
@@ -238,6 +236,15 @@ class PosteriorPolicy:
                                    table_z, self.hand)
         free = np.flatnonzero(~blocked)
         return candidates[free[0] if len(free) else 0]
+
+
+def repeats_grasp(x_S: np.ndarray, yaw_rad: np.ndarray, grasp: Grasp, radius_m: float = MEMORY_RADIUS_M,
+                  yaw_tolerance_rad: float = MEMORY_YAW_RAD) -> np.ndarray:
+    """(N,) bool: whether the grasps at x_S (N, 3) metres, yaw_rad (N,) repeat grasp: within radius_m of its position
+    at a yaw within yaw_tolerance_rad of its own, modulo pi (the hand is symmetric)."""
+    near = np.linalg.norm(np.asarray(x_S) - grasp.x_S, axis=-1) <= radius_m
+    turn = np.abs(np.remainder(np.asarray(yaw_rad) - grasp.yaw_rad + math.pi / 2, math.pi) - math.pi / 2)
+    return near & (turn <= yaw_tolerance_rad)
 
 
 def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Policy:

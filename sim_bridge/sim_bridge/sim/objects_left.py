@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import math
 import sys
 from collections import Counter
 from pathlib import Path
@@ -38,7 +37,8 @@ from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.metrics import wilson_interval
 from bayesgrasp_core.train.common import save_json
 from sim_bridge.sim.harness import read_jsonl
-from sim_bridge.sim.methods import MEMORY_RADIUS_M, MEMORY_YAW_RAD
+from sim_bridge.sim.methods import MEMORY_RADIUS_M, MEMORY_YAW_RAD, repeats_grasp
+from sim_bridge.sim.policies import Grasp
 
 __all__ = ["after_outcome", "by_objects_left", "dataset_object_counts", "keep_runs", "main"]
 
@@ -58,9 +58,10 @@ def after_outcome(rounds: list[dict], radius_m: float = MEMORY_RADIUS_M, yaw_rad
             if before["success"]:
                 key = "after_success"
             else:
-                near = np.linalg.norm(np.subtract(attempt["x_S"], before["x_S"])) <= radius_m
-                turn = abs(math.remainder(attempt["yaw_rad"] - before["yaw_rad"], math.pi))
-                key = "repeating_a_failure" if near and turn <= yaw_rad else "after_other_failure"
+                failed = Grasp(np.asarray(before["x_S"], dtype=float), float(before["yaw_rad"]))
+                repeat = repeats_grasp(np.asarray([attempt["x_S"]]), np.asarray([attempt["yaw_rad"]]), failed,
+                                       radius_m, yaw_rad)[0]
+                key = "repeating_a_failure" if repeat else "after_other_failure"
             counts[key][0] += bool(attempt["success"])
             counts[key][1] += 1
     return {key: _rate(*value) for key, value in counts.items()}
