@@ -239,3 +239,39 @@ def test_full_memory_passes_over_the_grasps_that_failed_earlier_in_its_round() -
     assert np.allclose(policy._not_failed(result), modes[0])  # every candidate failed before: the MAP
     policy.start_round()
     assert policy.failed == []
+
+
+def test_choosing_by_success_odds_takes_the_ascents_end_point_of_highest_odds() -> None:
+    from bayesgrasp_core.candidates import success_odds_choice
+    from sim_bridge.sim.methods import PosteriorPolicy, map_scores
+
+    modes = np.array([_h(0.15, 0.3), _h(0.10, 0.0), _h(0.20, 1.0), _h(0.10, 0.0)])
+    # members (K = 2) x end points (M = 4) x (f_0, f_1): the MAP has the highest f_1, the second the best f_1 - f_0
+    # among the finite ones (the third's density is not finite; the fourth is the second again, a bit worse)
+    logits = np.array([[[-0.2, 0.6], [-2.0, 0.4], [-3.0, 0.1], [-1.0, 0.4]],
+                       [[-0.4, 0.6], [-2.2, 0.4], [-3.0, 0.1], [-1.0, 0.4]]])
+    result = replace(_result(0.0), map_modes=modes, map_mode_log_posterior=np.array([3.0, 2.8, -np.inf, 2.7]),
+                     map_mode_log_ratio=np.array([0.6, 0.4, 0.1, 0.4]), map_mode_member_logits=logits,
+                     choose_by="success_odds")
+    assert np.allclose(result.map_mode_success_margins(), [0.9, 2.5, 3.1, 1.4])
+    assert success_odds_choice(result) == 1
+    best, rows = ranked_rows(result, 4)
+    assert np.allclose(best.h, modes[1]) and best.success_probability == pytest.approx(1 / (1 + math.exp(-2.5)))
+    # the end points by odds (the duplicate and the non-finite one left out), then the samples by score
+    assert [round(r.h[0], 2) for r in rows] == [0.10, 0.15, 0.12, 0.14] and rows[2].success_probability is None
+    assert np.allclose(PosteriorPolicy._top_ranked(result), modes[1])  # full_margin executes it
+    assert np.allclose(ranked_rows(replace(result, choose_by="posterior"), 4)[0].h, result.h_map)  # the paper's
+    scores = map_scores(result)
+    assert scores["map_p_success"] == pytest.approx(1.0 / (1.0 + math.exp(-0.9)))
+    assert scores["map_log_ratio_failure"] == pytest.approx(-0.3) and 0.0 <= scores["map_p_absolute"] <= 1.0
+    no_ratio = replace(result, map_mode_member_logits=np.zeros((0, 4, 2)))
+    assert success_odds_choice(no_ratio) is None and np.allclose(ranked_rows(no_ratio, 4)[0].h, result.h_map)
+    assert math.isnan(map_scores(no_ratio)["map_p_success"])
+
+
+def test_choosing_by_success_odds_refuses_what_it_cannot_rank_with() -> None:
+    assert PlanConfig(choose_by="success_odds").choose_by == "success_odds"
+    for bad in ({"choose_by": "best"}, {"choose_by": "success_odds", "approach_weight": 1.0},
+                {"choose_by": "success_odds", "approach_gate": 0.3}, {"choose_by": "success_odds", "use_ratio": False}):
+        with pytest.raises(ValueError, match="choose_by"):
+            PlanConfig(**bad)

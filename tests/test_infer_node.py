@@ -3,6 +3,7 @@ fixture frame, what it publishes, and bad input answered with a reason while the
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import threading
@@ -35,7 +36,7 @@ from bayesgrasp_ros.conversions import (  # noqa: E402
     seconds_to_duration,
 )
 from bayesgrasp_ros.qos import LATCHED, SENSOR  # noqa: E402
-from helpers.answers import assert_best_is_served  # noqa: E402
+from helpers.answers import assert_best_is_served, assert_served_order  # noqa: E402
 from helpers.nodes import wait_until  # noqa: E402
 
 FIXTURE = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
@@ -112,10 +113,10 @@ class Camera:
             target = self.published + 2
             assert self._published_cv.wait_for(lambda: self.published >= target or self.depth is None, timeout=WAIT_S)
 
-    def request(self, timeout_s: float = 20.0, num_samples: int = 64) -> RequestGrasp.Response:
+    def request(self, timeout_s: float = 20.0, num_samples: int = 64, map_only: bool = False) -> RequestGrasp.Response:
         assert self.client.wait_for_service(timeout_sec=WAIT_S), "infer_node did not come up"
         event = threading.Event()
-        future = self.client.call_async(RequestGrasp.Request(num_samples=num_samples,
+        future = self.client.call_async(RequestGrasp.Request(num_samples=num_samples, map_only=map_only,
                                                              timeout=seconds_to_duration(timeout_s), max_candidates=5))
         future.add_done_callback(lambda _: event.set())
         assert event.wait(WAIT_S + timeout_s), "no response"
@@ -151,8 +152,7 @@ def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
     assert resp.message.startswith("ok:")
     assert 1 <= len(resp.candidates) <= 5
     assert_best_is_served(resp)
-    scores = [c.score for c in resp.candidates]
-    assert scores == sorted(scores, reverse=True)  # ranked by log posterior - approach_weight x approach occupancy
+    assert_served_order(resp)  # the served choice's order: by success odds, then by score
     for c in resp.candidates:
         assert 0.0 <= c.approach_occupancy <= 1.0
         assert c.score == pytest.approx(c.log_posterior - PlanConfig().approach_weight * c.approach_occupancy, abs=1e-6)
@@ -206,7 +206,11 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     (["-p", "approach_weight:=-1.0"], "configure failed: approach_weight must be finite and >= 0, got -1.0"),
     (["-p", "miss_weight:=-1.0"], "configure failed: miss_weight must be finite and >= 0, got -1.0"),
     (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5"),
-    (["-p", "hidden_side_m:=-0.01"], "configure failed: hidden_side_m must be finite and >= 0 (0: off), got -0.01")])
+    (["-p", "hidden_side_m:=-0.01"], "configure failed: hidden_side_m must be finite and >= 0 (0: off), got -0.01"),
+    (["-p", "choose_by:=best"], "configure failed: choose_by must be one of ('posterior', 'success_odds'), got 'best'"),
+    (["-p", "approach_weight:=100.0"], "configure failed: choose_by 'success_odds' ranks alone"),  # the served one
+    (["-p", "choose_by:=posterior", "-p", "miss_weight:=-1.0"],
+     "configure failed: miss_weight must be finite and >= 0, got -1.0")])
 def test_bad_parameters_fail_configure_with_the_reason(params: list[str], reason: str) -> None:
     proc = _start([*params, "-p", "service:=/bayesgrasp/unconfigured"])
     try:
@@ -378,7 +382,7 @@ def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_be
     from bayesgrasp_core.posterior import GraspModels
 
     service = "/bayesgrasp/request_grasp_hidden_side"
-    proc = _start(["-p", "hidden_side_m:=0.03", "-p", f"service:={service}"])
+    proc = _start(["-p", "hidden_side_m:=0.03", "-p", "choose_by:=posterior", "-p", f"service:={service}"])
     cam = Camera(service)
     try:
         resp = cam.request(num_samples=64)
@@ -395,3 +399,33 @@ def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_be
     blocked = check.blocked(np.array([[*g.x_S, np.cos(g.yaw_rad), np.sin(g.yaw_rad)] for g in grasps])).tolist()
     assert blocked == sorted(blocked), blocked  # the free ones first
     assert not all(blocked), "the fixture scene should leave a candidate free"
+
+
+def test_choose_by_success_odds_serves_the_ascents_end_point_of_highest_odds() -> None:
+    """With choose_by success_odds (served by default) the MAP ascent's end points lead the answer by their success
+    probability, and best is the first: the end point plan() chooses by the same rule on the same frame; with
+    choose_by posterior (the paper's) best is the MAP and the candidates go by score."""
+    from bayesgrasp_core.candidates import success_odds_choice
+    from bayesgrasp_core.posterior import GraspModels, plan
+
+    answers = {}
+    for choice in ("success_odds", "posterior"):
+        service = f"/bayesgrasp/request_grasp_{choice}"
+        proc = _start(["-p", f"choose_by:={choice}", "-p", f"service:={service}"])
+        cam = Camera(service)
+        try:
+            answers[choice] = cam.request(map_only=True)
+        finally:
+            cam.close()
+            out = _stop(proc)
+        assert answers[choice].success, (answers[choice].message, out)
+        assert_best_is_served(answers[choice], choice)
+        assert_served_order(answers[choice], choice)
+    odds = answers["success_odds"]
+    assert 0.0 < odds.best.success_probability < 1.0
+    result = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], GraspModels.load(),
+                  PlanConfig(posterior_chains=0, choose_by="success_odds"))
+    chosen = result.map_modes[success_odds_choice(result)]
+    assert np.allclose(msg_to_scored_grasp(odds.best).x_S, chosen[:3], atol=1e-4)
+    paper = msg_to_scored_grasp(answers["posterior"].best)
+    assert np.allclose(paper.x_S, result.h_map[:3], atol=1e-4)  # the same plan's MAP

@@ -30,13 +30,15 @@ from bayesgrasp_ros.conversions import (  # noqa: E402
 
 
 def _candidate(k: int) -> GraspCandidate:
-    grasp = ScoredGrasp((0.11 + k, 0.12, 0.13), 0.3 * k - 1.0, 0.08, -1.5 * k, -1.0 * k, -0.5 * k)
+    grasp = ScoredGrasp((0.11 + k, 0.12, 0.13), 0.3 * k - 1.0, 0.08, -1.5 * k, -1.0 * k, -0.5 * k,
+                        success_probability=0.5 + 0.1 * k)
     return scored_grasp_to_msg(grasp, Header(frame_id="workspace"))
 
 
 def test_fields_are_as_documented() -> None:
     assert set(GraspCandidate.get_fields_and_field_types()) == {
-        "pose", "yaw", "width", "log_posterior", "log_ratio", "log_prior", "approach_occupancy", "score"}
+        "pose", "yaw", "width", "log_posterior", "log_ratio", "log_prior", "approach_occupancy", "score",
+        "success_probability"}
     assert GraspCandidate.get_fields_and_field_types()["pose"] == "geometry_msgs/PoseStamped"
     assert set(RequestGrasp.Request.get_fields_and_field_types()) == {"num_samples", "timeout", "max_candidates",
                                                                       "map_only", "max_frame_age"}
@@ -82,6 +84,11 @@ def test_candidate_round_trip_and_bad_poses() -> None:
     assert back.x_S == pytest.approx(grasp.x_S) and back.yaw_rad == pytest.approx(grasp.yaw_rad)
     assert (back.width_m, back.log_posterior, back.log_ratio, back.log_prior) == (0.07, -3.0, -2.0, -1.0)
     assert (back.approach_occupancy, back.score) == (0.25, -5.5)
+    assert back.success_probability is None  # not computed for this grasp: -1 in the message, None back
+    assert scored_grasp_to_msg(grasp, Header()).success_probability == -1.0
+    assert scored_grasp_to_msg(grasp, Header()) == scored_grasp_to_msg(grasp, Header())  # comparable
+    scored = ScoredGrasp((0.1, 0.2, 0.03), 1.2, 0.07, -3.0, -2.0, -1.0, success_probability=0.8)
+    assert msg_to_scored_grasp(scored_grasp_to_msg(scored, Header())).success_probability == 0.8
     tilted = Pose()
     tilted.orientation.w = 1.0  # identity: the approach points up, not a top-down grasp
     with pytest.raises(ValueError, match="top-down"):

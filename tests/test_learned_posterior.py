@@ -305,6 +305,31 @@ def test_plan_on_a_fixture_scene_returns_a_grasp_on_an_object() -> None:
     assert paper.approach_weight == 0.0 and not paper.sample_approach_occupancy.any()
 
 
+def test_plan_records_both_heads_of_every_member_at_the_ascents_end_points() -> None:
+    from bayesgrasp_core.plan_types import absolute_success_probability
+    from bayesgrasp_core.posterior import plan
+
+    frame = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
+    depth = frame["depth_mm"].astype(np.float32) / 1000.0
+    models = GraspModels.load(DEFAULT_WEIGHTS_DIR)
+    result = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3, posterior_chains=0))
+    members, modes = len(models.ratio.members), len(result.map_modes)
+    assert result.map_mode_member_logits.shape == (members, modes, 2)
+    # the success head is what the posterior scored: its members' mean is the MAP's log ratio
+    assert result.member_logits_map[:, 1].mean() == pytest.approx(result.log_ratio_map, abs=1e-4)
+    margins = result.map_mode_success_margins()
+    assert margins.shape == (modes,) and margins[0] == pytest.approx(
+        float(np.mean(result.member_logits_map[:, 1] - result.member_logits_map[:, 0])))
+    assert 0.0 < result.success_probability_map < 1.0 and 0.0 <= result.absolute_success_probability_map <= 1.0
+    # both heads at the NRE optimum of a scene with base rate b and success probability a give a back
+    a, b = 0.9, 0.3
+    exact = np.array([[math.log((1 - a) / (1 - b)), math.log(a / b)], [0.0, 0.0]])
+    assert absolute_success_probability(exact) == pytest.approx([a, 0.5])
+    ablation = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models,
+                    PlanConfig(seed=3, posterior_chains=0, use_ratio=False))
+    assert ablation.map_mode_member_logits.shape[0] == 0 and math.isnan(ablation.success_probability_map)
+
+
 def test_plan_on_an_empty_workspace_says_so() -> None:
     from bayesgrasp_core.posterior import plan
 

@@ -32,7 +32,7 @@ from bayesgrasp_ros.conversions import (  # noqa: E402
     seconds_to_duration,
 )
 from bayesgrasp_ros.qos import LATCHED, SENSOR  # noqa: E402
-from helpers.answers import assert_best_is_served, map_log_posterior  # noqa: E402
+from helpers.answers import assert_best_is_served, assert_served_order, map_log_posterior  # noqa: E402
 from helpers.nodes import (  # noqa: E402
     ARM_JOINTS,
     CAMERA_FRAME,
@@ -158,8 +158,7 @@ def test_item9_best_is_the_first_ranked_and_candidates_are_unique(probe, infer):
         keys = [(round(c.pose.pose.position.x, 4), round(c.pose.pose.position.y, 4), round(c.pose.pose.position.z, 4),
                  round(c.yaw, 3)) for c in answer.candidates]
         assert len(set(keys)) == len(keys), f"duplicate candidates: {keys}"
-        scores = [c.score for c in answer.candidates]
-        assert scores == sorted(scores, reverse=True)
+        assert_served_order(answer)
 
 
 def test_item6_infer_refuses_an_image_beyond_max_image_pixels(probe, infer):

@@ -230,6 +230,21 @@ def test_the_harness_tells_a_remembering_policy_its_round_and_every_outcome(worl
     assert policy.events[1] == ((0.02, 0.02, 0.2), False) and policy.events[2][1] is True
 
 
+class InformingPolicy(ScriptedPolicy):
+    """ScriptedPolicy whose grasps carry what it knew of them (one number not finite)."""
+
+    def __call__(self, observation: Observation) -> Grasp | None:
+        grasp = super().__call__(observation)
+        return Grasp(grasp.x_S, grasp.yaw_rad, {"p": 0.1234567 * self.calls, "spread": float("nan")})
+
+
+def test_the_run_record_keeps_the_policys_finite_numbers_of_each_grasp(world: SimWorld) -> None:
+    cfg = HarnessConfig(scene=_single("box"), noise=NoiseConfig(enabled=False))
+    log = run_round(world, InformingPolicy(world), cfg, 0)
+    assert [a["info"] for a in log.attempts] == [{"p": 0.12346}, {"p": 0.24691}]
+    assert "info" not in run_round(world, ScriptedPolicy(world), cfg, 0).attempts[0]
+
+
 def test_wilson_interval_known_values() -> None:
     lo, hi = wilson_interval(81, 100)
     assert lo == pytest.approx(0.7222, abs=1e-3) and hi == pytest.approx(0.8749, abs=1e-3)

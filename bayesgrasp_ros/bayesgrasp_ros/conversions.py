@@ -23,6 +23,7 @@ from bayesgrasp_core.grasp import tcp_quaternion_xyzw, yaw_from_tcp_quaternion_x
 from bayesgrasp_interfaces.msg import GraspCandidate
 
 __all__ = [
+    "UNKNOWN_PROBABILITY",
     "pose_msg_to_matrix",
     "transform_msg_to_matrix",
     "DEPTH_ENCODINGS",
@@ -50,6 +51,11 @@ _MM_PER_M = 1000.0
 DEPTH_ENCODINGS = ("32FC1", "16UC1")
 
 
+UNKNOWN_PROBABILITY = -1.0
+"""GraspCandidate.success_probability where it was not computed (the ROS convention of -1 for unknown; a NaN would make
+two equal messages compare unequal)."""
+
+
 @dataclass(frozen=True)
 class ScoredGrasp:
     """A grasp with its scores, in plain Python (the ROS-free side of GraspCandidate).
@@ -64,6 +70,8 @@ class ScoredGrasp:
         approach_occupancy: the occupancy of the hand's swept volume, [0, 1] (0: not checked).
         score: the ranking score, log_posterior - approach_weight x approach_occupancy (and, with a miss_weight,
             - miss_weight x (1 - the occupancy between the fingers)).
+        success_probability: the ratio's sigma(mean_k (f_1 - f_0)) where it was computed (the MAP ascent's end
+            points), None elsewhere (``UNKNOWN_PROBABILITY`` in the message).
     """
 
     x_S: tuple[float, float, float]
@@ -74,6 +82,7 @@ class ScoredGrasp:
     log_prior: float
     approach_occupancy: float = 0.0
     score: float = 0.0
+    success_probability: float | None = None
 
 
 def grasp_to_pose(x_S: tuple[float, float, float], yaw_rad: float) -> Pose:
@@ -104,6 +113,8 @@ def scored_grasp_to_msg(grasp: ScoredGrasp, header: Header) -> GraspCandidate:
         log_prior=float(grasp.log_prior),
         approach_occupancy=float(grasp.approach_occupancy),
         score=float(grasp.score),
+        success_probability=(UNKNOWN_PROBABILITY if grasp.success_probability is None else
+                             float(grasp.success_probability)),
     )
 
 
@@ -119,6 +130,7 @@ def msg_to_scored_grasp(msg: GraspCandidate) -> ScoredGrasp:
         log_prior=msg.log_prior,
         approach_occupancy=msg.approach_occupancy,
         score=msg.score,
+        success_probability=msg.success_probability if msg.success_probability >= 0.0 else None,
     )
 
 

@@ -28,8 +28,11 @@
   log posterior minus ``approach_weight`` x the occupancy of the hand's swept volume, :mod:`bayesgrasp_core.plan_types`;
   ``best`` is the first, or the MAP with ``approach_weight`` 0, the paper's choice, which a sample may then outrank;
   ``hidden_side_m`` > 0 adds the MAP ascent's end points and puts the candidates whose approach hits the object cloud
-  continued that far behind itself last, ``best`` the first free one: :mod:`bayesgrasp_core.approach`)
-  with their log posterior, log ratio, log prior, approach occupancy and score, and the per-stage times
+  continued that far behind itself last, ``best`` the first free one: :mod:`bayesgrasp_core.approach`; ``choose_by``
+  ``success_odds`` puts the MAP ascent's end points first, by the ratio's success odds from both heads, ``best`` the
+  first: :mod:`bayesgrasp_core.candidates`)
+  with their log posterior, log ratio, log prior, approach occupancy, score and success probability, and the per-stage
+  times
   (``stage_names`` / ``stage_ms``). ``map_only`` skips the posterior sampling. Requests beyond ``max_num_samples``,
   ``max_candidates_limit`` or ``max_timeout_s`` (or with a negative timeout or frame age) are answered at once with
   the limit; images beyond ``max_image_pixels`` and clouds beyond ``max_cloud_points`` are dropped
@@ -59,6 +62,7 @@ from std_msgs.msg import Header
 from bayesgrasp_core.approach import HiddenSide
 from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, CandidateConfig
 from bayesgrasp_core.frames import pose7_to_matrix
+from bayesgrasp_core.plan_types import SERVED_CHOICE
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, WeightsError
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera
@@ -128,6 +132,11 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "metres each object is assumed to extend behind what the camera saw: candidates (the MAP ascent's end "
              "points among them) whose approach hits the object cloud so continued rank behind the others, the best "
              "grasp is the first free one (bayesgrasp_core.approach, the benchmark's full_hidden_modes); 0: off"),
+            ("choose_by", SERVED_CHOICE,
+             "the best grasp: 'success_odds' (served), the MAP ascent's end point of highest success odds from both "
+             "heads of the ratio (bayesgrasp_core.candidates, the benchmark's full_margin; alone, without a weight, "
+             "gate or hidden side), or 'posterior', the MAP (the paper's; with a weight, gate or hidden side the "
+             "first of the ranking)"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),
@@ -156,6 +165,7 @@ class InferNode(LifecycleNode):
                                       "in world; unset: topic", float_array=True)
         self.models: GraspModels | None = None
         self.approach_weight: float = PlanConfig.approach_weight
+        self.choose_by: str = SERVED_CHOICE
         self.miss_weight: float = PlanConfig.miss_weight
         self.approach_gate: float | None = PlanConfig.approach_gate
         self.hidden_side: HiddenSide | None = PlanConfig.hidden_side
@@ -193,15 +203,17 @@ class InferNode(LifecycleNode):
             self.candidate_config = CandidateConfig(float(self.p("dedup_position_m")), float(self.p("dedup_yaw_rad")))
             self.planner = FramePlanner(self, int(self.p("plan_cache_size")))
             gate = float(self.p("approach_gate"))
-            checked = PlanConfig(approach_weight=float(self.p("approach_weight")),
-                                 miss_weight=float(self.p("miss_weight")),
-                                 approach_gate=None if gate == 0.0 else gate)  # refuses bad values with the reason
-            self.approach_weight, self.miss_weight = checked.approach_weight, checked.miss_weight
-            self.approach_gate = checked.approach_gate
             hidden_m = float(self.p("hidden_side_m"))
             if not (math.isfinite(hidden_m) and hidden_m >= 0.0):
                 raise ValueError(f"hidden_side_m must be finite and >= 0 (0: off), got {hidden_m}")
-            self.hidden_side = HiddenSide(depth_m=hidden_m) if hidden_m > 0.0 else None
+            checked = PlanConfig(approach_weight=float(self.p("approach_weight")),
+                                 miss_weight=float(self.p("miss_weight")),
+                                 approach_gate=None if gate == 0.0 else gate,
+                                 hidden_side=HiddenSide(depth_m=hidden_m) if hidden_m > 0.0 else None,
+                                 choose_by=str(self.p("choose_by")))  # refuses bad values with the reason
+            self.approach_weight, self.miss_weight = checked.approach_weight, checked.miss_weight
+            self.approach_gate, self.hidden_side, self.choose_by = (checked.approach_gate, checked.hidden_side,
+                                                                    checked.choose_by)
             if not self.p("timeout_s") > 0 or not self.p("max_frame_age_s") >= 0:
                 raise ValueError("timeout_s must be > 0 and max_frame_age_s >= 0")
         except (WeightsError, ValueError, OSError, ParameterError) as err:

@@ -67,7 +67,8 @@ def candidate_messages(result: PlanResult, header: Header, max_candidates: int,
 
     def to_msg(r) -> GraspCandidate:  # noqa: ANN001 - a candidates row
         return scored_grasp_to_msg(ScoredGrasp(tuple(r.h[:3]), r.yaw, GRIPPER_OPENING_M, r.log_posterior,
-                                               r.log_ratio, r.log_prior, r.approach_occupancy, r.score), header)
+                                               r.log_ratio, r.log_prior, r.approach_occupancy, r.score,
+                                               r.success_probability), header)
 
     return to_msg(best), [to_msg(r) for r in rows]
 

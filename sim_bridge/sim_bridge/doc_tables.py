@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
-from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text, hidden_side,
+from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text,
+                                          confidence_curve, hidden_side,
                                           occupancy_gate, paired_rounds, ratio_calibration, segmentation,
                                           view_outcomes, weight_candidates)
 from sim_bridge.sim.collision_sides import render as collision_sides
@@ -31,8 +32,8 @@ __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 ROOT = Path(__file__).resolve().parents[1].parent
 """The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
 
-METHOD_ORDER = ("full", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
-                "heuristic", "oracle")
+METHOD_ORDER = ("full", "full_margin", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only",
+                "one_ratio", "best_sample", "random", "heuristic", "oracle")
 
 
 
@@ -313,6 +314,13 @@ BLOCKS = (
     Block("soup_packed_dev400", "docs/training.md", "docs/benchmarks/soup_packed_dev400.json", paired_rounds),
     Block("soup_report_packed", "docs/training.md", "docs/benchmarks/soup_report_packed.json", paired_rounds),
     Block("soup_report_pile", "docs/training.md", "docs/benchmarks/soup_report_pile.json", paired_rounds),
+    Block("confidence_packed_dev", "docs/training.md", "docs/benchmarks/confidence_packed_dev.json", confidence_curve),
+    Block("margin_packed_dev", "docs/training.md", "docs/benchmarks/margin_packed_dev.json", paired_rounds),
+    Block("margin_pile_dev", "docs/training.md", "docs/benchmarks/margin_pile_dev.json", paired_rounds),
+    Block("margin_report_packed", "docs/training.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
+    Block("margin_report_pile", "docs/training.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
+    Block("margin_readme_packed", "README.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
+    Block("margin_readme_pile", "README.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
 )
 
 

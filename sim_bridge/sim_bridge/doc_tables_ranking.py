@@ -5,7 +5,8 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 from __future__ import annotations
 
 __all__ = ["candidate_coverage", "candidate_picks", "hidden_side", "occupancy_gate", "segmentation",
-           "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent", "view_outcomes"]
+           "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent", "view_outcomes",
+           "confidence_curve"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -295,3 +296,36 @@ def segmentation(result: dict) -> list[str]:
         lines.append(f"| {r['weights']} | `{r['fingerprint'][:12]}...` | `{r['data']}` | {r['frames']} | "
                      f"{100 * r['precision']:.1f} | {100 * r['recall']:.1f} | {100 * r['iou']:.1f} |")
     return lines
+
+
+def confidence_curve(result: dict) -> list[str]:
+    """The executed grasps' success per bin of the posterior's score, and each threshold's cut rounds
+    (sim_bridge.sim.confidence_curve; its JSON is named in the block)."""
+    lines = []
+    for label, run in result["runs"].items():
+        seeds = run["scene_seeds"]
+        lines += [f"Measured {result['date']} on {result['machine']}: `{label}`, {run['curve'][0]['rounds']} "
+                  f"{run['scene_type']} rounds on scene seeds {seeds[0]}-{seeds[1]}, weights "
+                  f"`{(run['weights_fingerprint'] or '?')[:12]}...`; the score `{result['score']}` of every executed "
+                  "grasp (95 % Wilson intervals).", "",
+                  "| score | grasps | success % | mean score |", "|---|---|---|---|"]
+        for row in run["calibration"]:
+            if row["grasps"]:
+                lines.append(f"| [{row['bin'][0]:g}, {row['bin'][1]:g}) | {row['grasps']} | "
+                             f"{ci_text(row['success_rate'], row['success_rate_ci95'], 100.0)} | "
+                             f"{row['mean_score']:.2f} |")
+        aucs = run.get("auc", {})
+        if aucs:
+            lines += ["", "Telling the executed grasps' successes from their failures, AUC (0.5: chance; below: the "
+                      "lower, the likelier a success): " + "; ".join(
+                          f"`{name}` {v['auc']:.2f}" for name, v in aucs.items()) + "."]
+        lines += ["", "Refusing (which ends the round, the protocol's \"no grasp found\") every grasp scored below "
+                  "the threshold:", "", "| threshold | grasps | success % | cleared % | rounds it ended |",
+                  "|---|---|---|---|---|"]
+        for row in run["curve"]:
+            lines.append(f"| {row['threshold']:g} | {row['grasps']} | "
+                         f"{ci_text(row['success_rate'], row['success_rate_ci95'], 100.0)} | "
+                         f"{ci_text(row['percent_cleared'], row['percent_cleared_ci95'])} | "
+                         f"{row['rounds_ended_by_threshold']} |")
+        lines.append("")
+    return lines[:-1]

@@ -9,7 +9,13 @@ optimum comes back as the MAP).
 
 With the plan's unseen-side check (``PlanConfig.hidden_side``, :class:`bayesgrasp_core.approach.UnseenSideCheck`) the
 end points of the MAP ascent join the list too, and the candidates whose approach hits the object cloud continued
-behind itself go behind the others (after the gate's groups): ``best`` is then the first free candidate."""
+behind itself go behind the others (after the gate's groups): ``best`` is then the first free candidate.
+
+With ``PlanConfig.choose_by = "success_odds"`` the end points of the MAP ascent lead the list, by their success odds
+mean_k (f_1 - f_0) (the ratio's two heads, :meth:`bayesgrasp_core.plan_types.PlanResult.map_mode_success_margins`),
+each with its ``success_probability`` sigma(f_1 - f_0), then the samples by score; ``best`` is the first of them
+(:func:`success_odds_choice`): the ascent maximised f_1 + log p(o=1 | x, P), and f_0 is a second opinion on its end
+points that it did not optimise."""
 
 from __future__ import annotations
 
@@ -20,7 +26,7 @@ import numpy as np
 
 from bayesgrasp_core.posterior import PlanResult
 
-__all__ = ["DEFAULT_MAX_CANDIDATES", "CandidateConfig", "Row", "ranked_rows"]
+__all__ = ["DEFAULT_MAX_CANDIDATES", "CandidateConfig", "Row", "ranked_rows", "success_odds_choice"]
 
 DEFAULT_MAX_CANDIDATES = 10
 """How many candidates an answer holds unless asked otherwise (infer_node's ``max_candidates``)."""
@@ -47,6 +53,9 @@ class Row:
     closing_occupancy: float = 0.0
     hidden_blocked: bool = False
     """Whether the approach hits the object cloud continued behind itself (False without the unseen-side check)."""
+    success_probability: float | None = None
+    """sigma(mean_k (f_1 - f_0)), the ratio's success odds against a base rate of 1/2, where the plan scored both
+    heads (the MAP ascent's end points); None elsewhere (not nan: rows compare equal)."""
 
     @property
     def yaw(self) -> float:
@@ -58,12 +67,36 @@ def _same(a: Row, b: Row, cfg: CandidateConfig) -> bool:
     return max(abs(u - v) for u, v in zip(a.h[:3], b.h[:3])) <= cfg.dedup_position_m and dyaw <= cfg.dedup_yaw_rad
 
 
+def success_odds_choice(result: PlanResult) -> int | None:
+    """The index of the MAP ascent's end point (``result.map_modes``) of highest success odds mean_k (f_1 - f_0)
+    among those of finite log posterior; None when the plan scored no heads (no ratio) or none is finite."""
+    if result.map_mode_member_logits.shape[0] == 0 or len(result.map_modes) == 0:
+        return None
+    finite = np.isfinite(result.map_mode_log_posterior) if len(result.map_mode_log_posterior) else np.ones(
+        len(result.map_modes), dtype=bool)
+    margins = np.where(finite, result.map_mode_success_margins(), -np.inf)
+    return int(np.argmax(margins)) if np.isfinite(margins).any() else None
+
+
+def _odds_rows(result: PlanResult) -> list[Row]:
+    """The MAP ascent's end points of finite log posterior as rows, by descending success odds."""
+    odds = _odds(result)
+    rows = []
+    for i in np.argsort(-odds, kind="stable"):
+        lp, lr = float(result.map_mode_log_posterior[i]), float(result.map_mode_log_ratio[i])
+        if math.isfinite(lp) and math.isfinite(odds[i]):
+            rows.append(Row(tuple(float(v) for v in result.map_modes[i]), lp, lr, lp - lr, score=lp,
+                            success_probability=float(odds[i])))
+    return rows
+
+
 def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = CandidateConfig()) -> tuple[Row, list[Row]]:
     """(the best grasp, the ranked unique candidates with the MAP among them, at most max_candidates >= 1): the
     samples of highest score fill the list (with the unseen-side check the MAP ascent's end points first), ranked by
     score; with the plan's approach gate those whose swept volume's occupancy exceeds it then go behind the others,
     with the unseen-side check those whose approach it blocks; best is its first row, or the MAP when the plan has no
-    weight, no gate and no unseen-side check."""
+    weight, no gate and no unseen-side check. Choosing by success odds (``result.choose_by``), the MAP ascent's end
+    points lead by their odds and best is the first of them (:func:`success_odds_choice`)."""
     weight, miss = float(result.approach_weight), float(result.miss_weight)
 
     def scores(log_post, swept, closing):  # noqa: ANN001, ANN202 - floats or (N,) arrays alike
@@ -73,18 +106,28 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
                              float(result.closing_occupancy_map)))
     best = Row(tuple(float(v) for v in result.h_map), float(result.log_posterior_map), float(result.log_ratio_map),
                float(result.log_prior_map), float(result.approach_occupancy_map), map_score,
-               float(result.closing_occupancy_map))
+               float(result.closing_occupancy_map), success_probability=_known(result.success_probability_map))
     if len(result.samples):  # the posterior samples
         h, lp, lr = result.samples, result.sample_log_posterior, result.sample_log_ratio
         occ, closing = result.sample_approach_occupancy, result.sample_closing_occupancy
     else:  # no posterior sampling: the prior samples
         h, lp, lr = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio
         occ, closing = result.prior_approach_occupancy, result.prior_closing_occupancy
-    kept = [best]
+    odds = result.choose_by == "success_odds" and success_odds_choice(result) is not None
     groups = [_group(h, lp, lr, occ, closing, scores)]
+    if odds:  # the ascent's end points by their success odds lead (the MAP is one of them), then the samples
+        kept = []
+        for row in _odds_rows(result) + groups[0]:
+            if len(kept) >= max(1, max_candidates):
+                break
+            if not any(_same(row, k, cfg) for k in kept):
+                kept.append(row)
+        return kept[0], kept
+    kept = [best]
     if result.hidden_check is not None and len(result.map_modes) == len(result.map_mode_log_ratio):
         groups.insert(0, _group(result.map_modes, result.map_mode_log_posterior, result.map_mode_log_ratio,
-                                result.map_mode_approach_occupancy, result.map_mode_closing_occupancy, scores))
+                                result.map_mode_approach_occupancy, result.map_mode_closing_occupancy, scores,
+                                _odds(result)))
     for rows in groups:
         for row in rows:
             if len(kept) >= max(1, max_candidates):
@@ -103,9 +146,22 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
     return (ranked[0] if checked else best), ranked
 
 
-def _group(h, log_post, log_ratio, occupancy, closing, scores) -> list[Row]:  # noqa: ANN001 - arrays of one group
+def _known(probability: float) -> float | None:
+    """probability, or None where it is nan (not computed)."""
+    return probability if math.isfinite(probability) else None
+
+
+def _odds(result: PlanResult) -> np.ndarray:
+    """sigma(mean_k (f_1 - f_0)) at the MAP ascent's end points (M,); nan where the plan scored no heads."""
+    if result.map_mode_member_logits.shape[0] == 0:
+        return np.full(len(result.map_modes), math.nan)
+    return 1.0 / (1.0 + np.exp(-result.map_mode_success_margins()))
+
+
+def _group(h, log_post, log_ratio, occupancy, closing, scores,  # noqa: ANN001 - arrays of one group
+           odds=None) -> list[Row]:  # noqa: ANN001
     """The finite rows (by descending score) of candidates h (N, 5) with their terms (N,) (occupancies: zeros when
-    their length is not N)."""
+    their length is not N; odds, their success probabilities, nan when None)."""
     lp = np.asarray(log_post, dtype=float)
     occ = np.asarray(occupancy, dtype=float) if len(occupancy) == len(lp) else np.zeros(len(lp))
     closing = np.asarray(closing, dtype=float) if len(closing) == len(lp) else np.zeros(len(lp))
@@ -113,7 +169,8 @@ def _group(h, log_post, log_ratio, occupancy, closing, scores) -> list[Row]:  # 
     rows = []
     for i in np.argsort(-score, kind="stable"):
         row = Row(tuple(float(v) for v in h[i]), float(lp[i]), float(log_ratio[i]), float(lp[i] - log_ratio[i]),
-                  float(occ[i]), float(score[i]), float(closing[i]))
+                  float(occ[i]), float(score[i]), float(closing[i]),
+                  success_probability=None if odds is None else _known(float(odds[i])))
         if all(math.isfinite(v) for v in (*row.h, row.log_posterior, row.score)):
             rows.append(row)
     return rows

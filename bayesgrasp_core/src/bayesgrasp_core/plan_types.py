@@ -36,6 +36,20 @@ the object cloud continued a few centimetres behind itself, away from the camera
 view does not show. The candidates then include every end point of the MAP ascent, and those whose approach hits the
 continued cloud rank behind the others: the best grasp is the candidate of highest score among the free ones (the
 first when none is free).
+
+Choosing by success odds (``choose_by = "success_odds"``, session 28). Each ratio member has two heads,
+:math:`f_s(h, P) = \log p(S{=}s \mid h, P) / p(S{=}s \mid P)` at the NRE optimum; the posterior reads
+:math:`f_1` only. Their difference is the log odds of success against the scene's base rate, where the prior cancels:
+
+.. math:: \tfrac1K \textstyle\sum_k f_1^k - f_0^k = \log \frac{p(h \mid S{=}1, P)}{p(h \mid S{=}0, P)}
+          = \operatorname{logit} p(S{=}1 \mid h, P) - \operatorname{logit} p(S{=}1 \mid P).
+
+The MAP maximises :math:`f_1 + \log p(o{=}1 \mid x, P)`: the most probable grasp among the successful ones, which
+weighs a grasp's success by the prior's density, and the ascent climbs wherever :math:`f_1` overrates a grasp (the
+optimiser's curse of a learned score). :math:`f_0` at its end points is a second opinion the ascent did not optimise;
+the best grasp is then the end point of highest odds. :math:`\sigma(\text{odds})` is the success probability at a
+base rate of 1/2 (:attr:`PlanResult.success_probability_map`; docs/training.md, "Both heads of the ratio", for how
+well it predicts the executed grasps).
 """
 
 from __future__ import annotations
@@ -51,10 +65,17 @@ from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
-__all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT", "PRIORS", "PlanConfig",
-           "PlanResult"]
+__all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "CHOICES", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT", "PRIORS",
+           "SERVED_CHOICE", "PlanConfig", "PlanResult", "absolute_success_probability"]
 
 PRIORS = ("occupancy", "uniform")
+CHOICES = ("posterior", "success_odds")
+"""``PlanConfig.choose_by``: the best grasp by the posterior (the paper's MAP) or by the ratio's success odds."""
+SERVED_CHOICE = "success_odds"
+"""What infer_node serves (its ``choose_by`` parameter's default) since 2026-12-24 (session 28): the ratio's success
+odds among the MAP ascent's end points, ahead of the paper's MAP in clutter removal on development and report scenes,
+packed and piles (docs/training.md, "Both heads of the ratio"). A PlanConfig keeps the paper's choice unless given
+another: the benchmark's ``full`` is the paper's method."""
 OCCUPANCY_RANKING_WEIGHT = 100.0
 """The lambda of the occupancy ranking (the benchmark's ``full_occupancy`` row), chosen on development scenes for
 the weights shipped until 2026-12-17 and served with them (docs/benchmarks.md, "Ranking the candidates by their
@@ -116,6 +137,11 @@ class PlanConfig:
     None: off. It needs the camera's optical centre (plan() has it; plan_points() needs its viewpoint_S)."""
     hand: HandGeometry = field(default_factory=HandGeometry)
     """The hand the unseen-side check sweeps."""
+    choose_by: str = "posterior"
+    """Which candidate is the best grasp (``CHOICES``): "posterior", the MAP (the paper's; with a weight, a gate or
+    the unseen-side check, the first of the ranking); "success_odds", the end point of the MAP ascent of highest
+    success odds, mean_k (f_1 - f_0) of the ratio's two heads (see the module docstring); it ranks alone (no weight,
+    gate or unseen-side check beside it)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -127,6 +153,14 @@ class PlanConfig:
             raise ValueError(f"miss_weight must be finite and >= 0, got {self.miss_weight}")
         if self.approach_gate is not None and not 0.0 < self.approach_gate < 1.0:
             raise ValueError(f"approach_gate must lie in (0, 1) (None: no gate), got {self.approach_gate}")
+        if self.choose_by not in CHOICES:
+            raise ValueError(f"choose_by must be one of {CHOICES}, got {self.choose_by!r}")
+        ranked = self.approach_weight > 0.0 or self.miss_weight > 0.0 or self.approach_gate is not None
+        if self.choose_by == "success_odds" and (ranked or self.hidden_side is not None):
+            raise ValueError("choose_by 'success_odds' ranks alone: set approach_weight and miss_weight to 0, no "
+                             "approach_gate and no hidden_side, or choose_by 'posterior' to rank with them")
+        if self.choose_by == "success_odds" and not self.use_ratio:
+            raise ValueError("choose_by 'success_odds' reads the ratio's heads: it needs use_ratio")
 
     @property
     def checks_approach(self) -> bool:
@@ -142,6 +176,18 @@ class PlanConfig:
         if num_samples < 0:
             raise ValueError(f"num_samples must be >= 0, got {num_samples}")
         self.posterior_chains = math.ceil(num_samples / self.samples_per_chain())
+
+
+def absolute_success_probability(logits: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """P(S = 1 | h, P) from a member's two heads (..., 2) = (f_0, f_1) at the NRE optimum, where
+    e^{f_1} = a / b and e^{f_0} = (1 - a) / (1 - b) with b = P(S = 1 | P) the scene's base rate: b = (1 - e^{f_0}) /
+    (e^{f_1} - e^{f_0}) clipped into [0, 1], a = b e^{f_1} clipped into [0, 1]; 1/2 where |f_1 - f_0| < eps (the
+    heads say nothing of b). Shape (...)."""
+    e0, e1 = np.exp(logits[..., 0]), np.exp(logits[..., 1])
+    gap = e1 - e0
+    informative = np.abs(logits[..., 1] - logits[..., 0]) >= eps
+    base = np.clip((1.0 - e0) / np.where(informative, gap, 1.0), 0.0, 1.0)
+    return np.where(informative, np.clip(base * e1, 0.0, 1.0), 0.5)
 
 
 @dataclass
@@ -190,6 +236,44 @@ class PlanResult:
     map_mode_closing_occupancy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     hidden_check: UnseenSideCheck | None = None
     """The unseen-side check the candidates are ranked with (the config's ``hidden_side``); None: none."""
+    choose_by: str = "posterior"
+    """The config's ``choose_by``: which candidate :func:`bayesgrasp_core.candidates.ranked_rows` makes the best."""
+    map_mode_member_logits: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))
+    """Each ratio member's (f_0, f_1) = log r(S = s | h, P) at every end point of the MAP ascent (K, M, 2), the MAP
+    first (K = 0 without the ratio)."""
+
+    @property
+    def member_logits_map(self) -> np.ndarray:
+        """Each ratio member's (f_0, f_1) at the MAP (K, 2) (K = 0 without the ratio)."""
+        if self.map_mode_member_logits.shape[0] == 0:
+            return np.zeros((0, 2))
+        return self.map_mode_member_logits[:, 0]
+
+    def map_mode_success_margins(self) -> np.ndarray:
+        """mean_k (f_1 - f_0) at every end point of the MAP ascent (M,): the ensemble's log odds of success there
+        against the scene's base rate; the prior cancels (log p(h | S=1) - log p(h | S=0) = f_1 - f_0)."""
+        f = self.map_mode_member_logits
+        return (f[..., 1] - f[..., 0]).mean(axis=0) if f.shape[0] else np.zeros(len(self.map_modes))
+
+    @property
+    def success_probability_map(self) -> float:
+        """The ensemble's P(S = 1 | h*, P) at the MAP, sigmoid(mean_k (f_1 - f_0)): f_1 - f_0 is the log odds of
+        success against the scene's own base rate, taken here at 1/2 (the training trials' share of successes);
+        nan without the ratio."""
+        if len(self.member_logits_map) == 0:
+            return float("nan")
+        margin = float(np.mean(self.member_logits_map[:, 1] - self.member_logits_map[:, 0]))
+        return 1.0 / (1.0 + math.exp(-margin))
+
+    @property
+    def absolute_success_probability_map(self) -> float:
+        """The ensemble's P(S = 1 | h*, P) at the MAP with the scene's base rate b = P(S = 1 | P) solved from both
+        heads, the members' mean: at the NRE optimum e^{f_1} = a / b and e^{f_0} = (1 - a) / (1 - b), so
+        b = (1 - e^{f_0}) / (e^{f_1} - e^{f_0}) and a = b e^{f_1} (each clipped into [0, 1]; a member with
+        f_1 = f_0 says nothing of b and gives a = 1/2). nan without the ratio."""
+        if len(self.member_logits_map) == 0:
+            return float("nan")
+        return float(np.mean(absolute_success_probability(self.member_logits_map)))
 
     def candidates(self) -> np.ndarray:
         """The MAP, then the posterior samples best first: (1 + N, 5)."""

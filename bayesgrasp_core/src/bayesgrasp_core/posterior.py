@@ -129,6 +129,16 @@ class GraspPosterior:
         log_p = F.logsigmoid(self.models.occupancy.decode(self.planes, hb[..., :3], psi))
         return log_r.reshape(h.shape[:-1]), log_p.reshape(h.shape[:-1])
 
+    def member_logits(self, h: Tensor) -> Tensor:
+        """Every ratio member's (f_0, f_1) = (log r(S=0 | h, P), log r(S=1 | h, P)) for h (..., 5): (K, ..., 2);
+        (0, ..., 2) without the ratio (the ablation ``use_ratio = False``)."""
+        if not self.config.use_ratio:
+            return torch.zeros((0, *h.shape[:-1], 2), dtype=self.dtype)
+        hb = self._batch(h)
+        psi = self.models.occupancy.point_features(self.planes, hb[..., :3])
+        f = self.models.ratio.member_logits(self.planes, psi, hb)
+        return f.reshape(f.shape[0], *h.shape[:-1], 2)
+
     def log_posterior(self, h: Tensor) -> Tensor:
         """log p^ up to a constant for h (..., 5); shape (...)."""
         log_r, log_p = self.log_terms(h)
@@ -267,6 +277,7 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     n, n_prior = len(samples), len(h_prior)
     with torch.no_grad():  # the samples' and the ascent's end points' terms in one batch; the MAP is end point 0
         log_r, log_p = post.log_terms(torch.cat([samples, map_modes]))
+        mode_member_logits = post.member_logits(map_modes)
     lr_map, lpr_map, sample_log_ratio = float(log_r[n]), float(log_p[n]), log_r[:n]
     h_all = torch.cat([samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
     occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
@@ -287,4 +298,5 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         prior_closing_occupancy=closing[n:modes.start], approach_gate=cfg.approach_gate,
         map_modes=map_modes.numpy().astype(np.float64), map_mode_log_posterior=map_mode_log_post.numpy(),
         map_mode_log_ratio=log_r[n:].numpy(), map_mode_approach_occupancy=occ[modes],
-        map_mode_closing_occupancy=closing[modes], hidden_check=hidden_check)
+        map_mode_closing_occupancy=closing[modes], hidden_check=hidden_check,
+        map_mode_member_logits=mode_member_logits.numpy().astype(np.float64), choose_by=cfg.choose_by)

@@ -7,8 +7,9 @@ ROS) writes the cell's totals; then
 
 runs a benchmark method on the free hand (no arm, no ROS) on the same scene seeds, objects and scene type, and writes
 both side by side with the difference in success rate and percent cleared (percentage points). ``--method``
-(default: what infer_node serves, the candidates the cell executes: ``full``, the paper's MAP first, with the
-serving ``approach_weight`` 0, else ``full_occupancy``, the occupancy ranking) names it; ``full`` is run too and
+(default: what infer_node serves, the candidates the cell executes: ``full_margin``, the MAP ascent's end point of
+highest success odds first, with the serving ``choose_by`` "success_odds"; else ``full``, the paper's MAP first, with
+the serving ``approach_weight`` 0, or ``full_occupancy``, the occupancy ranking) names it; ``full`` is run too and
 recorded as ``free_hand_full``.
 ``--other-cell SUMMARY [SETTING]`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``,
 the arm without its contact stop, or a run with other infer_node parameters) as rows of their own, SETTING naming
@@ -25,7 +26,7 @@ import sys
 from pathlib import Path
 
 from bayesgrasp_core.benchmarks.machine import machine_description
-from bayesgrasp_core.plan_types import APPROACH_WEIGHT
+from bayesgrasp_core.plan_types import APPROACH_WEIGHT, SERVED_CHOICE
 from sim_bridge.sim.benchmark import add_arguments, run_simulation
 
 __all__ = ["compare", "main"]
@@ -36,10 +37,11 @@ KEYS = ("success_rate", "success_rate_ci95", "percent_cleared", "percent_cleared
 SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type", "success_rate",
                 "percent_cleared", "grasps")
 """What a cell summary (``cell --summary``) must hold to be compared."""
-FREE_HAND_METHODS = ("full_occupancy", "full")
-"""What the cell can be compared with: the occupancy ranking, or the paper's MAP."""
-SERVED_METHOD = "full" if APPROACH_WEIGHT == 0.0 else "full_occupancy"
-"""The free-hand method of what infer_node serves (its default ``approach_weight``)."""
+FREE_HAND_METHODS = ("full_margin", "full_occupancy", "full")
+"""What the cell can be compared with: the success odds, the occupancy ranking, or the paper's MAP."""
+SERVED_METHOD = ("full_margin" if SERVED_CHOICE == "success_odds" else "full" if APPROACH_WEIGHT == 0.0 else
+                 "full_occupancy")
+"""The free-hand method of what infer_node serves (its default ``choose_by`` and ``approach_weight``)."""
 APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
 

@@ -167,6 +167,8 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
                 attempt["touched"] = list(result.touched)
             if result.contact_S is not None:
                 attempt["contact_S"] = [round(float(v), 5) for v in result.contact_S]
+            if grasp.info:
+                attempt["info"] = {name: round(float(v), 5) for name, v in grasp.info.items() if math.isfinite(v)}
             log.attempts.append(attempt)
             if record_outcome is not None:
                 record_outcome(grasp, result.success)

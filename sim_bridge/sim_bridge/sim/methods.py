@@ -46,6 +46,12 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   of the MAP ascent's end points, then of the prior samples, by log posterior, farther than ``MEMORY_RADIUS_M`` or
   ``MEMORY_YAW_RAD`` from every grasp that failed earlier in the round (the MAP when none is), so that a view the
   failure left unchanged does not get the same grasp again; a candidate method;
+* ``full_margin``: ``full`` choosing among the MAP ascent's end points by both heads of the ratio
+  (``PlanConfig.choose_by = "success_odds"``, :func:`bayesgrasp_core.candidates.success_odds_choice`): the one of
+  highest mean_k (f_1 - f_0), the ensemble's log odds of success there, log p(h | S=1, P) - log p(h | S=0, P) (the
+  prior cancels), instead of the highest log posterior f_1 + log p(o=1 | x, P) (the paper's MAP); the ascent
+  maximised f_1, so f_0 is a second opinion it did not optimise; what infer_node serves with ``choose_by``
+  ``success_odds``; not the paper's;
 * ``full_true_mask``: NOT a method but a diagnostic that cheats: ``full`` on the simulator's object mask instead of
   the U-Net's (what the models were trained on: the data engine's clouds come from the true mask), so that the
   difference to ``full`` is what the segmentation costs;
@@ -82,10 +88,10 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS",
            "MODEL_FREE_METHODS", "SCREEN_GATE", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
-METHODS = ("full", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
+METHODS = ("full", "full_margin", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
            "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor",
-           "full_slid", "full_memory", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic",
-           "oracle")
+           "full_slid", "full_memory", "uniform_prior", "prior_only", "one_ratio", "best_sample", "random",
+           "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
                                       "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid",
                                       "full_memory")
@@ -114,6 +120,21 @@ docs/benchmarks/objects_left_occ.json)."""
 MEMORY_YAW_RAD = math.radians(30.0)
 UPPER_BOUNDS = ("oracle",)
 """Rows that are not methods: the cell's ceiling, which reads the simulator (sim_bridge.sim.oracle)."""
+
+
+def map_scores(result: PlanResult) -> dict[str, float]:
+    """What the posterior said of its MAP (the run record's ``info``, whichever candidate the method executes): the
+    ensemble's log ratios of success (f_1) and failure (f_0), the log prior, the success probability against a base
+    rate of 1/2 and with the scene's base rate solved from both heads (:attr:`PlanResult.success_probability_map`,
+    :attr:`PlanResult.absolute_success_probability_map`), the members' spread of f_1 - f_0 (nan without the ratio)
+    and the object points seen."""
+    margins = result.member_logits_map[:, 1] - result.member_logits_map[:, 0]
+    return {"map_log_ratio": result.log_ratio_map, "map_log_prior": result.log_prior_map,
+            "map_p_success": result.success_probability_map,
+            "map_p_absolute": result.absolute_success_probability_map,
+            "map_log_ratio_failure": float(np.mean(result.member_logits_map[:, 0])) if len(margins) else float("nan"),
+            "map_margin_std": float(np.std(margins)) if len(margins) else float("nan"),
+            "object_points": float(result.num_object_points)}
 
 
 class PosteriorPolicy:
@@ -169,7 +190,7 @@ class PosteriorPolicy:
             h = self._not_failed(result)
         else:
             h = result.h_map
-        return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])))
+        return Grasp(np.asarray(h[:3], dtype=np.float64), float(math.atan2(h[4], h[3])), map_scores(result))
 
     def _most_robust(self, observation: Observation, candidates: np.ndarray) -> np.ndarray:
         """The candidate (C, 5) of highest robust score (bayesgrasp_core.decision) on the same object cloud."""
@@ -183,7 +204,8 @@ class PosteriorPolicy:
         """The first of the ranked candidates (:func:`bayesgrasp_core.candidates.ranked_rows`: by log p^ minus the
         plan's approach_weight x the swept volume's occupancy; with the plan's approach gate, the first free one of
         the first ``GATE_CANDIDATES``; with its unseen-side check, the first free one of the answer infer_node gives
-        by default, ``DEFAULT_MAX_CANDIDATES``)."""
+        by default, ``DEFAULT_MAX_CANDIDATES``; choosing by success odds, the MAP ascent's end point of highest
+        odds)."""
         # without a gate or a check the best is the MAP or the sample of highest score: one of the first 2
         count = (DEFAULT_MAX_CANDIDATES if result.hidden_check is not None else
                  GATE_CANDIDATES if result.approach_gate is not None else 2)
@@ -288,6 +310,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
                                pick="ranked")
     if method == "full_memory":
         return PosteriorPolicy(models, map_only, pick="memory")
+    if method == "full_margin":
+        return PosteriorPolicy(models, replace(map_only, choose_by="success_odds"), pick="ranked")
     if method == "full_slid":
         return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":

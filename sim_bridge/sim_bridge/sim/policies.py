@@ -42,10 +42,12 @@ class Observation:
 
 @dataclass
 class Grasp:
-    """A 4-DoF grasp: TCP position in S (3,), metres; yaw about S's z axis, radians."""
+    """A 4-DoF grasp: TCP position in S (3,), metres; yaw about S's z axis, radians; ``info``, what the policy knew of
+    it (named numbers, e.g. the posterior's scores at the grasp), which the harness writes into the run record."""
 
     x_S: np.ndarray
     yaw_rad: float
+    info: dict[str, float] | None = None
 
 
 class Policy(Protocol):

@@ -314,6 +314,10 @@ class RatioEnsemble(nn.Module):
         """Each member's log r, shape (K, B, M)."""
         return self._member_logits(planes, psi, h)[..., success]
 
+    def member_logits(self, planes: Planes, psi: Tensor, h: Tensor) -> Tensor:
+        """Each member's (f_0, f_1) = (log r(S=0 | h, P), log r(S=1 | h, P)), shape (K, B, M, 2)."""
+        return self._member_logits(planes, psi, h)
+
 
 def nre_loss_within_scene(logits: Tensor, success: Tensor) -> Tensor:
     """NRE loss for logits (B, M, 2) of M trials per scene with outcomes success (B, M) in {0, 1}.

@@ -24,3 +24,7 @@ float64 approach_occupancy
 # The ranking score log_posterior - approach_weight * approach_occupancy (infer_node's approach_weight parameter,
 # bayesgrasp_core.plan_types); infer_node lists candidates by descending score.
 float64 score
+# The ratio ensemble's success probability sigma(mean_k (f_1 - f_0)) from both heads of every member, against a
+# scene base rate of 1/2 (bayesgrasp_core.plan_types.PlanResult.success_probability_map), for the end points of the
+# MAP ascent (with infer_node's choose_by "success_odds" they lead the candidates by it); -1 where not computed.
+float64 success_probability
