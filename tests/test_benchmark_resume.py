@@ -73,6 +73,17 @@ def test_the_methods_that_record_no_fingerprint_are_those_made_without_the_model
         make_policy("no_such_method", None)
 
 
+def _without_scores(lines: list[str]) -> list[tuple[dict, dict]]:
+    """Each round of a rounds.jsonl without its wall time and its attempts' ``info`` (the posterior's scores), and
+    those scores, flattened per round (attempt index, name) -> value."""
+    out = []
+    for line in lines:
+        record = {k: v for k, v in json.loads(line).items() if k != "wall_s"}
+        scores = {(i, name): v for i, a in enumerate(record["attempts"]) for name, v in a.pop("info", {}).items()}
+        out.append((record, scores))
+    return out
+
+
 @pytest.mark.slow
 def test_methods_in_parallel_processes_give_the_sequential_results(tmp_path: Path) -> None:
     """--workers 2 runs each method in its own process exactly as it runs alone (the report's fan-out)."""
@@ -90,6 +101,8 @@ def test_methods_in_parallel_processes_give_the_sequential_results(tmp_path: Pat
     for m in methods:
         seq_rounds = (tmp_path / "seq" / m / "rounds.jsonl").read_text().splitlines()
         par_rounds = (tmp_path / "par" / m / "rounds.jsonl").read_text().splitlines()
-        strip = lambda lines: [{k: v for k, v in json.loads(x).items() if k != "wall_s"} for x in lines]  # noqa: E731
-        assert strip(seq_rounds) == strip(par_rounds), m
+        seq, par = _without_scores(seq_rounds), _without_scores(par_rounds)
+        assert [r for r, _ in seq] == [r for r, _ in par], m  # the same grasps and outcomes, exactly
+        for (_, a), (_, b) in zip(seq, par):  # the posterior's scores of them: float reductions in another order
+            assert a.keys() == b.keys() and all(a[k] == pytest.approx(b[k], abs=1e-3) for k in a), m
         assert alone[m]["successes"] == parallel[m]["successes"]
