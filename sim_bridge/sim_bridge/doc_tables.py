@@ -319,6 +319,7 @@ BLOCKS = (
     Block("margin_pile_dev", "docs/training.md", "docs/benchmarks/margin_pile_dev.json", paired_rounds),
     Block("margin_report_packed", "docs/training.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
     Block("margin_report_pile", "docs/training.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
+    Block("soup_margin_packed_dev", "docs/training.md", "docs/benchmarks/soup_margin_packed_dev.json", paired_rounds),
     Block("margin_readme_packed", "README.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
     Block("margin_readme_pile", "README.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
 )
