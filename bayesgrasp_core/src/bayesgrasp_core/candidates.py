@@ -79,7 +79,8 @@ def success_odds_choice(result: PlanResult) -> int | None:
 
 
 def _odds_rows(result: PlanResult) -> list[Row]:
-    """The MAP ascent's end points of finite log posterior as rows, by descending success odds."""
+    """The MAP ascent's end points of finite log posterior as rows, by descending success odds (the first is
+    :func:`success_odds_choice`'s); none when the plan scored no heads."""
     odds = _odds(result)
     rows = []
     for i in np.argsort(-odds, kind="stable"):
@@ -113,11 +114,11 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
     else:  # no posterior sampling: the prior samples
         h, lp, lr = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio
         occ, closing = result.prior_approach_occupancy, result.prior_closing_occupancy
-    odds = result.choose_by == "success_odds" and success_odds_choice(result) is not None
+    leading = _odds_rows(result) if result.choose_by == "success_odds" else []
     groups = [_group(h, lp, lr, occ, closing, scores)]
-    if odds:  # the ascent's end points by their success odds lead (the MAP is one of them), then the samples
+    if leading:  # the ascent's end points by their success odds lead (the MAP is one of them), then the samples
         kept = []
-        for row in _odds_rows(result) + groups[0]:
+        for row in leading + groups[0]:
             if len(kept) >= max(1, max_candidates):
                 break
             if not any(_same(row, k, cfg) for k in kept):

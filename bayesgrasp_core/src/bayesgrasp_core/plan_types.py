@@ -262,8 +262,7 @@ class PlanResult:
         nan without the ratio."""
         if len(self.member_logits_map) == 0:
             return float("nan")
-        margin = float(np.mean(self.member_logits_map[:, 1] - self.member_logits_map[:, 0]))
-        return 1.0 / (1.0 + math.exp(-margin))
+        return 1.0 / (1.0 + math.exp(-float(self.map_mode_success_margins()[0])))
 
     @property
     def absolute_success_probability_map(self) -> float:
