@@ -269,9 +269,36 @@ def test_choosing_by_success_odds_takes_the_ascents_end_point_of_highest_odds() 
     assert math.isnan(map_scores(no_ratio)["map_p_success"])
 
 
+def test_choosing_by_success_odds_among_the_samples_too_takes_a_sample_that_beats_every_end_point() -> None:
+    from sim_bridge.sim.methods import PosteriorPolicy
+
+    modes = np.array([_h(0.15, 0.3), _h(0.10, 0.5)])
+    logits = np.array([[[-0.5, 0.6], [-1.0, 0.4]]])  # one member: end point odds 1.1 and 1.4
+    result = replace(_result(0.0), map_modes=modes, map_mode_log_posterior=np.array([3.0, 2.8]),
+                     map_mode_log_ratio=np.array([0.6, 0.4]), map_mode_member_logits=logits,
+                     choose_by="success_odds_sampled", sampled_success_margins=np.array([0.2, 2.0, 1.2]))
+    best, rows = ranked_rows(result, 10)
+    # the second sample (x 0.12, odds 2.0) leads, then the end point of odds 1.4, the third sample (1.2), the MAP
+    # (1.1), the first sample (0.2); every row carries its probability
+    assert [round(r.h[0], 2) for r in rows] == [0.12, 0.10, 0.14, 0.15, 0.10]
+    assert best.success_probability == pytest.approx(1 / (1 + math.exp(-2.0))) and best.score == pytest.approx(2.9)
+    assert all(r.success_probability is not None for r in rows)
+    assert np.allclose(PosteriorPolicy._top_ranked(result), _h(0.12, 1.0))
+    # without posterior samples the prior samples are the sampled candidates
+    prior = replace(result, samples=np.zeros((0, 5)), sample_log_posterior=np.zeros(0), sample_log_ratio=np.zeros(0),
+                    sample_approach_occupancy=np.zeros(0), prior_samples=np.array([_h(0.05, 0.0)]),
+                    prior_log_posterior=np.array([0.5]), prior_log_ratio=np.array([0.1]),
+                    sampled_success_margins=np.array([1.2]))
+    assert [round(r.h[0], 2) for r in ranked_rows(prior, 10)[1]] == [0.10, 0.05, 0.15]
+    # "success_odds" leaves the samples' odds out: the end points lead by theirs
+    assert np.allclose(ranked_rows(replace(result, choose_by="success_odds"), 10)[0].h, modes[1])
+
+
 def test_choosing_by_success_odds_refuses_what_it_cannot_rank_with() -> None:
     assert PlanConfig(choose_by="success_odds").choose_by == "success_odds"
     for bad in ({"choose_by": "best"}, {"choose_by": "success_odds", "approach_weight": 1.0},
-                {"choose_by": "success_odds", "approach_gate": 0.3}, {"choose_by": "success_odds", "use_ratio": False}):
+                {"choose_by": "success_odds", "approach_gate": 0.3}, {"choose_by": "success_odds", "use_ratio": False},
+                {"choose_by": "success_odds_sampled", "miss_weight": 1.0},
+                {"choose_by": "success_odds_sampled", "use_ratio": False}):
         with pytest.raises(ValueError, match="choose_by"):
             PlanConfig(**bad)

@@ -328,6 +328,28 @@ def test_plan_records_both_heads_of_every_member_at_the_ascents_end_points() -> 
     ablation = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models,
                     PlanConfig(seed=3, posterior_chains=0, use_ratio=False))
     assert ablation.map_mode_member_logits.shape[0] == 0 and math.isnan(ablation.success_probability_map)
+    assert len(result.sampled_success_margins) == 0  # the sampled candidates' heads only for the choice reading them
+
+
+def test_choosing_among_the_samples_by_success_odds_scores_every_sampled_candidate() -> None:
+    from bayesgrasp_core.candidates import ranked_rows
+    from bayesgrasp_core.posterior import plan
+
+    frame = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
+    depth = frame["depth_mm"].astype(np.float32) / 1000.0
+    models = GraspModels.load(DEFAULT_WEIGHTS_DIR)
+    for chains in (0, 4):  # the prior samples without posterior sampling, else the gHMC samples
+        cfg = PlanConfig(seed=3, posterior_chains=chains, choose_by="success_odds_sampled")
+        result = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, cfg)
+        sampled = result.samples if chains else result.prior_samples
+        assert len(sampled) > 0 and result.sampled_success_margins.shape == (len(sampled),)
+        best, rows = ranked_rows(result, 1000)
+        odds = np.concatenate([result.map_mode_success_margins(), result.sampled_success_margins])
+        assert best.success_probability == pytest.approx(1.0 / (1.0 + math.exp(-odds.max())), abs=1e-9)
+        assert [r.success_probability for r in rows] == sorted((r.success_probability for r in rows), reverse=True)
+        # the same plan's MAP and end points as the paper's choice: only the choice differs
+        paper = plan(depth, frame["K"], frame["T_WC"], frame["T_WS"], models, PlanConfig(seed=3, posterior_chains=chains))
+        assert np.allclose(paper.map_modes, result.map_modes)
 
 
 def test_plan_on_an_empty_workspace_says_so() -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
 from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text,
-                                          confidence_curve, hidden_side,
+                                          confidence_curve, consistency_training, hidden_side,
                                           occupancy_gate, paired_rounds, ratio_calibration, segmentation,
                                           view_outcomes, weight_candidates)
 from sim_bridge.sim.collision_sides import render as collision_sides
@@ -241,6 +241,13 @@ BLOCKS = (
     Block("round8_clutter_dev", "docs/training.md", "docs/benchmarks/round8_clutter_dev.json", paired_rounds),
     Block("round8_lone_dev", "docs/training.md", "docs/benchmarks/round8_lone_dev.json", paired_rounds),
     Block("candidate_picks", "docs/training.md", "docs/benchmarks/candidate_picks.json", candidate_picks),
+    Block("picks_r13_packed", "docs/training.md", "docs/benchmarks/picks_r13_packed.json", candidate_picks),
+    Block("picks_r13_pile", "docs/training.md", "docs/benchmarks/picks_r13_pile.json", candidate_picks),
+    Block("consistency_training", "docs/training.md", "docs/benchmarks/consistency_training.json",
+          consistency_training),
+    Block("consistency2_packed_dev", "docs/training.md", "docs/benchmarks/consistency2_packed_dev.json", paired_rounds),
+    Block("consistency10_packed_dev", "docs/training.md", "docs/benchmarks/consistency10_packed_dev.json",
+          paired_rounds),
     Block("view_outcomes", "docs/training.md", "docs/benchmarks/view_outcomes.json", view_outcomes),
     Block("view_predicted", "docs/training.md", "docs/benchmarks/view_predicted.json", view_outcomes),
     Block("view_lone_dev", "docs/training.md", "docs/benchmarks/view_lone_dev.json", paired_rounds),

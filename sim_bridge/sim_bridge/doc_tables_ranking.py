@@ -4,9 +4,9 @@ approach-aware ranking per lambda, and candidate weights against the shipped one
 
 from __future__ import annotations
 
-__all__ = ["candidate_coverage", "candidate_picks", "hidden_side", "occupancy_gate", "segmentation",
-           "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent", "view_outcomes",
-           "confidence_curve"]
+__all__ = ["candidate_coverage", "candidate_picks", "consistency_training", "hidden_side", "occupancy_gate",
+           "segmentation", "approach_ranking", "weight_candidates", "paired_rounds", "ci_text", "opt_percent",
+           "view_outcomes", "confidence_curve"]
 
 
 def ci_text(value: float, ci: list[float], scale: float = 1.0) -> str:
@@ -203,6 +203,41 @@ def candidate_picks(result: dict) -> list[str]:
     lines += ["", f"The MAP (the first candidate) succeeds in "
                   f"{ci_text(first['success_rate'], first['success_rate_ci95'], 100.0)} % of the scenes; one of the "
                   f"{result['top']} in {ci_text(ceiling['success_rate'], ceiling['success_rate_ci95'], 100.0)} %."]
+    scored = {name: row for name, row in result["weights"].items() if "max_success_odds" in row}
+    if scored:  # runs since session 29 score both heads
+        lines += ["", "Each score's pick and how well it orders a scene's candidates (AUC within a scene; resolution: "
+                      "the mean gap between a scene's successes and failures in units of the score's spread there):",
+                  "", "| weights | score | pick % | only it / only the MAP | p | AUC within a scene | resolution |",
+                  "|---|---|---|---|---|---|---|"]
+        picks = {"log_ratio": "max_log_ratio", "log_posterior": "max_log_posterior", "success_odds": "max_success_odds"}
+        names = {"log_ratio": "f_1 (log r)", "log_posterior": "f_1 + log p(o=1 \\| x) (the paper's)",
+                 "success_odds": "f_1 - f_0 (log odds)", "minus_log_ratio_failure": "-f_0"}
+        for name, row in scored.items():
+            for key, label in names.items():
+                pick = row.get(picks.get(key, ""), None)
+                auc, res = row["auc_within_scene_by"][key], row["resolution"][key]
+                lines.append(f"| {name} | {label} | "
+                             + (f"{ci_text(pick['success_rate'], pick['success_rate_ci95'], 100.0)} | "
+                                f"{pick['only_it']} / {pick['only_first']} | {pick['sign_test_p']:.2g} | "
+                                if pick else "- | - | - | ")
+                             + f"{'-' if auc is None else f'{auc:.3f}'} | {'-' if res is None else f'{res:.2f}'} |")
+        spread = {name: row["within_scene_std"] for name, row in scored.items() if "within_scene_std" in row}
+        lines += [""] + [f"Within a scene's {result['top']} candidates ({name}) the terms spread by (standard deviation, "
+                         f"nats, the mean over scenes): f_1 {sd['log_ratio']:.3f}, log p(o=1 \\| x) "
+                         f"{sd['log_prior']:.3f}, f_0 {sd['log_ratio_failure']:.3f}, f_1 - f_0 "
+                         f"{sd['success_odds']:.3f}." for name, sd in spread.items()]
+    return lines
+
+
+def consistency_training(result: dict) -> list[str]:
+    """The test metrics of round 13's fine-tunes with and without the heads' consistency penalty
+    (bayesgrasp_core.train.consistency)."""
+    lines = [f"Measured {result['date']} on {result['machine']}: {result['steps']} steps at {result['learning_rate']:g} "
+             f"from `{result['init_from']}` on {', '.join(f'`{d}`' for d in result['train_data'])} (shares "
+             f"{' / '.join(f'{x:g}' for x in result['train_shares'])}); the six members' ensemble on `{result['test_data']}`.",
+             "", "| fine-tune | test AUC | ECE | training wall (s, six members) |", "|---|---|---|---|"]
+    lines += [f"| {name} | {row['ensemble_auc']:.3f} | {row['ensemble_ece']:.3f} | {row['train_wall_s']:.0f} |"
+              for name, row in result["runs"].items()]
     return lines
 
 

@@ -15,7 +15,8 @@ With ``PlanConfig.choose_by = "success_odds"`` the end points of the MAP ascent 
 mean_k (f_1 - f_0) (the ratio's two heads, :meth:`bayesgrasp_core.plan_types.PlanResult.map_mode_success_margins`),
 each with its ``success_probability`` sigma(f_1 - f_0), then the samples by score; ``best`` is the first of them
 (:func:`success_odds_choice`): the ascent maximised f_1 + log p(o=1 | x, P), and f_0 is a second opinion on its end
-points that it did not optimise."""
+points that it did not optimise. With ``"success_odds_sampled"`` the plan's samples (the gHMC samples, else the prior
+samples) join the end points in that lead, each by its own odds (``PlanResult.sampled_success_margins``)."""
 
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from bayesgrasp_core.plan_types import ODDS_CHOICES
 from bayesgrasp_core.posterior import PlanResult
 
 __all__ = ["DEFAULT_MAX_CANDIDATES", "CandidateConfig", "Row", "ranked_rows", "success_odds_choice"]
@@ -79,16 +81,31 @@ def success_odds_choice(result: PlanResult) -> int | None:
 
 
 def _odds_rows(result: PlanResult) -> list[Row]:
-    """The MAP ascent's end points of finite log posterior as rows, by descending success odds (the first is
-    :func:`success_odds_choice`'s); none when the plan scored no heads."""
-    odds = _odds(result)
+    """The candidates the plan's choice ranks by success odds, as rows by descending odds: the MAP ascent's end
+    points of finite log posterior (the first is :func:`success_odds_choice`'s), and with ``"success_odds_sampled"``
+    the plan's sampled candidates too (:func:`_sampled`; an end point first on a tie); none when the plan scored no
+    heads."""
+    h, lp, lr, odds = result.map_modes, result.map_mode_log_posterior, result.map_mode_log_ratio, _odds(result)
+    if result.choose_by == "success_odds_sampled" and len(result.sampled_success_margins):
+        sh, slp, slr = _sampled(result)[:3]
+        h, lp, lr = np.vstack([h, sh]), np.concatenate([lp, slp]), np.concatenate([lr, slr])
+        odds = np.concatenate([odds, 1.0 / (1.0 + np.exp(-np.asarray(result.sampled_success_margins)))])
     rows = []
     for i in np.argsort(-odds, kind="stable"):
-        lp, lr = float(result.map_mode_log_posterior[i]), float(result.map_mode_log_ratio[i])
-        if math.isfinite(lp) and math.isfinite(odds[i]):
-            rows.append(Row(tuple(float(v) for v in result.map_modes[i]), lp, lr, lp - lr, score=lp,
-                            success_probability=float(odds[i])))
+        if math.isfinite(float(lp[i])) and math.isfinite(odds[i]):
+            rows.append(Row(tuple(float(v) for v in h[i]), float(lp[i]), float(lr[i]), float(lp[i] - lr[i]),
+                            score=float(lp[i]), success_probability=float(odds[i])))
     return rows
+
+
+def _sampled(result: PlanResult) -> tuple[np.ndarray, ...]:
+    """The plan's sampled candidates (h, log posterior, log ratio, approach and closing occupancies): the posterior
+    samples, or without posterior sampling the prior samples."""
+    if len(result.samples):
+        return (result.samples, result.sample_log_posterior, result.sample_log_ratio, result.sample_approach_occupancy,
+                result.sample_closing_occupancy)
+    return (result.prior_samples, result.prior_log_posterior, result.prior_log_ratio, result.prior_approach_occupancy,
+            result.prior_closing_occupancy)
 
 
 def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = CandidateConfig()) -> tuple[Row, list[Row]]:
@@ -108,15 +125,10 @@ def ranked_rows(result: PlanResult, max_candidates: int, cfg: CandidateConfig = 
     best = Row(tuple(float(v) for v in result.h_map), float(result.log_posterior_map), float(result.log_ratio_map),
                float(result.log_prior_map), float(result.approach_occupancy_map), map_score,
                float(result.closing_occupancy_map), success_probability=_known(result.success_probability_map))
-    if len(result.samples):  # the posterior samples
-        h, lp, lr = result.samples, result.sample_log_posterior, result.sample_log_ratio
-        occ, closing = result.sample_approach_occupancy, result.sample_closing_occupancy
-    else:  # no posterior sampling: the prior samples
-        h, lp, lr = result.prior_samples, result.prior_log_posterior, result.prior_log_ratio
-        occ, closing = result.prior_approach_occupancy, result.prior_closing_occupancy
-    leading = _odds_rows(result) if result.choose_by == "success_odds" else []
+    h, lp, lr, occ, closing = _sampled(result)
+    leading = _odds_rows(result) if result.choose_by in ODDS_CHOICES else []
     groups = [_group(h, lp, lr, occ, closing, scores)]
-    if leading:  # the ascent's end points by their success odds lead (the MAP is one of them), then the samples
+    if leading:  # the candidates by their success odds lead (the MAP is one of them), then the samples
         kept = []
         for row in leading + groups[0]:
             if len(kept) >= max(1, max_candidates):

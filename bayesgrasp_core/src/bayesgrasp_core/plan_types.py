@@ -50,6 +50,11 @@ optimiser's curse of a learned score). :math:`f_0` at its end points is a second
 the best grasp is then the end point of highest odds. :math:`\sigma(\text{odds})` is the success probability at a
 base rate of 1/2 (:attr:`PlanResult.success_probability_map`; docs/training.md, "Both heads of the ratio", for how
 well it predicts the executed grasps).
+
+``choose_by = "success_odds_sampled"`` (session 29) takes the best odds among the end points and the candidates the
+plan sampled (the gHMC samples, or the prior samples without posterior sampling): among a scene's good candidates a
+true :math:`f_1` differs by :math:`\log(0.99 / 0.9) \approx 0.1` nats between 90 % and 99 % success, the prior's term
+as much, while the odds differ by 2.4 (docs/training.md, "Why the posterior's mode cannot order good grasps").
 """
 
 from __future__ import annotations
@@ -65,12 +70,15 @@ from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
-__all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "CHOICES", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT", "PRIORS",
-           "SERVED_CHOICE", "PlanConfig", "PlanResult", "absolute_success_probability"]
+__all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "CHOICES", "ODDS_CHOICES", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT",
+           "PRIORS", "SERVED_CHOICE", "PlanConfig", "PlanResult", "absolute_success_probability"]
 
 PRIORS = ("occupancy", "uniform")
-CHOICES = ("posterior", "success_odds")
-"""``PlanConfig.choose_by``: the best grasp by the posterior (the paper's MAP) or by the ratio's success odds."""
+CHOICES = ("posterior", "success_odds", "success_odds_sampled")
+"""``PlanConfig.choose_by``: the best grasp by the posterior (the paper's MAP), by the ratio's success odds among the
+MAP ascent's end points, or by them among the end points and the plan's samples (see the module docstring)."""
+ODDS_CHOICES = ("success_odds", "success_odds_sampled")
+"""The choices that read the ratio's two heads and rank alone."""
 SERVED_CHOICE = "success_odds"
 """What infer_node serves (its ``choose_by`` parameter's default) since 2026-12-24 (session 28): the ratio's success
 odds among the MAP ascent's end points, ahead of the paper's MAP in clutter removal on development and report scenes,
@@ -140,8 +148,9 @@ class PlanConfig:
     choose_by: str = "posterior"
     """Which candidate is the best grasp (``CHOICES``): "posterior", the MAP (the paper's; with a weight, a gate or
     the unseen-side check, the first of the ranking); "success_odds", the end point of the MAP ascent of highest
-    success odds, mean_k (f_1 - f_0) of the ratio's two heads (see the module docstring); it ranks alone (no weight,
-    gate or unseen-side check beside it)."""
+    success odds, mean_k (f_1 - f_0) of the ratio's two heads (see the module docstring); "success_odds_sampled",
+    the candidate of highest odds among those end points and the plan's samples (the gHMC samples, else the prior
+    samples). Both rank alone (no weight, gate or unseen-side check beside them)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -156,11 +165,11 @@ class PlanConfig:
         if self.choose_by not in CHOICES:
             raise ValueError(f"choose_by must be one of {CHOICES}, got {self.choose_by!r}")
         ranked = self.approach_weight > 0.0 or self.miss_weight > 0.0 or self.approach_gate is not None
-        if self.choose_by == "success_odds" and (ranked or self.hidden_side is not None):
-            raise ValueError("choose_by 'success_odds' ranks alone: set approach_weight and miss_weight to 0, no "
-                             "approach_gate and no hidden_side, or choose_by 'posterior' to rank with them")
-        if self.choose_by == "success_odds" and not self.use_ratio:
-            raise ValueError("choose_by 'success_odds' reads the ratio's heads: it needs use_ratio")
+        if self.choose_by in ODDS_CHOICES and (ranked or self.hidden_side is not None):
+            raise ValueError(f"choose_by {self.choose_by!r} ranks alone: set approach_weight and miss_weight to 0, "
+                             "no approach_gate and no hidden_side, or choose_by 'posterior' to rank with them")
+        if self.choose_by in ODDS_CHOICES and not self.use_ratio:
+            raise ValueError(f"choose_by {self.choose_by!r} reads the ratio's heads: it needs use_ratio")
 
     @property
     def checks_approach(self) -> bool:
@@ -241,6 +250,10 @@ class PlanResult:
     map_mode_member_logits: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))
     """Each ratio member's (f_0, f_1) = log r(S = s | h, P) at every end point of the MAP ascent (K, M, 2), the MAP
     first (K = 0 without the ratio)."""
+    sampled_success_margins: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """mean_k (f_1 - f_0) at each candidate the plan sampled (the posterior samples (N,) in their order, or without
+    posterior sampling the prior samples (P,)); computed for ``choose_by = "success_odds_sampled"`` only, empty
+    otherwise."""
 
     @property
     def member_logits_map(self) -> np.ndarray:

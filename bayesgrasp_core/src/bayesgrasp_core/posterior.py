@@ -278,6 +278,10 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     with torch.no_grad():  # the samples' and the ascent's end points' terms in one batch; the MAP is end point 0
         log_r, log_p = post.log_terms(torch.cat([samples, map_modes]))
         mode_member_logits = post.member_logits(map_modes)
+        sampled_margins = torch.zeros(0)
+        if cfg.choose_by == "success_odds_sampled":  # the heads at the candidates ranked_rows takes after the modes
+            f = post.member_logits(samples if n > 0 else h_prior)
+            sampled_margins = (f[..., 1] - f[..., 0]).mean(dim=0)
     lr_map, lpr_map, sample_log_ratio = float(log_r[n]), float(log_p[n]), log_r[:n]
     h_all = torch.cat([samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
     occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
@@ -299,4 +303,5 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         map_modes=map_modes.numpy().astype(np.float64), map_mode_log_posterior=map_mode_log_post.numpy(),
         map_mode_log_ratio=log_r[n:].numpy(), map_mode_approach_occupancy=occ[modes],
         map_mode_closing_occupancy=closing[modes], hidden_check=hidden_check,
-        map_mode_member_logits=mode_member_logits.numpy().astype(np.float64), choose_by=cfg.choose_by)
+        map_mode_member_logits=mode_member_logits.numpy().astype(np.float64), choose_by=cfg.choose_by,
+        sampled_success_margins=sampled_margins.numpy().astype(np.float64))

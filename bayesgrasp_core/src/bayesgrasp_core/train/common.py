@@ -113,6 +113,21 @@ def save_json(path: Path, payload: Any) -> None:
     path.write_text(json.dumps(payload, indent=2, default=convert))
 
 
+def _same_config(saved: dict, now: dict, config: Any) -> bool:
+    """Whether a checkpoint's saved config is the config `now` (both as JSON): fields added to the config class
+    since the checkpoint was written count as the same where `now` holds their default."""
+    if saved == now:
+        return True
+    added = [k for k in now if k not in saved]
+    if not added or any(k not in now or saved[k] != now[k] for k in saved):
+        return False
+    try:
+        default = json.loads(json.dumps(asdict(type(config)()), default=str))
+    except TypeError:  # a config class without defaults for every field
+        return False
+    return all(now[k] == default.get(k) for k in added)
+
+
 class Checkpoint:
     """model + optimiser + step in one file, written atomically every ``every`` steps; resumed on start.
 
@@ -125,8 +140,11 @@ class Checkpoint:
         self.config_path = path.with_suffix(".config.json")
         path.parent.mkdir(parents=True, exist_ok=True)
         config_json = json.loads(json.dumps(asdict(config), default=str))
-        if self.config_path.exists() and json.loads(self.config_path.read_text()) != config_json:
-            raise ValueError(f"{path} belongs to another config ({self.config_path}); remove it or use another --out")
+        if self.config_path.exists():
+            saved = json.loads(self.config_path.read_text())
+            if not _same_config(saved, config_json, config):
+                raise ValueError(f"{path} belongs to another config ({self.config_path}); remove it or use another "
+                                 "--out")
         self.config_path.write_text(json.dumps(config_json, indent=2))
 
     def load(self, model: torch.nn.Module, optimizer: torch.optim.Optimizer) -> tuple[int, float]:

@@ -43,6 +43,7 @@ from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, proposal_indices,
                                           run_steps, save_json, scene_probabilities, scene_viewpoints_S, SOURCE_KEY,
                                           VIEW_KEYS)
+from bayesgrasp_core.train.consistency import ConsistencyConfig, consistency_penalty
 from bayesgrasp_core.train.member_inputs import widen_state
 
 if TYPE_CHECKING:
@@ -70,6 +71,8 @@ class RatioTrainConfig:
     """share of the drawn scenes per training directory (--train order); None: uniform over all scenes"""
     init_from: str | None = None
     """weights directory whose members start the training (a fine-tune); None: a fresh initialisation"""
+    consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
+    """the heads' consistency penalty (:mod:`bayesgrasp_core.train.consistency`); off by default"""
 
 
 def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC: np.ndarray | None = None,
@@ -148,8 +151,12 @@ def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray,
             idx = rng.integers(0, len(grasp_h), cfg.scenes_per_batch)
         else:
             idx = rng.choice(len(grasp_h), cfg.scenes_per_batch, p=probability)
-        h = torch.from_numpy(grasp_h[idx])
-        return nre_loss_within_scene(_logits(member, occupancy, _subset(planes, idx), h), torch.from_numpy(success[idx]))
+        h, s, sub = torch.from_numpy(grasp_h[idx]), torch.from_numpy(success[idx]), _subset(planes, idx)
+        logits = _logits(member, occupancy, sub, h)
+        loss = nre_loss_within_scene(logits, s)
+        if cfg.consistency.weight > 0.0:
+            loss = loss + consistency_penalty(member, occupancy, sub, h, logits, s, cfg.consistency, rng)
+        return loss
 
     step, wall = run_steps(f"ratio seed {cfg.seed}", member, opt, Checkpoint(out / f"ratio_seed{cfg.seed}.pt", cfg),
                            cfg.steps, cfg.checkpoint_every, loss_fn, cfg.seed * 7919, show_progress)
@@ -294,10 +301,24 @@ def main(argv: list[str] | None = None) -> int:
                         help="train and test on the trials of these proposals only (e.g. posterior: the model's own "
                              "executed candidates, to learn to rank them)")
     parser.add_argument("--first-member", type=int, default=0, help="seed of the first member (members are seeds)")
+    parser.add_argument("--consistency-weight", type=float, default=ConsistencyConfig.weight,
+                        help="lambda on the two heads' consistency at the trials and at the member's own ascent "
+                             "points (bayesgrasp_core.train.consistency; 0: the plain NRE loss)")
+    parser.add_argument("--consistency-ascent-steps", type=int, default=ConsistencyConfig.ascent_steps)
+    parser.add_argument("--consistency-ascent-points", type=int, default=ConsistencyConfig.ascent_points,
+                        help="trials per scene the consistency's ascent moves")
+    parser.add_argument("--consistency-both-heads", action="store_true",
+                        help="the consistency's gradient reaches f_0 too (default: f_1 only, f_0 its teacher)")
     args = parser.parse_args(argv)
     if args.train_shares is not None and len(args.train_shares) != len(args.train):
         parser.error(f"--train-shares: {len(args.train_shares)} shares for {len(args.train)} --train directories")
     start = _start(parser, args)
+    try:
+        consistency = ConsistencyConfig(weight=args.consistency_weight, ascent_steps=args.consistency_ascent_steps,
+                                        ascent_points=args.consistency_ascent_points,
+                                        teacher_f0=not args.consistency_both_heads)
+    except ValueError as err:
+        parser.error(str(err))
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
@@ -347,7 +368,8 @@ def main(argv: list[str] | None = None) -> int:
                                      RatioTrainConfig(model=model, steps=args.steps, seed=k,
                                                       scenes_per_batch=args.scenes_per_batch,
                                                       learning_rate=args.learning_rate, directory_shares=shares,
-                                                      init_from=None if start is None else str(args.init_from)),
+                                                      init_from=None if start is None else str(args.init_from),
+                                                      consistency=consistency),
                                      source_index=train[SOURCE_KEY], init_state=init)
         members.append(m)
         runs.append(info)
