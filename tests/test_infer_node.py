@@ -207,7 +207,8 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     (["-p", "miss_weight:=-1.0"], "configure failed: miss_weight must be finite and >= 0, got -1.0"),
     (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5"),
     (["-p", "hidden_side_m:=-0.01"], "configure failed: hidden_side_m must be finite and >= 0 (0: off), got -0.01"),
-    (["-p", "choose_by:=best"], "configure failed: choose_by must be one of ('posterior', 'success_odds'), got 'best'"),
+    (["-p", "choose_by:=best"],
+     "configure failed: choose_by must be one of ('posterior', 'success_odds', 'success_odds_sampled'), got 'best'"),
     (["-p", "approach_weight:=100.0"], "configure failed: choose_by 'success_odds' ranks alone"),  # the served one
     (["-p", "choose_by:=posterior", "-p", "miss_weight:=-1.0"],
      "configure failed: miss_weight must be finite and >= 0, got -1.0")])

@@ -135,8 +135,9 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
             ("choose_by", SERVED_CHOICE,
              "the best grasp: 'success_odds' (served), the MAP ascent's end point of highest success odds from both "
              "heads of the ratio (bayesgrasp_core.candidates, the benchmark's full_margin; alone, without a weight, "
-             "gate or hidden side), or 'posterior', the MAP (the paper's; with a weight, gate or hidden side the "
-             "first of the ranking)"),
+             "gate or hidden side), 'success_odds_sampled', the same among the end points and the plan's samples "
+             "(the gHMC samples a request asks for, else the prior's), or 'posterior', the MAP (the paper's; with a "
+             "weight, gate or hidden side the first of the ranking)"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),

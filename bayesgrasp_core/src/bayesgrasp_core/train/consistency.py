@@ -37,7 +37,7 @@ from torch import Tensor
 from bayesgrasp_core.models.convonet import ConvONet, Planes
 from bayesgrasp_core.models.ratio import RatioNet
 
-__all__ = ["ConsistencyConfig", "head_consistency", "scene_base_rates", "ascended_points"]
+__all__ = ["ConsistencyConfig", "ascended_points", "consistency_penalty", "head_consistency", "scene_base_rates"]
 
 
 @dataclass(frozen=True)
