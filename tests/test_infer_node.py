@@ -208,8 +208,9 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5"),
     (["-p", "hidden_side_m:=-0.01"], "configure failed: hidden_side_m must be finite and >= 0 (0: off), got -0.01"),
     (["-p", "choose_by:=best"],
-     "configure failed: choose_by must be one of ('posterior', 'success_odds', 'success_odds_sampled'), got 'best'"),
-    (["-p", "approach_weight:=100.0"], "configure failed: choose_by 'success_odds' ranks alone"),  # the served one
+     "configure failed: choose_by must be one of ('posterior', 'success_odds', 'success_odds_sampled', "
+     "'success_odds_ascended'), got 'best'"),
+    (["-p", "approach_weight:=100.0"], "configure failed: choose_by 'success_odds_sampled' ranks alone"),  # served
     (["-p", "choose_by:=posterior", "-p", "miss_weight:=-1.0"],
      "configure failed: miss_weight must be finite and >= 0, got -1.0")])
 def test_bad_parameters_fail_configure_with_the_reason(params: list[str], reason: str) -> None:
@@ -402,15 +403,16 @@ def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_be
     assert not all(blocked), "the fixture scene should leave a candidate free"
 
 
-def test_choose_by_success_odds_serves_the_ascents_end_point_of_highest_odds() -> None:
-    """With choose_by success_odds (served by default) the MAP ascent's end points lead the answer by their success
-    probability, and best is the first: the end point plan() chooses by the same rule on the same frame; with
-    choose_by posterior (the paper's) best is the MAP and the candidates go by score."""
-    from bayesgrasp_core.candidates import success_odds_choice
+def test_choose_by_success_odds_serves_the_candidate_of_highest_odds() -> None:
+    """With choose_by success_odds_sampled (served by default) the MAP ascent's end points and the plan's samples lead
+    the answer by their success probability, with success_odds the end points alone, and best is the first: the
+    candidate plan() chooses by the same rule on the same frame; with choose_by posterior (the paper's) best is the
+    MAP and the candidates go by score."""
+    from bayesgrasp_core.candidates import ranked_rows, success_odds_choice
     from bayesgrasp_core.posterior import GraspModels, plan
 
     answers = {}
-    for choice in ("success_odds", "posterior"):
+    for choice in ("success_odds_sampled", "success_odds", "posterior"):
         service = f"/bayesgrasp/request_grasp_{choice}"
         proc = _start(["-p", f"choose_by:={choice}", "-p", f"service:={service}"])
         cam = Camera(service)
@@ -422,11 +424,18 @@ def test_choose_by_success_odds_serves_the_ascents_end_point_of_highest_odds() -
         assert answers[choice].success, (answers[choice].message, out)
         assert_best_is_served(answers[choice], choice)
         assert_served_order(answers[choice], choice)
+    models = GraspModels.load()
     odds = answers["success_odds"]
     assert 0.0 < odds.best.success_probability < 1.0
-    result = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], GraspModels.load(),
+    result = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models,
                   PlanConfig(posterior_chains=0, choose_by="success_odds"))
     chosen = result.map_modes[success_odds_choice(result)]
     assert np.allclose(msg_to_scored_grasp(odds.best).x_S, chosen[:3], atol=1e-4)
     paper = msg_to_scored_grasp(answers["posterior"].best)
     assert np.allclose(paper.x_S, result.h_map[:3], atol=1e-4)  # the same plan's MAP
+    sampled = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models,
+                   PlanConfig(posterior_chains=0, choose_by="success_odds_sampled"))
+    best, _ = ranked_rows(sampled, 10)
+    served = answers["success_odds_sampled"].best
+    assert np.allclose(msg_to_scored_grasp(served).x_S, best.h[:3], atol=1e-4)
+    assert served.success_probability >= odds.best.success_probability - 1e-6  # more candidates, odds no lower

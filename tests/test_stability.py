@@ -27,3 +27,16 @@ def test_stability_command_reports_displacements_and_flips(tmp_path: Path, metho
         assert summary[name]["outcome_flips"] == flips
         assert summary[name]["median_moved_m"] >= 0.0
     assert "MAP moved median" in out.stdout
+
+
+def test_merge_row_stamps_the_row_with_its_machine_and_keeps_the_tables(tmp_path: Path) -> None:
+    from bayesgrasp_core.benchmarks.machine import machine_description
+    from sim_bridge.sim.stability import merge_row
+
+    table = tmp_path / "stability.json"
+    table.write_text(json.dumps({"machine": "an older machine", "rows": {"old": {"scenes": 1}}}))
+    merge_row(table, "new", {"scenes": 2})
+    data = json.loads(table.read_text())
+    assert data["machine"] == "an older machine"  # the rows without their own keep theirs
+    assert data["rows"]["old"] == {"scenes": 1}
+    assert data["rows"]["new"] == {"scenes": 2, "machine": machine_description()}

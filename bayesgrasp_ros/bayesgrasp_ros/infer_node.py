@@ -29,8 +29,9 @@
   ``best`` is the first, or the MAP with ``approach_weight`` 0, the paper's choice, which a sample may then outrank;
   ``hidden_side_m`` > 0 adds the MAP ascent's end points and puts the candidates whose approach hits the object cloud
   continued that far behind itself last, ``best`` the first free one: :mod:`bayesgrasp_core.approach`; ``choose_by``
-  ``success_odds`` puts the MAP ascent's end points first, by the ratio's success odds from both heads, ``best`` the
-  first: :mod:`bayesgrasp_core.candidates`)
+  ``success_odds_sampled`` (served) puts the MAP ascent's end points and the plan's samples first, by the ratio's
+  success odds from both heads, ``best`` the first; ``success_odds`` the end points alone:
+  :mod:`bayesgrasp_core.candidates`)
   with their log posterior, log ratio, log prior, approach occupancy, score and success probability, and the per-stage
   times
   (``stage_names`` / ``stage_ms``). ``map_only`` skips the posterior sampling. Requests beyond ``max_num_samples``,
@@ -133,11 +134,11 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "points among them) whose approach hits the object cloud so continued rank behind the others, the best "
              "grasp is the first free one (bayesgrasp_core.approach, the benchmark's full_hidden_modes); 0: off"),
             ("choose_by", SERVED_CHOICE,
-             "the best grasp: 'success_odds' (served), the MAP ascent's end point of highest success odds from both "
-             "heads of the ratio (bayesgrasp_core.candidates, the benchmark's full_margin; alone, without a weight, "
-             "gate or hidden side), 'success_odds_sampled', the same among the end points and the plan's samples "
-             "(the gHMC samples a request asks for, else the prior's), or 'posterior', the MAP (the paper's; with a "
-             "weight, gate or hidden side the first of the ranking)"),
+             "the best grasp: 'success_odds_sampled' (served), the candidate of highest success odds from both heads "
+             "of the ratio among the MAP ascent's end points and the plan's samples (the gHMC samples a request asks "
+             "for, else the prior's; bayesgrasp_core.candidates, the benchmark's full_margin_ghmc; alone, without a "
+             "weight, gate or hidden side), 'success_odds', the same among the end points only (full_margin), or "
+             "'posterior', the MAP (the paper's; with a weight, gate or hidden side the first of the ranking)"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),

@@ -16,7 +16,7 @@ infer_node:
     dedup_position_m: 0.0001         # two candidates closer than this (per axis) and ...
     dedup_yaw_rad: 0.001             # ... this in yaw are one (listed once)
     approach_weight: 0.0             # ranking: log posterior - this x occupancy of the hand's swept volume; 0: the paper's (MAP first)
-    choose_by: success_odds          # the best grasp: success_odds (the MAP ascent's end point of highest odds, both heads of the ratio; alone), success_odds_sampled (the same among the end points and the plan's samples) or posterior (the MAP, the paper's)
+    choose_by: success_odds_sampled  # the best grasp: success_odds_sampled (of highest odds, both heads of the ratio, among the MAP ascent's end points and the plan's samples; alone), success_odds (the same among the end points only) or posterior (the MAP, the paper's)
     miss_weight: 0.0                 # ranking: also - this x (1 - occupancy between the open fingers); 0: off
     approach_gate: 0.0               # ranking: candidates whose swept volume's occupancy exceeds this go last; 0: off
     hidden_side_m: 0.0               # ranking: candidates whose approach hits the object cloud continued this far behind itself go last; 0: off

@@ -32,8 +32,8 @@ __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 ROOT = Path(__file__).resolve().parents[1].parent
 """The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
 
-METHOD_ORDER = ("full", "full_margin", "full_checked", "full_robust", "full_occupancy", "uniform_prior", "prior_only",
-                "one_ratio", "best_sample", "random", "heuristic", "oracle")
+METHOD_ORDER = ("full", "full_margin_ghmc", "full_margin", "full_checked", "full_robust", "full_occupancy",
+                "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
 
 
 
@@ -167,14 +167,15 @@ def objects_left(result: dict) -> list[str]:
 
 def stability(table: dict) -> list[str]:
     """The executed grasp under 1 mm quantisation and a fresh noise draw, before and after (docs/benchmarks/stability.json)."""
-    lines = [f"Measured on {table['machine']} (`docs/benchmarks/stability.json`): the same packed scenes per row, "
+    lines = ["Measured (`docs/benchmarks/stability.json`; the machine per row): the same packed scenes per row, "
              "each planned on frame A (noisy), Q (A rounded to whole millimetres) and B (a fresh noise draw), and all "
              "three grasps executed from the same snapshot.", "",
-             "| row | date | weights | method | scenes | success on A % | Q: moved > 1 cm % | Q: outcome flips | "
-             "B: moved > 1 cm % | B: outcome flips |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| row | date | machine | weights | method | scenes | success on A % | Q: moved > 1 cm % | Q: outcome flips | "
+             "B: moved > 1 cm % | B: outcome flips |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, r in table["rows"].items():
         q, b = r["quantised_1mm"], r["fresh_noise"]
-        lines.append(f"| {label} | {r['date']} | `{r['weights']}` | {r['method']} | {r['scenes']} | "
+        lines.append(f"| {label} | {r['date']} | {r.get('machine', table['machine'])} | `{r['weights']}` | "
+                     f"{r['method']} | {r['scenes']} | "
                      f"{ci_text(r['success_rate_A'], r['success_rate_A_ci95'], 100.0)} | "
                      f"{100 * q['moved_over_1cm']:.0f} | {q['outcome_flips']} ({100 * (1 - q['outcome_agreement']):.0f} %) | "
                      f"{100 * b['moved_over_1cm']:.0f} | {b['outcome_flips']} ({100 * (1 - b['outcome_agreement']):.0f} %) |")
@@ -334,8 +335,8 @@ BLOCKS = (
     Block("margin_report_packed", "docs/training.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
     Block("margin_report_pile", "docs/training.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
     Block("soup_margin_packed_dev", "docs/training.md", "docs/benchmarks/soup_margin_packed_dev.json", paired_rounds),
-    Block("margin_readme_packed", "README.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
-    Block("margin_readme_pile", "README.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
+    Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed.json", paired_rounds),
+    Block("served_readme_pile", "README.md", "docs/benchmarks/served_report_pile.json", paired_rounds),
 )
 
 

@@ -209,11 +209,15 @@ def candidate_picks(result: dict) -> list[str]:
                       "the mean gap between a scene's successes and failures in units of the score's spread there):",
                   "", "| weights | score | pick % | only it / only the MAP | p | AUC within a scene | resolution |",
                   "|---|---|---|---|---|---|---|"]
-        picks = {"log_ratio": "max_log_ratio", "log_posterior": "max_log_posterior", "success_odds": "max_success_odds"}
+        picks = {"log_ratio": "max_log_ratio", "log_posterior": "max_log_posterior", "success_odds": "max_success_odds",
+                 "success_odds_robust": "max_success_odds_robust"}
         names = {"log_ratio": "f_1 (log r)", "log_posterior": "f_1 + log p(o=1 \\| x) (the paper's)",
-                 "success_odds": "f_1 - f_0 (log odds)", "minus_log_ratio_failure": "-f_0"}
+                 "success_odds": "f_1 - f_0 (log odds)", "minus_log_ratio_failure": "-f_0",
+                 "success_odds_robust": "f_1 - f_0 - its std over the members"}
         for name, row in scored.items():
             for key, label in names.items():
+                if key not in row["auc_within_scene_by"]:  # runs before session 30 have no robust odds
+                    continue
                 pick = row.get(picks.get(key, ""), None)
                 auc, res = row["auc_within_scene_by"][key], row["resolution"][key]
                 lines.append(f"| {name} | {label} | "

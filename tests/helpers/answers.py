@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from bayesgrasp_core.plan_types import SERVED_CHOICE, PlanConfig
+from bayesgrasp_core.plan_types import ODDS_CHOICES, SERVED_CHOICE, PlanConfig
 
 
 def map_log_posterior(answer) -> float:  # noqa: ANN001 - a RequestGrasp.Response
@@ -13,11 +13,11 @@ def map_log_posterior(answer) -> float:  # noqa: ANN001 - a RequestGrasp.Respons
 
 
 def assert_best_is_served(answer, choose_by: str = SERVED_CHOICE) -> None:  # noqa: ANN001 - a RequestGrasp.Response
-    """best is among the candidates and is what the served choice picks: by success odds, the first candidate, of the
-    highest success probability; by the posterior, the first of them with an approach_weight above 0, else the MAP
-    (the paper's grasp, which a posterior sample may outrank in candidates)."""
+    """best is among the candidates and is what the served choice picks: by success odds (any of ODDS_CHOICES), the
+    first candidate, of the highest success probability; by the posterior, the first of them with an approach_weight
+    above 0, else the MAP (the paper's grasp, which a posterior sample may outrank in candidates)."""
     assert answer.best in answer.candidates
-    if choose_by == "success_odds":
+    if choose_by in ODDS_CHOICES:
         assert answer.best == answer.candidates[0]
         assert answer.best.success_probability == max(c.success_probability for c in answer.candidates)
     elif PlanConfig().approach_weight > 0.0:
@@ -27,9 +27,10 @@ def assert_best_is_served(answer, choose_by: str = SERVED_CHOICE) -> None:  # no
 
 
 def assert_served_order(answer, choose_by: str = SERVED_CHOICE) -> None:  # noqa: ANN001 - a RequestGrasp.Response
-    """The candidates in the served order: by success odds, the MAP ascent's end points first by their success
-    probability, then the samples by score; by the posterior, all by score."""
-    if choose_by == "success_odds":
+    """The candidates in the served order: by success odds, those the choice scored (the MAP ascent's end points, with
+    success_odds_sampled the plan's samples too) first by their success probability, then the rest by score; by the
+    posterior, all by score."""
+    if choose_by in ODDS_CHOICES:
         scored = [c.success_probability >= 0.0 for c in answer.candidates]  # -1: not computed
         assert scored == sorted(scored, reverse=True), scored  # the end points lead
         odds = [c.success_probability for c, s in zip(answer.candidates, scored) if s]

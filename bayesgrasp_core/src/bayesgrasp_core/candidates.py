@@ -16,7 +16,9 @@ mean_k (f_1 - f_0) (the ratio's two heads, :meth:`bayesgrasp_core.plan_types.Pla
 each with its ``success_probability`` sigma(f_1 - f_0), then the samples by score; ``best`` is the first of them
 (:func:`success_odds_choice`): the ascent maximised f_1 + log p(o=1 | x, P), and f_0 is a second opinion on its end
 points that it did not optimise. With ``"success_odds_sampled"`` the plan's samples (the gHMC samples, else the prior
-samples) join the end points in that lead, each by its own odds (``PlanResult.sampled_success_margins``)."""
+samples) join the end points in that lead, each by its own odds (``PlanResult.sampled_success_margins``); with
+``"success_odds_ascended"`` the points the odds ascent climbed to as well (``PlanResult.ascended``,
+:mod:`bayesgrasp_core.odds_ascent`)."""
 
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from bayesgrasp_core.plan_types import ODDS_CHOICES
+from bayesgrasp_core.plan_types import ODDS_CHOICES, SAMPLED_ODDS_CHOICES
 from bayesgrasp_core.posterior import PlanResult
 
 __all__ = ["DEFAULT_MAX_CANDIDATES", "CandidateConfig", "Row", "ranked_rows", "success_odds_choice"]
@@ -86,10 +88,14 @@ def _odds_rows(result: PlanResult) -> list[Row]:
     the plan's sampled candidates too (:func:`_sampled`; an end point first on a tie); none when the plan scored no
     heads."""
     h, lp, lr, odds = result.map_modes, result.map_mode_log_posterior, result.map_mode_log_ratio, _odds(result)
-    if result.choose_by == "success_odds_sampled" and len(result.sampled_success_margins):
+    if result.choose_by in SAMPLED_ODDS_CHOICES and len(result.sampled_success_margins):
         sh, slp, slr = _sampled(result)[:3]
         h, lp, lr = np.vstack([h, sh]), np.concatenate([lp, slp]), np.concatenate([lr, slr])
-        odds = np.concatenate([odds, 1.0 / (1.0 + np.exp(-np.asarray(result.sampled_success_margins)))])
+        odds = np.concatenate([odds, _sigmoid(np.asarray(result.sampled_success_margins))])
+    if len(result.ascended):  # the odds ascent's points (choose_by "success_odds_ascended")
+        h, lp = np.vstack([h, result.ascended]), np.concatenate([lp, result.ascended_log_posterior])
+        lr = np.concatenate([lr, result.ascended_log_ratio])
+        odds = np.concatenate([odds, _sigmoid(np.asarray(result.ascended_success_margins))])
     rows = []
     for i in np.argsort(-odds, kind="stable"):
         if math.isfinite(float(lp[i])) and math.isfinite(odds[i]):
@@ -168,7 +174,12 @@ def _odds(result: PlanResult) -> np.ndarray:
     """sigma(mean_k (f_1 - f_0)) at the MAP ascent's end points (M,); nan where the plan scored no heads."""
     if result.map_mode_member_logits.shape[0] == 0:
         return np.full(len(result.map_modes), math.nan)
-    return 1.0 / (1.0 + np.exp(-result.map_mode_success_margins()))
+    return _sigmoid(result.map_mode_success_margins())
+
+
+def _sigmoid(margins: np.ndarray) -> np.ndarray:
+    """sigma(m) = 1 / (1 + e^-m), the success probability of log odds m (any shape)."""
+    return 1.0 / (1.0 + np.exp(-margins))
 
 
 def _group(h, log_post, log_ratio, occupancy, closing, scores,  # noqa: ANN001 - arrays of one group

@@ -66,24 +66,29 @@ import numpy as np
 
 from bayesgrasp_core.approach import HandGeometry, HiddenSide, UnseenSideCheck
 from bayesgrasp_core.approach_occupancy import OccupancyCheckConfig
+from bayesgrasp_core.odds_ascent import OddsAscentConfig
 from bayesgrasp_core.optim import MAPConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
 __all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "CHOICES", "ODDS_CHOICES", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT",
-           "PRIORS", "SERVED_CHOICE", "PlanConfig", "PlanResult", "absolute_success_probability"]
+           "PRIORS", "SAMPLED_ODDS_CHOICES", "SERVED_CHOICE", "PlanConfig", "PlanResult", "absolute_success_probability"]
 
 PRIORS = ("occupancy", "uniform")
-CHOICES = ("posterior", "success_odds", "success_odds_sampled")
+CHOICES = ("posterior", "success_odds", "success_odds_sampled", "success_odds_ascended")
 """``PlanConfig.choose_by``: the best grasp by the posterior (the paper's MAP), by the ratio's success odds among the
-MAP ascent's end points, or by them among the end points and the plan's samples (see the module docstring)."""
-ODDS_CHOICES = ("success_odds", "success_odds_sampled")
+MAP ascent's end points, by them among the end points and the plan's samples, or among those and the points an
+ascent of the odds reaches from the best of them (see the module docstring, :mod:`bayesgrasp_core.odds_ascent`)."""
+ODDS_CHOICES = ("success_odds", "success_odds_sampled", "success_odds_ascended")
+SAMPLED_ODDS_CHOICES = ("success_odds_sampled", "success_odds_ascended")
+"""The choices that score the plan's samples by their odds too."""
 """The choices that read the ratio's two heads and rank alone."""
-SERVED_CHOICE = "success_odds"
-"""What infer_node serves (its ``choose_by`` parameter's default) since 2026-12-24 (session 28): the ratio's success
-odds among the MAP ascent's end points, ahead of the paper's MAP in clutter removal on development and report scenes,
-packed and piles (docs/training.md, "Both heads of the ratio"). A PlanConfig keeps the paper's choice unless given
-another: the benchmark's ``full`` is the paper's method."""
+SERVED_CHOICE = "success_odds_sampled"
+"""What infer_node serves (its ``choose_by`` parameter's default) since 2026-12-24 (session 30): the ratio's success
+odds among the MAP ascent's end points and the plan's samples (the gHMC samples, else the prior samples), ahead of
+the end points alone (``success_odds``, served in session 28) on 400 packed and 200 pile development rounds and level
+or ahead on the report's scenes (docs/training.md, "Success odds among more candidates"). A PlanConfig keeps the
+paper's choice unless given another: the benchmark's ``full`` is the paper's method."""
 OCCUPANCY_RANKING_WEIGHT = 100.0
 """The lambda of the occupancy ranking (the benchmark's ``full_occupancy`` row), chosen on development scenes for
 the weights shipped until 2026-12-17 and served with them (docs/benchmarks.md, "Ranking the candidates by their
@@ -150,7 +155,10 @@ class PlanConfig:
     the unseen-side check, the first of the ranking); "success_odds", the end point of the MAP ascent of highest
     success odds, mean_k (f_1 - f_0) of the ratio's two heads (see the module docstring); "success_odds_sampled",
     the candidate of highest odds among those end points and the plan's samples (the gHMC samples, else the prior
-    samples). Both rank alone (no weight, gate or unseen-side check beside them)."""
+    samples); "success_odds_ascended", among those and the points the odds ascent (``odds_ascent``) climbs to from
+    the best of them. All three rank alone (no weight, gate or unseen-side check beside them)."""
+    odds_ascent: OddsAscentConfig = field(default_factory=OddsAscentConfig)
+    """The odds ascent of ``choose_by = "success_odds_ascended"`` (:mod:`bayesgrasp_core.odds_ascent`)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -252,8 +260,13 @@ class PlanResult:
     first (K = 0 without the ratio)."""
     sampled_success_margins: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """mean_k (f_1 - f_0) at each candidate the plan sampled (the posterior samples (N,) in their order, or without
-    posterior sampling the prior samples (P,)); computed for ``choose_by = "success_odds_sampled"`` only, empty
-    otherwise."""
+    posterior sampling the prior samples (P,)); computed for ``SAMPLED_ODDS_CHOICES`` only, empty otherwise."""
+    ascended: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    """The points the odds ascent climbed to (A, 5) (``choose_by = "success_odds_ascended"``; empty otherwise), with
+    their log posteriors, log ratios and log odds mean_k (f_1 - f_0), each (A,)."""
+    ascended_log_posterior: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ascended_log_ratio: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ascended_success_margins: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def member_logits_map(self) -> np.ndarray:

@@ -49,9 +49,10 @@ from bayesgrasp_core.grasp_models import (DEFAULT_WEIGHTS_DIR, DIGEST_OMITS_DEFA
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import Planes
 from bayesgrasp_core.models.depth_view import DepthView
+from bayesgrasp_core.odds_ascent import AscendedCandidates, ascend_odds, success_margins
 from bayesgrasp_core.optim import riemannian_gradient_ascent
 from bayesgrasp_core.perception import EmptyMaskError, depth_to_cloud_S
-from bayesgrasp_core.plan_types import PlanConfig, PlanResult, PRIORS
+from bayesgrasp_core.plan_types import SAMPLED_ODDS_CHOICES, PlanConfig, PlanResult, PRIORS
 from bayesgrasp_core.samplers import geodesic_hmc, hmc_box
 
 __all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan",
@@ -279,9 +280,14 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         log_r, log_p = post.log_terms(torch.cat([samples, map_modes]))
         mode_member_logits = post.member_logits(map_modes)
         sampled_margins = torch.zeros(0)
-        if cfg.choose_by == "success_odds_sampled":  # the heads at the candidates ranked_rows takes after the modes
-            f = post.member_logits(samples if n > 0 else h_prior)
-            sampled_margins = (f[..., 1] - f[..., 0]).mean(dim=0)
+        if cfg.choose_by in SAMPLED_ODDS_CHOICES:  # the heads at the candidates ranked_rows takes after the modes
+            sampled_margins = success_margins(post, samples if n > 0 else h_prior)
+    ascended = None
+    if cfg.choose_by == "success_odds_ascended":  # the odds climbed from the best of the end points and the samples
+        mode_margins = (mode_member_logits[..., 1] - mode_member_logits[..., 0]).mean(dim=0)
+        ascended = ascend_odds(post, torch.cat([map_modes, samples if n > 0 else h_prior]),
+                               torch.cat([mode_margins, sampled_margins]), cfg.odds_ascent)
+        lap("odds_ascent")
     lr_map, lpr_map, sample_log_ratio = float(log_r[n]), float(log_p[n]), log_r[:n]
     h_all = torch.cat([samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
     occ, closing = candidate_occupancies(models.occupancy, post.planes, h_all, cfg.table_height_m, cfg.approach_check,
@@ -304,4 +310,13 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         map_mode_log_ratio=log_r[n:].numpy(), map_mode_approach_occupancy=occ[modes],
         map_mode_closing_occupancy=closing[modes], hidden_check=hidden_check,
         map_mode_member_logits=mode_member_logits.numpy().astype(np.float64), choose_by=cfg.choose_by,
-        sampled_success_margins=sampled_margins.numpy().astype(np.float64))
+        sampled_success_margins=sampled_margins.numpy().astype(np.float64),
+        **({} if ascended is None else _ascended_fields(ascended)))
+
+
+def _ascended_fields(ascended: AscendedCandidates) -> dict[str, np.ndarray]:
+    """PlanResult's fields of the odds ascent's points."""
+    return {"ascended": ascended.h.numpy().astype(np.float64),
+            "ascended_log_posterior": ascended.log_posterior.numpy().astype(np.float64),
+            "ascended_log_ratio": ascended.log_ratio.numpy().astype(np.float64),
+            "ascended_success_margins": ascended.success_margins.numpy().astype(np.float64)}

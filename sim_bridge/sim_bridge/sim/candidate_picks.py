@@ -12,7 +12,9 @@ each labelled in simulation from the same state. On the first ``--top`` of them,
 * ``any``: whether one of them succeeds (the ceiling of any choice among them);
 * per weights: the outcome of the candidate of highest log r (the ensemble's mean log ratio f_1), of highest
   log r + log p(o=1 | x) (their log posterior: the paper's choice) and of highest mean_k (f_1 - f_0) (the log odds
-  of success, ``PlanConfig.choose_by = "success_odds"``), each paired with ``first`` by the exact sign test;
+  of success, ``PlanConfig.choose_by = "success_odds"``) and of highest mean_k (f_1 - f_0) - ``DISAGREEMENT_STDS`` x
+  std_k (f_1 - f_0) (the odds less the members' disagreement on them, ``success_odds_robust``), each paired with
+  ``first`` by the exact sign test;
 * per weights: the AUC of log r for the candidates' success, pooled over scenes and within each scene (the mean
   over scenes with both outcomes: how well it orders one scene's candidates, which is what a choice needs), and
   the within-scene AUC of each score (``auc_within_scene_by``: f_1, the log posterior, the log odds, -f_0).
@@ -52,32 +54,40 @@ __all__ = ["Scores", "score_candidates", "score_resolution", "summarize_picks", 
 
 TOP_CANDIDATES = 10
 """Candidates per scene judged: the MAP and the nine best-ranked distinct samples (the data's trial order)."""
+DISAGREEMENT_STDS = 1.0
+"""The robust odds' penalty in members' standard deviations (one, as the robust decision's default,
+:class:`bayesgrasp_core.decision.RobustConfig`)."""
 
 
 class Scores(NamedTuple):
     """One set of weights' scores of every scene's candidates, each (S, C): the ensemble's mean f_1 (log r), the
-    occupancy prior's log p(o=1 | x) and the ensemble's mean f_0 (log r(S = 0 | h, P))."""
+    occupancy prior's log p(o=1 | x), the ensemble's mean f_0 (log r(S = 0 | h, P)) and the members' standard
+    deviation of f_1 - f_0."""
 
     log_r: np.ndarray
     log_p: np.ndarray
     log_r_failure: np.ndarray
+    margin_std: np.ndarray
 
     def by_name(self) -> dict[str, np.ndarray]:
         """The scores compared within a scene, each (S, C), higher meaning likelier a success."""
         return {"log_ratio": self.log_r, "log_posterior": self.log_r + self.log_p,
-                "success_odds": self.log_r - self.log_r_failure, "minus_log_ratio_failure": -self.log_r_failure}
+                "success_odds": self.log_r - self.log_r_failure, "minus_log_ratio_failure": -self.log_r_failure,
+                "success_odds_robust": self.log_r - self.log_r_failure - DISAGREEMENT_STDS * self.margin_std}
 
 
 def score_candidates(models: GraspModels, points_S: np.ndarray, h: np.ndarray,
-                     viewpoint_S: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(log r, log p(o=1 | x), mean f_0) of each candidate h (C, 5) on a scene's cloud points_S (N, 3) seen from
-    viewpoint_S (3,) in S; each (C,)."""
+                     viewpoint_S: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+    """(log r, log p(o=1 | x), mean f_0, the members' std of f_1 - f_0) of each candidate h (C, 5) on a scene's
+    cloud points_S (N, 3) seen from viewpoint_S (3,) in S; each (C,)."""
     posterior = GraspPosterior(models, points_S, PlanConfig(), viewpoint_S)
     with torch.no_grad():
         h_t = torch.from_numpy(np.ascontiguousarray(h, dtype=np.float32))
         log_r, log_p = posterior.log_terms(h_t)
-        log_r_failure = posterior.member_logits(h_t)[..., 0].mean(dim=0)
-    return log_r.numpy(), log_p.numpy(), log_r_failure.numpy()
+        members = posterior.member_logits(h_t)
+        margins = members[..., 1] - members[..., 0]
+        margin_std = margins.std(dim=0) if len(margins) > 1 else torch.zeros_like(log_r)
+    return log_r.numpy(), log_p.numpy(), members[..., 0].mean(dim=0).numpy(), margin_std.numpy()
 
 
 def score_resolution(score: np.ndarray, success: np.ndarray) -> float | None:
@@ -118,6 +128,7 @@ def summarize_picks(success: np.ndarray, scores: dict[str, Scores]) -> dict:
             "max_log_ratio": _paired(success[rows, np.argmax(score.log_r, axis=1)], first),
             "max_log_posterior": _paired(success[rows, np.argmax(named["log_posterior"], axis=1)], first),
             "max_success_odds": _paired(success[rows, np.argmax(named["success_odds"], axis=1)], first),
+            "max_success_odds_robust": _paired(success[rows, np.argmax(named["success_odds_robust"], axis=1)], first),
             "auc_pooled": binary_auc(score.log_r.ravel(), success.ravel()),
             "auc_within_scene": _auc_within(score.log_r, success), "scenes_with_both_outcomes": both,
             "auc_within_scene_by": {k: _auc_within(v, success) for k, v in named.items()},
@@ -157,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, m in models.items():
         terms = [score_candidates(m, scenes["points_S"][s], scenes["grasp_h"][s, :top],
                                   camera_centre_S(scenes["T_WC"][s], scenes["T_WS"][s])) for s in range(len(success))]
-        scores[name] = Scores(*(np.stack([t[i] for t in terms]) for i in range(3)))
+        scores[name] = Scores(*(np.stack([t[i] for t in terms]) for i in range(len(Scores._fields))))
     result = {"date": datetime.date.today().isoformat(), "machine": machine_description(), "data": str(args.data),
               "top": top, "weights_dirs": {name: str(d) for name, d in args.weights},
               "weights_fingerprints": {name: m.fingerprint() for name, m in models.items()},

@@ -37,10 +37,11 @@ KEYS = ("success_rate", "success_rate_ci95", "percent_cleared", "percent_cleared
 SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type", "success_rate",
                 "percent_cleared", "grasps")
 """What a cell summary (``cell --summary``) must hold to be compared."""
-FREE_HAND_METHODS = ("full_margin", "full_occupancy", "full")
-"""What the cell can be compared with: the success odds, the occupancy ranking, or the paper's MAP."""
-SERVED_METHOD = ("full_margin" if SERVED_CHOICE == "success_odds" else "full" if APPROACH_WEIGHT == 0.0 else
-                 "full_occupancy")
+FREE_HAND_METHODS = ("full_margin_ghmc", "full_margin", "full_occupancy", "full")
+"""What the cell can be compared with: the success odds among the end points and the gHMC samples, among the end
+points alone, the occupancy ranking, or the paper's MAP."""
+_ODDS_METHODS = {"success_odds_sampled": "full_margin_ghmc", "success_odds": "full_margin"}
+SERVED_METHOD = _ODDS_METHODS.get(SERVED_CHOICE, "full" if APPROACH_WEIGHT == 0.0 else "full_occupancy")
 """The free-hand method of what infer_node serves (its default ``choose_by`` and ``approach_weight``)."""
 APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""

@@ -50,13 +50,17 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   (``PlanConfig.choose_by = "success_odds"``, :func:`bayesgrasp_core.candidates.success_odds_choice`): the one of
   highest mean_k (f_1 - f_0), the ensemble's log odds of success there, log p(h | S=1, P) - log p(h | S=0, P) (the
   prior cancels), instead of the highest log posterior f_1 + log p(o=1 | x, P) (the paper's MAP); the ascent
-  maximised f_1, so f_0 is a second opinion it did not optimise; what infer_node serves with ``choose_by``
-  ``success_odds``; not the paper's;
+  maximised f_1, so f_0 is a second opinion it did not optimise; what infer_node served from 2026-12-24 (session 28)
+  to 2026-12-24 (session 30), ``choose_by`` ``success_odds``; not the paper's;
 * ``full_margin_prior``: ``full_margin`` choosing among the MAP ascent's end points and the prior's samples (the
   occupancy HMC's, yaw uniform), each by its success odds (``PlanConfig.choose_by = "success_odds_sampled"``
   without posterior sampling: the MAP's latency); a candidate method;
-* ``full_margin_ghmc``: the same among the end points and the gHMC samples (with posterior sampling); a candidate
-  method;
+* ``full_margin_ghmc``: the same among the end points and the gHMC samples (with posterior sampling, the 320 samples
+  the cell asks for); what infer_node serves since 2026-12-24 (session 30), ``choose_by`` ``success_odds_sampled``;
+  not the paper's;
+* ``full_margin_ascent``: ``full_margin_ghmc`` with the points an ascent of the odds climbs to from the best 8 of
+  those candidates among them (``choose_by = "success_odds_ascended"``, :mod:`bayesgrasp_core.odds_ascent`); a
+  candidate method;
 * ``full_true_mask``: NOT a method but a diagnostic that cheats: ``full`` on the simulator's object mask instead of
   the U-Net's (what the models were trained on: the data engine's clouds come from the true mask), so that the
   difference to ``full`` is what the segmentation costs;
@@ -93,13 +97,13 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS",
            "MODEL_FREE_METHODS", "SCREEN_GATE", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
-METHODS = ("full", "full_margin", "full_checked", "full_robust", "full_occupancy", "full_likeliest", "full_hidden",
-           "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask", "full_floor",
-           "full_slid", "full_memory", "full_margin_prior", "full_margin_ghmc", "uniform_prior", "prior_only",
+METHODS = ("full", "full_margin_ghmc", "full_margin", "full_checked", "full_robust", "full_occupancy", "full_likeliest",
+           "full_hidden", "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask",
+           "full_floor", "full_slid", "full_memory", "full_margin_prior", "full_margin_ascent", "uniform_prior", "prior_only",
            "one_ratio", "best_sample", "random", "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
                                       "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid",
-                                      "full_memory", "full_margin_prior", "full_margin_ghmc")
+                                      "full_memory", "full_margin_prior", "full_margin_ascent")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -321,6 +325,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return PosteriorPolicy(models, replace(map_only, choose_by="success_odds_sampled"), pick="ranked")
     if method == "full_margin_ghmc":
         return PosteriorPolicy(models, replace(paper, choose_by="success_odds_sampled"), pick="ranked")
+    if method == "full_margin_ascent":
+        return PosteriorPolicy(models, replace(paper, choose_by="success_odds_ascended"), pick="ranked")
     if method == "full_slid":
         return PosteriorPolicy(models, map_only, pick="slid")
     if method == "full_robust":

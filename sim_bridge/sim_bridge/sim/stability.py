@@ -88,10 +88,11 @@ def summarize(records: list[dict]) -> dict:
 
 
 def merge_row(table: Path, label: str, summary: dict) -> None:
-    """Put one run's summary into the before/after table (a JSON of rows by label, with the machine)."""
+    """Put one run's summary into the before/after table (a JSON of rows by label), with the machine it ran on (the
+    table's ``machine`` is that of the rows without their own: those recorded before rows carried it)."""
     data = json.loads(table.read_text()) if table.exists() else {"rows": {}}
-    data["machine"] = machine_description()
-    data["rows"][label] = summary
+    data.setdefault("machine", machine_description())
+    data["rows"][label] = {**summary, "machine": machine_description()}
     table.parent.mkdir(parents=True, exist_ok=True)
     table.write_text(json.dumps(data, indent=2))
 
