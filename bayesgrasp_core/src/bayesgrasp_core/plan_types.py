@@ -54,7 +54,10 @@ well it predicts the executed grasps).
 ``choose_by = "success_odds_sampled"`` (session 29) takes the best odds among the end points and the candidates the
 plan sampled (the gHMC samples, or the prior samples without posterior sampling): among a scene's good candidates a
 true :math:`f_1` differs by :math:`\log(0.99 / 0.9) \approx 0.1` nats between 90 % and 99 % success, the prior's term
-as much, while the odds differ by 2.4 (docs/training.md, "Why the posterior's mode cannot order good grasps").
+as much, while the odds differ by 2.4 (docs/training.md, "Why the posterior's mode cannot order good grasps"); it is
+what infer_node serves since session 30. ``choose_by = "success_odds_ascended"`` (session 30, a candidate) adds the
+points an ascent of the odds reaches from the best of those candidates (:mod:`bayesgrasp_core.odds_ascent`); the
+odds a maximisation reads are then no longer a second opinion, so the climb keeps the prior's term as a barrier.
 """
 
 from __future__ import annotations
