@@ -38,8 +38,9 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
         assert 0.0 <= summary["success_rate"] <= 1.0
         lo, hi = summary["success_rate_ci95"]
         assert 0.0 <= lo <= summary["success_rate"] <= hi <= 1.0
-    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_margin", "full_checked", "full_robust",
-                                                            "full_occupancy", "random", "heuristic", "oracle"}
+    assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_margin_ghmc", "full_margin", "full_checked",
+                                                            "full_robust", "full_occupancy", "random", "heuristic",
+                                                            "oracle"}
     assert set(report["simulation"]["sample_efficiency"]["first_success"]) == {"uniform", "prior", "posterior"}
     ros = report["ros"]
     for key in ("service_map_only", "service_default"):

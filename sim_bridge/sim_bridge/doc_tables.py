@@ -258,6 +258,7 @@ BLOCKS = (
           paired_rounds),
     Block("margin_ascent_packed_dev", "docs/training.md", "docs/benchmarks/margin_ascent_packed_dev.json",
           paired_rounds),
+    Block("margin_ascent_pile_dev", "docs/training.md", "docs/benchmarks/margin_ascent_pile_dev.json", paired_rounds),
     Block("view_outcomes", "docs/training.md", "docs/benchmarks/view_outcomes.json", view_outcomes),
     Block("view_predicted", "docs/training.md", "docs/benchmarks/view_predicted.json", view_outcomes),
     Block("view_lone_dev", "docs/training.md", "docs/benchmarks/view_lone_dev.json", paired_rounds),
