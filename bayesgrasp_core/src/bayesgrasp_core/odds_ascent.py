@@ -29,7 +29,7 @@ from bayesgrasp_core.optim import MAPConfig, riemannian_gradient_ascent
 if TYPE_CHECKING:  # the posterior imports this module
     from bayesgrasp_core.posterior import GraspPosterior
 
-__all__ = ["AscendedCandidates", "OddsAscentConfig", "ascend_odds", "success_margins"]
+__all__ = ["AscendedCandidates", "OddsAscentConfig", "ascend_odds", "mean_margins", "success_margins"]
 
 
 @dataclass(frozen=True)
@@ -55,10 +55,14 @@ class AscendedCandidates(NamedTuple):
     success_margins: Tensor
 
 
+def mean_margins(member_logits: Tensor) -> Tensor:
+    """m = mean_k (f_1^k - f_0^k) of every member's (f_0, f_1), member_logits (K, ..., 2); shape (...)."""
+    return (member_logits[..., 1] - member_logits[..., 0]).mean(dim=0)
+
+
 def success_margins(post: GraspPosterior, h: Tensor) -> Tensor:
     """m(h) = mean_k (f_1^k - f_0^k) for h (..., 5), differentiable; shape (...)."""
-    f = post.member_logits(h)
-    return (f[..., 1] - f[..., 0]).mean(dim=0)
+    return mean_margins(post.member_logits(h))
 
 
 def ascend_odds(post: GraspPosterior, h: Tensor, margins: Tensor, cfg: OddsAscentConfig) -> AscendedCandidates:

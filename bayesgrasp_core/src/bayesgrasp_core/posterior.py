@@ -49,7 +49,7 @@ from bayesgrasp_core.grasp_models import (DEFAULT_WEIGHTS_DIR, DIGEST_OMITS_DEFA
 from bayesgrasp_core.manifolds import Euclidean, grasp_manifold
 from bayesgrasp_core.models.convonet import Planes
 from bayesgrasp_core.models.depth_view import DepthView
-from bayesgrasp_core.odds_ascent import AscendedCandidates, ascend_odds, success_margins
+from bayesgrasp_core.odds_ascent import AscendedCandidates, ascend_odds, mean_margins, success_margins
 from bayesgrasp_core.optim import riemannian_gradient_ascent
 from bayesgrasp_core.perception import EmptyMaskError, depth_to_cloud_S
 from bayesgrasp_core.plan_types import SAMPLED_ODDS_CHOICES, PlanConfig, PlanResult, PRIORS
@@ -284,9 +284,8 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
             sampled_margins = success_margins(post, samples if n > 0 else h_prior)
     ascended = None
     if cfg.choose_by == "success_odds_ascended":  # the odds climbed from the best of the end points and the samples
-        mode_margins = (mode_member_logits[..., 1] - mode_member_logits[..., 0]).mean(dim=0)
         ascended = ascend_odds(post, torch.cat([map_modes, samples if n > 0 else h_prior]),
-                               torch.cat([mode_margins, sampled_margins]), cfg.odds_ascent)
+                               torch.cat([mean_margins(mode_member_logits), sampled_margins]), cfg.odds_ascent)
         lap("odds_ascent")
     lr_map, lpr_map, sample_log_ratio = float(log_r[n]), float(log_p[n]), log_r[:n]
     h_all = torch.cat([samples, h_prior, map_modes]).detach().numpy().astype(np.float64)
