@@ -74,7 +74,8 @@ python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHAR
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
   --members 6 --segmenter-from "$START" --occupancy-from "$START" --train-data "${TRAIN[@]}" \
   --test-data "$DATA/test_v2_unet" --recipe "$0" \
-  --note "round $ROUND on its posterior's own packed and pile candidates (scripts/train_onpolicy_round.sh $ROUND)"
+  --note "round $ROUND on its posterior's own packed and pile candidates (scripts/train_onpolicy_round.sh $ROUND)" \
+  --note "fine-tuned from START=$START"
 # 5. the soup
 [[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$START" --tuned "$WEIGHTS" \
   --to "$SOUP" --how soup --alpha "$ALPHA"
