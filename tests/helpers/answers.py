@@ -28,8 +28,8 @@ def assert_best_is_served(answer, choose_by: str = SERVED_CHOICE) -> None:  # no
 
 def assert_served_order(answer, choose_by: str = SERVED_CHOICE) -> None:  # noqa: ANN001 - a RequestGrasp.Response
     """The candidates in the served order: by success odds, those the choice scored (the MAP ascent's end points, with
-    success_odds_sampled the plan's samples too, with success_odds_ascended also the odds ascent's points) first by their success probability, then the rest by score; by the
-    posterior, all by score."""
+    success_odds_sampled the plan's samples too, with success_odds_ascended also the odds ascent's points) first by
+    their success probability, then the rest by score; by the posterior, all by score."""
     if choose_by in ODDS_CHOICES:
         scored = [c.success_probability >= 0.0 for c in answer.candidates]  # -1: not computed
         assert scored == sorted(scored, reverse=True), scored  # the end points lead
