@@ -102,8 +102,14 @@ def _fine_tune_from(weights: Path, common: list[str], tmp_path: Path) -> None:
     assert "fine-tuned from the members of" in (tuned / "MODEL_CARD.md").read_text()
     # the trials of one proposal only (here the informed one; a round's posterior trials in use)
     out = _run("bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "informed"), "--init-from", str(weights),
-               "--members", "1", "--steps", "1", "--trial-proposals", "informed")
+               "--members", "1", "--steps", "1", "--trial-proposals", "informed", "--pose-jitter", "0.005", "0.1")
     assert "--trial-proposals informed: (2, " in out and "ratio ensemble (1)" in out
+    jitter = json.loads((tmp_path / "informed" / "ratio_seed0.config.json").read_text())["jitter"]
+    assert jitter == {"position_m": 0.005, "yaw_rad": 0.1}
+    bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "j"),
+                          "--init-from", str(weights), "--pose-jitter", "-0.01", "0"], capture_output=True, text=True,
+                         timeout=120)
+    assert bad.returncode == 2 and "position_m must be finite and >= 0" in bad.stderr
     bad = subprocess.run([sys.executable, "-m", "bayesgrasp_core.train.ratio", *split, "--out", str(tmp_path / "w"),
                           "--init-from", str(weights), "--trial-proposals", "posterior"], capture_output=True, text=True,
                          timeout=120)

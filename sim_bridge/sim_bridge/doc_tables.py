@@ -337,6 +337,8 @@ BLOCKS = (
     Block("onpolicy1314_packed_dev", "docs/training.md", "docs/benchmarks/onpolicy1314_packed_dev.json",
           paired_rounds),
     Block("onpolicy1314_pile_dev", "docs/training.md", "docs/benchmarks/onpolicy1314_pile_dev.json", paired_rounds),
+    Block("jitter5_packed_dev", "docs/training.md", "docs/benchmarks/jitter5_packed_dev.json", paired_rounds),
+    Block("jitter10_packed_dev", "docs/training.md", "docs/benchmarks/jitter10_packed_dev.json", paired_rounds),
     Block("confidence_packed_dev", "docs/training.md", "docs/benchmarks/confidence_packed_dev.json", confidence_curve),
     Block("margin_packed_dev", "docs/training.md", "docs/benchmarks/margin_packed_dev.json", paired_rounds),
     Block("margin_pile_dev", "docs/training.md", "docs/benchmarks/margin_pile_dev.json", paired_rounds),

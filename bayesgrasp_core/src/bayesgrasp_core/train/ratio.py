@@ -45,6 +45,7 @@ from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary
                                           VIEW_KEYS)
 from bayesgrasp_core.train.consistency import ConsistencyConfig, consistency_penalty
 from bayesgrasp_core.train.member_inputs import widen_state
+from bayesgrasp_core.train.pose_jitter import jitter_poses, PoseJitter
 
 if TYPE_CHECKING:
     from bayesgrasp_core.posterior import GraspModels
@@ -73,6 +74,8 @@ class RatioTrainConfig:
     """weights directory whose members start the training (a fine-tune); None: a fresh initialisation"""
     consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
     """the heads' consistency penalty (:mod:`bayesgrasp_core.train.consistency`); off by default"""
+    jitter: PoseJitter = field(default_factory=PoseJitter)
+    """noise on the training trials' poses, outcomes kept (:mod:`bayesgrasp_core.train.pose_jitter`); off by default"""
 
 
 def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC: np.ndarray | None = None,
@@ -151,7 +154,8 @@ def train_ratio_member(occupancy: ConvONet, planes: Planes, grasp_h: np.ndarray,
             idx = rng.integers(0, len(grasp_h), cfg.scenes_per_batch)
         else:
             idx = rng.choice(len(grasp_h), cfg.scenes_per_batch, p=probability)
-        h, s, sub = torch.from_numpy(grasp_h[idx]), torch.from_numpy(success[idx]), _subset(planes, idx)
+        h = torch.from_numpy(jitter_poses(grasp_h[idx], cfg.jitter, rng))
+        s, sub = torch.from_numpy(success[idx]), _subset(planes, idx)
         logits = _logits(member, occupancy, sub, h)
         loss = nre_loss_within_scene(logits, s)
         if cfg.consistency.weight > 0.0:
@@ -309,6 +313,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="trials per scene the consistency's ascent moves")
     parser.add_argument("--consistency-both-heads", action="store_true",
                         help="the consistency's gradient reaches f_0 too (default: f_1 only, f_0 its teacher)")
+    parser.add_argument("--pose-jitter", type=float, nargs=2, default=(0.0, 0.0), metavar=("METRES", "RADIANS"),
+                        help="std of the noise on the training trials' position (each axis) and yaw, outcomes kept")
     args = parser.parse_args(argv)
     if args.train_shares is not None and len(args.train_shares) != len(args.train):
         parser.error(f"--train-shares: {len(args.train_shares)} shares for {len(args.train)} --train directories")
@@ -317,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
         consistency = ConsistencyConfig(weight=args.consistency_weight, ascent_steps=args.consistency_ascent_steps,
                                         ascent_points=args.consistency_ascent_points,
                                         teacher_f0=not args.consistency_both_heads)
+        jitter = PoseJitter(*args.pose_jitter)
     except ValueError as err:
         parser.error(str(err))
     if args.threads is not None:
@@ -369,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
                                                       scenes_per_batch=args.scenes_per_batch,
                                                       learning_rate=args.learning_rate, directory_shares=shares,
                                                       init_from=None if start is None else str(args.init_from),
-                                                      consistency=consistency),
+                                                      consistency=consistency, jitter=jitter),
                                      source_index=train[SOURCE_KEY], init_state=init)
         members.append(m)
         runs.append(info)
