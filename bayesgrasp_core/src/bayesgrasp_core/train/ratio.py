@@ -15,7 +15,7 @@ the depth frame's signed distance there (:mod:`bayesgrasp_core.models.depth_view
 their weights start at zero, so the fine-tune starts from the members' exact function). ``--trial-proposals
 posterior`` keeps only the trials of the named proposals (:func:`keep_trials`): a round's executed posterior
 candidates alone, to learn to order one scene's candidates (``sim_bridge.sim.candidate_picks`` judges that ordering
-offline).
+offline). ``--pose-jitter`` feeds the trials at poses moved by noise, outcomes kept (:mod:`~.pose_jitter`).
 
 Metrics on the test scenes, per member and for the ensemble (mean of log ratios):
 
