@@ -19,6 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
+
+from bayesgrasp_core.manifolds import angle_to_circle, circle_mul
 
 __all__ = ["PoseJitter", "jitter_poses"]
 
@@ -48,9 +51,6 @@ def jitter_poses(grasp_h: np.ndarray, jitter: PoseJitter, rng: np.random.Generat
         return grasp_h
     out = np.array(grasp_h, dtype=np.float32, copy=True)
     out[..., :3] += rng.normal(0.0, jitter.position_m, out[..., :3].shape).astype(np.float32)
-    turn = rng.normal(0.0, jitter.yaw_rad, out.shape[:-1]).astype(np.float32)
-    cos_t, sin_t = np.cos(turn), np.sin(turn)
-    c, s = grasp_h[..., 3], grasp_h[..., 4]
-    out[..., 3] = c * cos_t - s * sin_t
-    out[..., 4] = s * cos_t + c * sin_t
+    turn = torch.from_numpy(rng.normal(0.0, jitter.yaw_rad, out.shape[:-1]).astype(np.float32))
+    out[..., 3:] = circle_mul(torch.from_numpy(out[..., 3:]), angle_to_circle(turn)).numpy()
     return out
