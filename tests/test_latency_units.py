@@ -17,30 +17,14 @@ from bayesgrasp_core.benchmarks import plan_latency
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio, fused_heads
 from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
 from bayesgrasp_core.perception import depth_to_cloud_S
-from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, camera_centre_S, plan, plan_points
+from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, plan, plan_points
 from bayesgrasp_ros.camera_input import DepthCamera
 from bayesgrasp_ros.conversions import points_to_cloud_msg
 from bayesgrasp_ros.plan_cache import PlanCache
 from bayesgrasp_ros.visualisation import candidate_messages, markers
 from bayesgrasp_core.candidates import CandidateConfig
+from helpers.fixture_scene import DEPTH, FIXTURE, FIXTURE_PATH, VIEWPOINT_S, cloud, models  # noqa: F401 (fixtures)
 from helpers.msg_strategies import grasp_requests, messages, object_clouds
-
-FIXTURE_PATH = Path(__file__).parent / "fixtures" / "scene_test_seed0.npz"
-FIXTURE = np.load(FIXTURE_PATH)
-DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
-VIEWPOINT_S = camera_centre_S(FIXTURE["T_WC"], FIXTURE["T_WS"])
-"""The fixture camera's optical centre in S: the shipped weights read the view a cloud was seen from."""
-
-
-@pytest.fixture(scope="module")
-def models() -> GraspModels:
-    return GraspModels.load()
-
-
-@pytest.fixture(scope="module")
-def cloud(models: GraspModels) -> np.ndarray:
-    points, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
-    return points
 
 
 def test_fused_heads_equal_the_ensemble_values_and_gradients(models: GraspModels, cloud: np.ndarray) -> None:

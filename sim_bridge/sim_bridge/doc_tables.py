@@ -227,6 +227,8 @@ BLOCKS = (
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
     Block("served_clutter_dev", "docs/benchmarks.md", "docs/benchmarks/served_clutter_dev.json", paired_rounds),
+    Block("analytic_gradients_packed_dev", "docs/latency.md", "docs/benchmarks/analytic_gradients_packed_dev.json",
+          paired_rounds),
     Block("ratio_calibration", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration.json", ratio_calibration),
     Block("ratio_calibration_packed", "docs/benchmarks.md", "docs/benchmarks/ratio_calibration_packed.json",
           ratio_calibration),

@@ -162,6 +162,10 @@ class PlanConfig:
     the best of them. All three rank alone (no weight, gate or unseen-side check beside them)."""
     odds_ascent: OddsAscentConfig = field(default_factory=OddsAscentConfig)
     """The odds ascent of ``choose_by = "success_odds_ascended"`` (:mod:`bayesgrasp_core.odds_ascent`)."""
+    analytic_gradients: bool = True
+    """HMC and the MAP ascent take the log density's gradient from :mod:`bayesgrasp_core.density_grad` (reverse
+    mode written out, the same gradient to float rounding, several times faster at these batch sizes) where the
+    weights fit it; False: from autograd (the reference)."""
     seed: int = 0
 
     def __post_init__(self) -> None:

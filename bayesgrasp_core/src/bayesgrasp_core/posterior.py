@@ -42,6 +42,7 @@ from torch.nn import functional as F
 
 from bayesgrasp_core.approach import UnseenSideCheck
 from bayesgrasp_core.approach_occupancy import candidate_occupancies
+from bayesgrasp_core.density_grad import PosteriorGradient
 from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.fused_ensemble import ensemble_log_ratio
 from bayesgrasp_core.grasp_models import (DEFAULT_WEIGHTS_DIR, DIGEST_OMITS_DEFAULTS, GraspModels, Segmenter,
@@ -53,7 +54,7 @@ from bayesgrasp_core.odds_ascent import AscendedCandidates, ascend_odds, mean_ma
 from bayesgrasp_core.optim import riemannian_gradient_ascent
 from bayesgrasp_core.perception import EmptyMaskError, depth_to_cloud_S
 from bayesgrasp_core.plan_types import SAMPLED_ODDS_CHOICES, PlanConfig, PlanResult, PRIORS
-from bayesgrasp_core.samplers import geodesic_hmc, hmc_box
+from bayesgrasp_core.samplers import DensityWithGradient, LogDensity, geodesic_hmc, hmc_box
 
 __all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan",
            "plan_points", "camera_centre_S", "chain_starts", "DIGEST_OMITS_DEFAULTS",
@@ -87,6 +88,8 @@ class GraspPosterior:
         self.manifold = grasp_manifold(self.lower, self.upper, "S1")
         self.scale = cfg.position_scale_m
         self.scaled_manifold = grasp_manifold(self.lower / self.scale, self.upper / self.scale, "S1")
+        self.gradient = PosteriorGradient.of(models, self.planes) if cfg.analytic_gradients else None
+        """The hand-written gradient (:mod:`bayesgrasp_core.density_grad`), None: autograd."""
 
     def to_scaled(self, h: Tensor) -> Tensor:
         """h (..., 5) -> h' = (x / scale, q)."""
@@ -145,6 +148,29 @@ class GraspPosterior:
         log_r, log_p = self.log_terms(h)
         return log_r + log_p
 
+    def prior_density(self) -> LogDensity:
+        """log p(o=1 | x, P) of positions (C, 3) for the prior's HMC, with the hand-written gradient where there is
+        one."""
+        if self.gradient is None or self.config.prior == "uniform":
+            return self.log_prior
+        return DensityWithGradient(self.log_prior, self.gradient.log_prior)
+
+    def scaled_posterior_density(self) -> LogDensity:
+        """log p^ on the scaled coordinates h' (C, 5) (gHMC and the MAP ascent), with the hand-written gradient
+        where there is one: d/dx' = scale d/dx."""
+        def log_density(h_scaled: Tensor) -> Tensor:
+            return self.log_posterior(self.from_scaled(h_scaled))
+
+        cfg = self.config
+        if self.gradient is None or not self.gradient.covers_posterior or cfg.prior == "uniform" or not cfg.use_ratio:
+            return log_density
+
+        def value_and_grad(h_scaled: Tensor) -> tuple[Tensor, Tensor]:
+            value, grad = self.gradient.log_posterior(self.from_scaled(h_scaled))
+            return value, torch.cat([grad[..., :3] * self.scale, grad[..., 3:]], dim=-1)
+
+        return DensityWithGradient(log_density, value_and_grad)
+
     def sample_prior(self, num_chains: int, generator: torch.Generator) -> Tensor:
         """Prior samples h (num_chains, 5): x by box HMC on the occupancy (uniform in the box with the uniform
         prior), q uniform."""
@@ -156,7 +182,7 @@ class GraspPosterior:
             hi = torch.minimum(self.points_S.max(0).values, self.upper)
             hi = torch.maximum(hi, lo + 1e-3)
             x0 = Euclidean(3, lo, hi).random_uniform(num_chains, generator=generator, dtype=self.dtype)
-            x = hmc_box(x0, self.log_prior, self.lower, self.upper, cfg.prior_hmc, generator).final
+            x = hmc_box(x0, self.prior_density(), self.lower, self.upper, cfg.prior_hmc, generator).final
         theta = 2.0 * math.pi * torch.rand(num_chains, generator=generator, dtype=self.dtype)
         return torch.cat([x, torch.cos(theta)[:, None], torch.sin(theta)[:, None]], dim=-1)
 
@@ -164,8 +190,8 @@ class GraspPosterior:
         """gHMC (on the scaled coordinates) from h0 (C, 5): kept samples (S*C, 5), their log posteriors, acceptance."""
         cfg = self.config
         if cfg.posterior_hmc.prior_in_kicks:  # kicks and test both on log r + log p: one pass shares the features
-            res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0),
-                               lambda hs: self.log_posterior(self.from_scaled(hs)), None, cfg.posterior_hmc, generator)
+            res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0), self.scaled_posterior_density(), None,
+                               cfg.posterior_hmc, generator)
         else:
             res = geodesic_hmc(self.scaled_manifold, self.to_scaled(h0),
                                lambda hs: self.log_ratio(self.from_scaled(hs)),
@@ -181,7 +207,7 @@ class GraspPosterior:
         """Riemannian gradient ascent (scaled coordinates) from starts (C, 5): every start's end point (C, 5), best
         first (the first is the MAP; a start whose density is not finite comes last), and their log posteriors (C,)."""
         res = riemannian_gradient_ascent(self.scaled_manifold, self.to_scaled(starts),
-                                         lambda hs: self.log_posterior(self.from_scaled(hs)), self.config.map)
+                                         self.scaled_posterior_density(), self.config.map)
         value = torch.where(torch.isfinite(res.log_density), res.log_density, torch.full_like(res.log_density,
                                                                                              -torch.inf))
         order = torch.argsort(value, descending=True, stable=True)

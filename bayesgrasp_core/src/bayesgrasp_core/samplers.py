@@ -19,8 +19,9 @@ where :math:`r` is a (learned) likelihood-to-evidence ratio and :math:`p` the pr
 The kicks use :math:`\nabla \log r` only, as Algorithm 1 writes them; the prior enters through the Metropolis test.
 Any kick field that is a gradient keeps the integrator reversible and volume preserving, so the chain targets
 :math:`r \cdot p` either way; ``prior_in_kicks=True`` also kicks with :math:`\nabla \log p` (better acceptance for
-an informative prior). Gradients are ambient (Euclidean) gradients from autograd, made Riemannian by
-:math:`\pi_h`. A proposal whose target is not finite (NaN, -inf) is rejected.
+an informative prior). Gradients are ambient (Euclidean) gradients, from autograd or from the density itself
+(:class:`DensityWithGradient`), made Riemannian by :math:`\pi_h`. A proposal whose target is not finite (NaN,
+-inf) is rejected.
 
 Many chains run as one batched tensor ``(C, D)``; the target must map ``(C, D) -> (C,)`` with chains independent.
 HMC on :math:`\mathbb{R}^n` with a box support is the same kernel on :class:`~bayesgrasp_core.manifolds.Euclidean`
@@ -38,10 +39,24 @@ from tqdm.auto import tqdm
 
 from bayesgrasp_core.manifolds import Euclidean, Manifold
 
-__all__ = ["LogDensity", "GHMCConfig", "ChainResult", "geodesic_hmc", "hmc_box", "integrate", "value_and_grad"]
+__all__ = ["LogDensity", "DensityWithGradient", "GHMCConfig", "ChainResult", "geodesic_hmc", "hmc_box", "integrate",
+           "value_and_grad"]
 
 LogDensity = Callable[[Tensor], Tensor]
 """A log density: points (C, D) -> log values (C,). Chains must be independent (row c depends on h[c] only)."""
+
+
+@dataclass(frozen=True)
+class DensityWithGradient:
+    """A log density that brings its own gradient: called, it is ``log_density``; :func:`value_and_grad` takes
+    ``value_and_grad`` (points (C, D) -> values (C,), ambient gradients (C, D)) instead of autograd (e.g.
+    :mod:`bayesgrasp_core.density_grad`'s hand-written reverse mode)."""
+
+    log_density: LogDensity
+    value_and_grad: Callable[[Tensor], tuple[Tensor, Tensor]]
+
+    def __call__(self, h: Tensor) -> Tensor:
+        return self.log_density(h)
 
 
 @dataclass
@@ -98,14 +113,23 @@ class ChainResult:
 def value_and_grad(fn: LogDensity, h: Tensor) -> tuple[Tensor, Tensor]:
     """fn(h) (C,) and its ambient gradient (C, D), non-finite gradient entries set to 0.
 
-    Works inside ``torch.no_grad()``; the returned tensors are detached.
+    Works inside ``torch.no_grad()``; the returned tensors are detached. A :class:`DensityWithGradient` gives its
+    own gradient.
     """
-    with torch.enable_grad():
-        x = h.detach().requires_grad_(True)
-        value = fn(x)
+    def check(value: Tensor) -> None:
         if value.shape != h.shape[:-1]:
-            raise ValueError(f"log density must map {tuple(h.shape)} to {tuple(h.shape[:-1])}, got {tuple(value.shape)}")
-        (grad,) = torch.autograd.grad(value.sum(), x, allow_unused=True, materialize_grads=True)
+            raise ValueError(f"log density must map {tuple(h.shape)} to {tuple(h.shape[:-1])}, got "
+                             f"{tuple(value.shape)}")
+
+    if isinstance(fn, DensityWithGradient):
+        value, grad = fn.value_and_grad(h.detach())
+        check(value)
+    else:
+        with torch.enable_grad():
+            x = h.detach().requires_grad_(True)
+            value = fn(x)
+            check(value)
+            (grad,) = torch.autograd.grad(value.sum(), x, allow_unused=True, materialize_grads=True)
     grad = torch.where(torch.isfinite(grad), grad, torch.zeros_like(grad))
     return value.detach(), grad.detach()
 
@@ -142,12 +166,12 @@ def geodesic_hmc(
     if not bool(manifold.contains(h0).all()):
         raise ValueError("some initial states are not on the manifold (or outside its box)")
 
-    if cfg.prior_in_kicks:
+    if cfg.prior_in_kicks and log_prior is not None:
 
         def kick_fn(x: Tensor) -> Tensor:
             return log_ratio(x) + prior(x)
 
-    else:
+    else:  # without a prior, log r + 0 is log r: the kicks keep its own gradient (a DensityWithGradient's)
         kick_fn = log_ratio
 
     eps = cfg.step_size

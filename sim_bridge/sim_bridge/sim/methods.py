@@ -5,6 +5,10 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
 
 * ``full``: occupancy prior + ensemble of 6 ratios + MAP by Riemannian ascent (the paper's method; like every
   method but ``full_occupancy``, with ``approach_weight = 0``: the paper's ranking);
+* ``full_autograd``: ``full`` with autograd's gradients in HMC and the MAP ascent
+  (``PlanConfig.analytic_gradients = False``) instead of :mod:`bayesgrasp_core.density_grad`'s: the same method to
+  float rounding, the reference that the hand-written gradient is checked against on the benchmark; a candidate
+  method;
 * ``uniform_prior``: p(x) uniform on the box instead of p(x | o=1, P) (samples uniform, no occupancy term);
 * ``prior_only``: no ratio: the MAP of the occupancy prior alone (yaw stays where its start drew it);
 * ``one_ratio``: the first ensemble member instead of the six;
@@ -99,11 +103,11 @@ __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MAR
 
 METHODS = ("full", "full_margin_ghmc", "full_margin", "full_checked", "full_robust", "full_occupancy", "full_likeliest",
            "full_hidden", "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask",
-           "full_floor", "full_slid", "full_memory", "full_margin_prior", "full_margin_ascent", "uniform_prior", "prior_only",
-           "one_ratio", "best_sample", "random", "heuristic", "oracle")
+           "full_floor", "full_slid", "full_memory", "full_margin_prior", "full_margin_ascent", "full_autograd",
+           "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
                                       "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid",
-                                      "full_memory", "full_margin_prior", "full_margin_ascent")
+                                      "full_memory", "full_margin_prior", "full_margin_ascent", "full_autograd")
 """Methods measured on development seeds but not yet on a report's range: runnable by name (``--methods``), left out
 of the report's default list until a report has measured them."""
 DEFAULT_METHODS = tuple(m for m in METHODS if m not in CANDIDATE_METHODS)
@@ -290,6 +294,8 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
     map_only = replace(paper, posterior_chains=0)  # the MAP needs no gHMC samples
     if method == "full":
         return PosteriorPolicy(models, map_only)
+    if method == "full_autograd":
+        return PosteriorPolicy(models, replace(map_only, analytic_gradients=False))
     if method == "full_floor":
         floor = CloudConfig(floor_z_S_m=paper.table_height_m + FLOOR_MARGIN_M)
         return PosteriorPolicy(models, replace(map_only, cloud=floor))

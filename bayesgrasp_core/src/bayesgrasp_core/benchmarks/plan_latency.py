@@ -12,6 +12,8 @@ printout.
 ``--baseline DIR`` measures those weights too, in the same process and run, alternating repeat by repeat with the
 weights under test (so both see the same machine load), and adds both side by side with the ratio of their
 ``frame_to_map`` and whole-call p50 (``comparison`` in the JSON). The peak memory is then that of both together.
+``--baseline-autograd`` is the same with the same weights taking their gradients from autograd
+(``PlanConfig.analytic_gradients = False``, the reference of :mod:`bayesgrasp_core.density_grad`).
 
 The frame is an ``.npz`` with ``depth_mm`` (H, W) uint16, ``K`` (3, 3), ``T_WC`` and ``T_WS`` (4, 4) (what
 ``sim_bridge`` writes). Without ``--frame`` it is the repository's ``tests/fixtures/scene_test_seed0.npz``, looked up
@@ -72,13 +74,17 @@ def _summary(frame_path: Path, totals: list[float], stages: dict[str, list[float
 
 
 def measure_many(frame_path: Path, repeats: int, threads: int, weights: list[Path],
-                 config: PlanConfig | None = None) -> list[dict]:
-    """plan() on the frame with each weights directory, repeat r of every one before repeat r + 1 of any (seeds
-    0..repeats-1), after one warm-up each, with `threads` torch threads: one summary per directory."""
+                 config: PlanConfig | None = None, configs: list[PlanConfig] | None = None) -> list[dict]:
+    """plan() on the frame with each weights directory (and, given, its own PlanConfig), repeat r of every one
+    before repeat r + 1 of any (seeds 0..repeats-1), after one warm-up each, with `threads` torch threads: one
+    summary per directory."""
     torch.set_num_threads(threads)
     depth, geometry = _load_frame(frame_path)
     models = [GraspModels.load(w) for w in weights]
-    configs = [PlanConfig() if config is None else replace(config) for _ in weights]
+    if configs is None:
+        configs = [PlanConfig() if config is None else replace(config) for _ in weights]
+    if len(configs) != len(weights):
+        raise ValueError(f"{len(configs)} configs for {len(weights)} weights directories")
     for m, cfg in zip(models, configs):
         plan(depth, geometry["K"], geometry["T_WC"], geometry["T_WS"], m, cfg)  # warm-up
     totals: list[list[float]] = [[] for _ in weights]
@@ -122,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="posterior samples, as a request's num_samples (default: PlanConfig's 32 chains = 320)")
     parser.add_argument("--baseline", type=Path, default=None,
                         help="another weights directory, measured in the same run for a side-by-side ratio")
+    parser.add_argument("--baseline-autograd", action="store_true",
+                        help="the same weights with autograd's gradients (PlanConfig.analytic_gradients = False), "
+                             "measured in the same run for a side-by-side ratio")
     parser.add_argument("--out", type=Path, default=Path("runs/bench/plan_latency.json"))
     args = parser.parse_args(argv)
     frame_path = args.frame or default_frame()
@@ -132,19 +141,25 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--repeats must be >= 1")
     if args.num_samples is not None and (args.num_samples < 0 or args.map_only):
         parser.error("--num-samples must be >= 0 and is not taken with --map-only")
-    config = None
+    if args.baseline is not None and args.baseline_autograd:
+        parser.error("give --baseline DIR or --baseline-autograd, not both")
+    config = PlanConfig()
     if args.map_only or args.num_samples is not None:
-        config = PlanConfig()
         config.set_num_samples(0 if args.map_only else args.num_samples)
-    weights = [args.weights] + ([args.baseline] if args.baseline is not None else [])
-    summaries = measure_many(frame_path, args.repeats, args.threads, weights, config)
-    summary = {**summaries[0], "weights": str(args.weights), "date": datetime.date.today().isoformat(),
-               "machine": machine_description()}
-    _print(summaries[0], f"plan() with {args.weights}")
+    weights, configs, baseline = [args.weights], [config], None
     if args.baseline is not None:
-        _print(summaries[1], f"plan() with the baseline {args.baseline}")
+        weights, configs, baseline = [args.weights, args.baseline], [config, replace(config)], str(args.baseline)
+    elif args.baseline_autograd:
+        weights, configs = [args.weights] * 2, [config, replace(config, analytic_gradients=False)]
+        baseline = f"{args.weights} with autograd's gradients (PlanConfig.analytic_gradients = False)"
+    summaries = measure_many(frame_path, args.repeats, args.threads, weights, configs=configs)
+    summary = {**summaries[0], "weights": str(args.weights), "date": datetime.date.today().isoformat(),
+               "machine": machine_description(), "analytic_gradients": config.analytic_gradients}
+    _print(summaries[0], f"plan() with {args.weights}")
+    if baseline is not None:
+        _print(summaries[1], f"plan() with the baseline {baseline}")
         f2m = [s["stages_ms"]["frame_to_map"]["p50"] for s in summaries]
-        summary["comparison"] = {"baseline": str(args.baseline), "baseline_summary": summaries[1],
+        summary["comparison"] = {"baseline": baseline, "baseline_summary": summaries[1],
                                  "frame_to_map_p50_ratio": f2m[0] / f2m[1],
                                  "total_p50_ratio": summaries[0]["total_ms"]["p50"] / summaries[1]["total_ms"]["p50"]}
         print(f"frame -> MAP p50: {f2m[0]:.1f} ms vs {f2m[1]:.1f} ms for the baseline "

@@ -21,7 +21,7 @@ Shapes: clouds (B, N, 3), queries (B, M, 3), planes (B, C, R, R) each, viewpoint
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import torch
 from torch import Tensor, nn
@@ -30,9 +30,16 @@ from torch.nn import functional as F
 from bayesgrasp_core.models.depth_view import DepthView
 from bayesgrasp_core.models.unet import UNet2d
 
-__all__ = ["ConvONetConfig", "Planes", "ConvONet", "sample_plane", "plane_point_features", "normalise_S"]
+__all__ = ["ConvONetConfig", "Planes", "ConvONet", "sample_plane", "plane_point_features", "plane_uvs", "normalise_S"]
 
 PLANE_AXES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
+_PLANE_COLUMNS = {"xy": slice(0, 2), "xz": slice(0, 3, 2), "yz": slice(1, 3)}
+"""The coordinates each plane reads as slices (views of the query, no gather): PLANE_AXES, column for column."""
+
+
+def plane_uvs(u: Tensor) -> list[Tensor]:
+    """The (B, M, 2) coordinates of normalised queries u (B, M, 3) on the xy, xz and yz planes (views of u)."""
+    return [u[..., columns] for columns in _PLANE_COLUMNS.values()]
 
 
 @dataclass
@@ -76,9 +83,21 @@ class Planes:
     yz: Tensor
     viewpoint_S: Tensor | None = None
     depth: DepthView | None = None
+    _stacked: Tensor | None = field(default=None, init=False, repr=False, compare=False)
 
     def as_tuple(self) -> tuple[Tensor, Tensor, Tensor]:
         return self.xy, self.xz, self.yz
+
+    def stacked(self) -> Tensor:
+        """The three planes along the batch axis, (3B, C, R, R) (they must have one shape): made once and kept when
+        no plane needs gradients (frozen inference, where HMC and the ascent read them hundreds of times per scene),
+        made afresh otherwise (training, whose graph must reach the planes)."""
+        if self._stacked is not None:
+            return self._stacked
+        stacked = torch.cat(self.as_tuple())
+        if not any(plane.requires_grad for plane in self.as_tuple()):  # a no_grad() cat of trained planes is not kept
+            self._stacked = stacked
+        return stacked
 
     def detach(self) -> "Planes":
         return Planes(self.xy.detach(), self.xz.detach(), self.yz.detach(), self.viewpoint_S, self.depth)
@@ -116,15 +135,15 @@ def sample_plane(plane: Tensor, uv: Tensor) -> Tensor:
 def plane_point_features(planes: Planes, x_S: Tensor, workspace_size_m: float) -> Tensor:
     """psi(P, x): the sum of the three planes' bilinear features at queries x_S (B, M, 3) in S -> (B, M, C).
 
-    The three planes are sampled in one ``grid_sample`` call (stacked along the batch axis): the same arithmetic as
-    three calls, one kernel launch instead of three inside HMC (planes of different sizes take three calls).
+    The three planes are sampled in one ``grid_sample`` call (stacked along the batch axis, :meth:`Planes.stacked`,
+    kept per scene in inference): the same arithmetic as three calls, one kernel launch instead of three inside HMC
+    (planes of different sizes take three calls).
     """
-    u = normalise_S(x_S, workspace_size_m)
-    uvs = [u[..., list(axes)] for axes in PLANE_AXES.values()]
+    uvs = plane_uvs(normalise_S(x_S, workspace_size_m))
     xy, xz, yz = planes.as_tuple()
     if xy.shape == xz.shape == yz.shape:
         b = xy.shape[0]
-        stacked = sample_plane(torch.cat([xy, xz, yz]), torch.cat(uvs))  # (3B, M, C)
+        stacked = sample_plane(planes.stacked(), torch.cat(uvs))  # (3B, M, C)
         return stacked[:b] + stacked[b:2 * b] + stacked[2 * b:]
     return sample_plane(xy, uvs[0]) + sample_plane(xz, uvs[1]) + sample_plane(yz, uvs[2])
 
