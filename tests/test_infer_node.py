@@ -42,6 +42,8 @@ from helpers.nodes import wait_until  # noqa: E402
 FIXTURE = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
 DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
 WAIT_S = 60.0
+SILENCE_S = 1.0
+"""How long a silenced camera waits for the frames it already sent to land (5 of its periods)."""
 
 
 def _pose7(T: np.ndarray) -> str:
@@ -106,12 +108,17 @@ class Camera:
 
     def set(self, **changes: object) -> None:
         """Change what is published and return once two frames of the new kind have gone out, so that no frame of
-        the old kind can arrive after a request made next (frames of one publisher arrive in order)."""
+        the old kind can arrive after a request made next (frames of one publisher arrive in order). Silenced
+        (depth None), return once the frames already sent have had time to land: infer_node takes a frame when its
+        callback has converted it, which under CI's load came after a request made at once."""
         for name, value in changes.items():
             setattr(self, name, value)
+        if self.depth is None:
+            time.sleep(SILENCE_S)
+            return
         with self._published_cv:
             target = self.published + 2
-            assert self._published_cv.wait_for(lambda: self.published >= target or self.depth is None, timeout=WAIT_S)
+            assert self._published_cv.wait_for(lambda: self.published >= target, timeout=WAIT_S)
 
     def request(self, timeout_s: float = 20.0, num_samples: int = 64, map_only: bool = False) -> RequestGrasp.Response:
         assert self.client.wait_for_service(timeout_sec=WAIT_S), "infer_node did not come up"
