@@ -69,6 +69,21 @@ def test_the_command_writes_the_json_the_docs_render(tmp_path: Path) -> None:
     assert row.startswith("| full | 0.0 [") and "66.7 [" in row and row.endswith("(3) | - |")
 
 
+def test_a_row_joins_the_seed_ranges_of_one_method_run_apart(tmp_path: Path) -> None:
+    halves = []
+    for k, rounds in enumerate((ROUNDS[:1], ROUNDS[1:])):
+        (tmp_path / f"half{k}").mkdir()
+        (tmp_path / f"half{k}" / "rounds.jsonl").write_text("\n".join(json.dumps(r) for r in rounds) + "\n")
+        halves.append(str(tmp_path / f"half{k}"))
+    out = tmp_path / "joined.json"
+    assert main(["--run", "full", ",".join(halves), "--what", "two halves", "--out", str(out)]) == 0
+    joined = json.loads(out.read_text())["runs"]["full"]
+    assert joined["rounds"] == len(ROUNDS)
+    assert joined["by_objects_left"] == json.loads(json.dumps(by_objects_left(ROUNDS)))
+    with pytest.raises(SystemExit):  # every part must be a run
+        main(["--run", "full", f"{halves[0]},{tmp_path / 'missing'}", "--what", "x", "--out", str(out)])
+
+
 def test_what_is_not_a_run_or_a_data_set_is_refused(tmp_path: Path) -> None:
     with pytest.raises(SystemExit):
         main(["--run", "full", str(tmp_path / "missing"), "--what", "x", "--out", str(tmp_path / "o.json")])

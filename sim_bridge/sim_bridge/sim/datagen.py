@@ -3,14 +3,16 @@
 ``python -m sim_bridge.sim.datagen --out data/train --scenes 1000 [--engine process|ray|inline] [--workers 2]
 [--ray-address ADDR] [--seed 0] [--objects train] [--grasps-per-scene 128] [--labels fast|dynamic]
 [--mix near_surface=0.3,informed=0.6,uniform=0.1] [--posterior-weights DIR] [--num-objects 5]
-[--min-objects N] [--polar-range MIN MAX]``
+[--min-objects N] [--polar-range MIN MAX] [--rollout-grasps K [--rollout-weights DIR]]``
 
 Each scene (seed = base seed + scene index, so any scene can be regenerated alone, by any engine and worker): a packed
 (or pile) scene of N objects (``--num-objects``; with ``--min-objects``, N ~ U{min, ..., num-objects} per scene: the
 sparse scenes that clutter removal reaches, which 5-object scenes never show), settled further until every object is
 slower than ``settle_max_speed_m_s`` (at most ``settle_extra_s``: objects still creeping would move between the frame
-and the trials); one depth frame from a random viewpoint on the camera sphere (radius 0.6 m, polar angle ~ U(0, pi/3),
-or U(``--polar-range``), azimuth ~ U(0, 2 pi)) with the dex noise; the object cloud P in S from the noisy depth under
+and the trials); with ``--rollout-grasps K``, played first by up to K grasps of a model's own MAP under the
+benchmark's rules and settled again (the states clutter removal leaves: :mod:`sim_bridge.sim.rollout`); one depth
+frame from a random viewpoint on the camera sphere (radius 0.6 m, polar angle ~ U(0, pi/3), or U(``--polar-range``),
+azimuth ~ U(0, 2 pi)) with the dex noise; the object cloud P in S from the noisy depth under
 the ground-truth mask, subsampled to 2048 points (uniformly without replacement; with replacement when fewer pixels
 are valid, flagged); occupancy queries (half uniform in the workspace, half near the object surfaces: surface samples
 plus N(0, 1 cm)), labelled exactly (:mod:`sim_bridge.sim.objects`); grasp trials h = (x, yaw) from the proposal mix of
@@ -42,6 +44,8 @@ grasp_proposal     (S, G) uint8      index into manifest["proposals"] (sim_bridg
 grasp_label_path   (S, G) uint8      index into manifest["label_paths"]: how the label was decided
 scene_seed         (S,) int64        seed of the scene
 num_objects        (S,) int32        objects in the workspace after settling
+rollout_grasps     (S,) int32        grasps the rollout played before the frame (0: a fresh scene; newer sets)
+rollout_successes  (S,) int32        of which held (each removed an object)
 ================== ================= =====================================================================
 """
 
@@ -64,6 +68,7 @@ from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial, LabelPath
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
 from sim_bridge.sim.proposals import POSTERIOR_PICKS, PROPOSALS, ProposalMix, draw_grasps
+from sim_bridge.sim.rollout import RolloutConfig, advance
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["DataConfig", "SCHEMA_VERSION", "LABEL_PATHS", "generate_scene", "generate", "load_shard",
@@ -77,7 +82,7 @@ LABEL_PATHS = [DYNAMIC_TRIAL] + [p.value for p in LabelPath]
 """How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 OBJECT_COUNT_STREAM = 1
 """Second word of the seed of the generator that draws a scene's object count (``DataConfig.min_objects``)."""
-ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0}
+ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0, "rollout": asdict(RolloutConfig())}
 """DataConfig fields newer than some data sets, with the value those sets were made with."""
 
 
@@ -111,6 +116,8 @@ class DataConfig:
     min_objects: int | None = None
     """None: every scene places ``scene.num_objects``; n: each scene places a count drawn uniformly in
     [n, scene.num_objects] from its own seed (the sparse scenes clutter removal reaches once objects are gone)."""
+    rollout: RolloutConfig = field(default_factory=RolloutConfig)
+    """How many grasps of which model's MAP play each scene before its frame (default: none, fresh scenes)."""
 
     def __post_init__(self) -> None:
         if self.labels not in ("fast", "dynamic"):
@@ -187,6 +194,10 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
     world.new_scene(cfg.scene_for(scene_seed), seed=scene_seed)
     world.settle(cfg.settle_extra_s, cfg.settle_max_speed_m_s)
     world.remove_outside_workspace()
+    rollout = advance(world, cfg.rollout, scene_seed, cfg.camera, cfg.noise, cfg.gripper)
+    if rollout.played:
+        world.settle(cfg.settle_extra_s, cfg.settle_max_speed_m_s)
+        world.remove_outside_workspace()
     frame, cloud = _observe(world, cfg, rng)
     points = np.zeros((cfg.num_points, 3), np.float32)
     if len(cloud):
@@ -214,6 +225,8 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
         "grasp_label_path": path,
         "scene_seed": np.int64(scene_seed),
         "num_objects": np.int32(len(world.objects)),
+        "rollout_grasps": np.int32(rollout.played),
+        "rollout_successes": np.int32(rollout.successes),
     }
 
 
@@ -380,6 +393,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--polar-range", type=float, nargs=2, default=(0.0, DataConfig.max_polar_rad),
                         metavar=("MIN", "MAX"), help="the viewpoint's polar angle range, rad from the vertical "
                         "(default 0 to pi/3; the benchmark's camera is at pi/3)")
+    parser.add_argument("--rollout-grasps", type=int, default=0, metavar="K",
+                        help="play each scene first with up to K grasps (drawn in 0..K) of a model's MAP under the "
+                             "benchmark's rules: the states clutter removal leaves (default 0: fresh scenes)")
+    parser.add_argument("--rollout-weights", default=None,
+                        help="weights directory of the model that plays the rollout (default: --posterior-weights)")
     args = parser.parse_args(argv)
     try:
         cfg = DataConfig(
@@ -388,7 +406,9 @@ def main(argv: list[str] | None = None) -> int:
             proposals=parse_mix(args.mix, args.posterior_weights, args.posterior_pick), labels=args.labels,
             num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
             settle_extra_s=args.settle_extra, min_objects=args.min_objects, min_polar_rad=args.polar_range[0],
-            max_polar_rad=args.polar_range[1])
+            max_polar_rad=args.polar_range[1],
+            rollout=RolloutConfig(max_grasps=args.rollout_grasps,
+                                  weights=args.rollout_weights or (args.posterior_weights if args.rollout_grasps else None)))
     except ValueError as err:
         parser.error(str(err))
     manifest = generate(args.out, args.scenes, cfg, args.workers, engine=args.engine, ray_address=args.ray_address)

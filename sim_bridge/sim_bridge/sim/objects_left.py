@@ -1,7 +1,7 @@
 """Where a round of clutter removal loses: each grasp's outcome by the number of objects still in the scene, from
 benchmark run directories; and, beside them, how many objects the training sets' scenes hold.
 
-``python -m sim_bridge.sim.objects_left --run full runs/report/sim/packed/full --run oracle DIR ...
+``python -m sim_bridge.sim.objects_left --run full runs/report/sim/packed/full --run oracle DIR[,DIR ...] ...
 [--dataset data/train_v2 ...] [--keep LABEL NEW_LABEL ...] [--keep-datasets] --out docs/benchmarks/objects_left.json``
 
 Beside it, each run's grasps by what came just before them (:func:`after_outcome`): a success, a failure the grasp
@@ -116,17 +116,22 @@ def keep_runs(runs: dict, earlier: dict, keeps: list[tuple[str, str]]) -> dict:
     return runs
 
 
-def _rounds(directory: Path) -> list[dict]:
-    path = directory / "rounds.jsonl"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist (not a benchmark run directory)")
-    return read_jsonl(path)
+def _rounds(directories: str) -> list[dict]:
+    """The rounds of one run directory, or of several joined by commas (one method's seed ranges run apart)."""
+    rounds = []
+    for directory in directories.split(","):
+        path = Path(directory) / "rounds.jsonl"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} does not exist (not a benchmark run directory)")
+        rounds += read_jsonl(path)
+    return rounds
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", nargs=2, action="append", required=True, metavar=("LABEL", "DIR"),
-                        help="a row's label and a method's run directory (rounds.jsonl; repeatable)")
+                        help="a row's label and a method's run directory (rounds.jsonl), or several joined by commas "
+                             "(repeatable)")
     parser.add_argument("--dataset", type=Path, action="append", default=[], help="a training set (repeatable)")
     parser.add_argument("--keep", nargs=2, action="append", default=[], metavar=("LABEL", "NEW_LABEL"),
                         help="carry an earlier table's row over under a new label (repeatable)")
@@ -136,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/objects_left.json"))
     args = parser.parse_args(argv)
     try:
-        runs = {label: {"dir": d, "rounds": len(rs := _rounds(Path(d))), "by_objects_left": by_objects_left(rs),
+        runs = {label: {"dir": d, "rounds": len(rs := _rounds(d)), "by_objects_left": by_objects_left(rs),
                         "after_outcome": after_outcome(rs)} for label, d in args.run}
         datasets = {str(d): dataset_object_counts(d) for d in args.dataset}
         if args.keep or args.keep_datasets:

@@ -36,7 +36,7 @@ import numpy as np
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.world import DepthFrame, SimWorld
 
-__all__ = ["PROPOSALS", "POSTERIOR_PICKS", "ProposalMix", "allocate", "draw_grasps"]
+__all__ = ["PROPOSALS", "POSTERIOR_PICKS", "ProposalMix", "allocate", "draw_grasps", "posterior_models"]
 
 PROPOSALS = ("near_surface", "informed", "posterior", "uniform")
 """Proposal names; a trial's ``grasp_proposal`` is an index into this tuple."""
@@ -206,7 +206,9 @@ def _informed(world: SimWorld, frame: DepthFrame, rng: np.random.Generator, n: i
 
 
 @lru_cache(maxsize=2)
-def _posterior_models(weights_dir: str):  # noqa: ANN202  (GraspModels; imported lazily: torch is heavy)
+def posterior_models(weights_dir: str):  # noqa: ANN202  (GraspModels; imported lazily: torch is heavy)
+    """The models of a weights directory, loaded once per process (torch on 1 thread: the data engine's workers
+    share the cores)."""
     import torch
 
     from bayesgrasp_core.posterior import GraspModels
@@ -219,7 +221,7 @@ def _posterior(world: SimWorld, frame: DepthFrame, rng: np.random.Generator, n: 
     from bayesgrasp_core.perception import PerceptionError
     from bayesgrasp_core.posterior import PlanConfig, plan
 
-    models = _posterior_models(str(mix.posterior_weights))
+    models = posterior_models(str(mix.posterior_weights))
     cfg = PlanConfig(seed=int(rng.integers(0, 2**31 - 1)))
     if mix.posterior_pick == "top":
         cfg.approach_weight = 0.0  # the paper's ranking: by log posterior

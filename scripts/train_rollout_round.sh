@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# A round on the states the posterior's own clutter removal leaves (session 35; CPU only; resumable: every step skips
+# or resumes what exists). scripts/train_onpolicy_round.sh labels $START's top candidates on fresh scenes only; the
+# report's rounds make most of their grasps on scenes their earlier grasps emptied and disturbed, where the paper's
+# MAP is weakest (docs/training.md, "Rolled-out scenes"). This recipe
+#   1. generates rollout_packed ($SCENES packed scenes of 5 objects, scene seeds 4,000,000 onwards) and rollout_pile
+#      ($PILE_SCENES piles of 5, seeds 4,100,000 onwards): each scene first played by k ~ U{0..4} grasps of $START's
+#      MAP under the benchmark's rules (datagen --rollout-grasps 4, sim_bridge/sim/rollout.py), then labelled as
+#      train_onpolicy_round.sh's rounds are (60 % of the trials $START's own top-ranked candidates, views near the
+#      benchmark's), and the test set where it is missing;
+#   2. re-makes their object clouds under $START's U-Net (train.recloud, into DIR_unet);
+#   3. fine-tunes $START's six members over $START's occupancy network, $STEPS steps at $LR, the two sets drawing
+#      $SHARES of the scenes;
+#   4. exports them with $START's occupancy network and U-Net to $WEIGHTS, this script in the card;
+#   5. averages each with the $START member it was fine-tuned from (train.combine --how soup, weight $ALPHA on the
+#      fine-tuned one) into $SOUP.
+#   scripts/train_rollout_round.sh     # writes runs/train_rollout_round/{weights,soup}
+# Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
+# THREADS; DATA_ONLY=1 stops after step 2.
+set -euo pipefail
+# shellcheck disable=SC1091
+source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
+DATA="${DATA:-data}"
+RUNS="${RUNS:-runs/train_rollout_round}"
+WEIGHTS="${WEIGHTS:-$RUNS/weights}"
+SOUP="${SOUP:-$RUNS/soup}"
+ALPHA="${ALPHA:-0.5}"
+START="${START:-weights/candidates/onpolicy13_soup}"
+WORKERS="${WORKERS:-$(nproc)}"
+SCENES="${SCENES:-600}"
+PILE_SCENES="${PILE_SCENES:-300}"
+STEPS="${STEPS:-1000}"
+LR="${LR:-3e-4}"
+SHARES="${SHARES:-0.65 0.35}"  # rollout_packed rollout_pile
+THREADS="${THREADS:-$(nproc)}"
+[[ -f "$START/configs.json" ]] || { echo "no weights at START='$START' (no configs.json)" >&2; exit 2; }
+TOP=posterior=0.6,informed=0.25,near_surface=0.1,uniform=0.05
+gen() {  # a data set: gen NAME SCENES SEED OBJECTS [datagen options]; datagen resumes or skips what exists
+  local name="$1" scenes="$2" seed="$3" objects="$4"; shift 4
+  python -m sim_bridge.sim.datagen --out "$DATA/$name" --scenes "$scenes" --objects "$objects" --seed "$seed" \
+    --workers "$WORKERS" "$@"
+}
+ROLL=(--num-objects 5 --polar-range 0.85 1.0472 --mix "$TOP" --posterior-weights "$START" --posterior-pick top
+      --rollout-grasps 4)
+gen rollout_packed "$SCENES" 4000000 train+procedural --scene-type packed "${ROLL[@]}"
+gen rollout_pile "$PILE_SCENES" 4100000 train+procedural --scene-type pile "${ROLL[@]}"
+gen test_v2 100 0 test
+SOURCES=(rollout_packed rollout_pile)
+TRAIN=()
+for d in "${SOURCES[@]}" test_v2; do
+  [[ -f "$DATA/${d}_unet/manifest.json" ]] || \
+    python -m bayesgrasp_core.train.recloud --data "$DATA/$d" --weights "$START" --out "$DATA/${d}_unet"
+  [[ "$d" == test_v2 ]] || TRAIN+=("$DATA/${d}_unet")
+done
+[[ "${DATA_ONLY:-0}" == 1 ]] && exit 0
+# shellcheck disable=SC2086
+python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHARES --test "$DATA/test_v2_unet" \
+  --out "$RUNS" --init-from "$START" --members 6 --steps "$STEPS" --learning-rate "$LR" --threads "$THREADS"
+[[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
+  --members 6 --segmenter-from "$START" --occupancy-from "$START" --train-data "${TRAIN[@]}" \
+  --test-data "$DATA/test_v2_unet" --recipe "$0" \
+  --note "a round on the states START's own clutter removal leaves (scripts/train_rollout_round.sh)" \
+  --note "fine-tuned from START=$START"
+[[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$START" --tuned "$WEIGHTS" \
+  --to "$SOUP" --how soup --alpha "$ALPHA"
+echo "wrote $WEIGHTS and $SOUP"

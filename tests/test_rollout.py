@@ -1,0 +1,83 @@
+"""The data engine's rolled-out scenes (sim_bridge.sim.rollout; datagen --rollout-grasps): the states a model's
+own clutter removal leaves, drawn from the scene seed alone."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim_bridge.sim.datagen import DataConfig, _config_json, generate, generate_scene, load_shard
+from sim_bridge.sim.geometry import CameraIntrinsics
+from sim_bridge.sim.gripper import GripperConfig
+from sim_bridge.sim.rollout import RolloutConfig, advance
+from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
+
+
+def _weights() -> str:
+    from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
+
+    return str(DEFAULT_WEIGHTS_DIR)
+
+
+def _config(seed: int, max_grasps: int) -> DataConfig:
+    return DataConfig(grasps_per_scene=4, num_occupancy_queries=64, scenes_per_shard=1, seed=seed,
+                      scene=SceneConfig(object_set="train", num_objects=3),
+                      rollout=RolloutConfig(max_grasps=max_grasps, weights=_weights() if max_grasps else None))
+
+
+def test_a_rollout_needs_its_model_and_a_sane_count() -> None:
+    with pytest.raises(ValueError, match="weights"):
+        RolloutConfig(max_grasps=2)
+    with pytest.raises(ValueError, match="max_grasps"):
+        RolloutConfig(max_grasps=-1, weights="w")
+    with pytest.raises(ValueError, match="max_consecutive_failures"):
+        RolloutConfig(max_grasps=1, weights="w", max_consecutive_failures=0)
+    # data sets made before the field existed have no rollout in their manifests and still resume
+    assert "rollout" not in _config_json(DataConfig())
+    assert _config_json(_config(1, 2))["rollout"]["max_grasps"] == 2
+
+
+def test_without_a_rollout_the_scene_is_untouched() -> None:
+    world = SimWorld(seed=0)
+    try:
+        world.new_scene(SceneConfig(object_set="train", num_objects=3), seed=910070)
+        world.settle(2.0, 0.001)
+        before = world.save_state(), sorted(world.objects)
+        record = advance(world, RolloutConfig(), 910070, CameraIntrinsics(), NoiseConfig(), GripperConfig())
+        assert (record.drawn, record.played, record.successes) == (0, 0, 0)
+        assert sorted(world.objects) == before[1]
+    finally:
+        world.close()
+
+
+def test_rolled_out_scenes_are_drawn_from_their_seed_and_record_what_was_played(tmp_path: Path) -> None:
+    cfg = _config(910080, max_grasps=3)
+    seeds = range(910080, 910084)
+    drawn = [int(np.random.default_rng([s, 2]).integers(0, 4)) for s in seeds]
+    assert max(drawn) > 0  # these seeds play at least one scene
+    manifest = generate(tmp_path / "a", len(seeds), cfg, workers=1, show_progress=False, engine="inline")
+    assert manifest["config"]["rollout"]["max_grasps"] == 3
+    shards = [load_shard(tmp_path / "a" / f"shard_{k:05d}.npz") for k in range(len(seeds))]
+    played = [int(s["rollout_grasps"][0]) for s in shards]
+    held = [int(s["rollout_successes"][0]) for s in shards]
+    for k, shard in enumerate(shards):
+        assert 0 <= held[k] <= played[k] <= drawn[k]
+        # each held grasp removed its object (objects may also have fallen out of the workspace)
+        assert int(shard["num_objects"][0]) <= 3 - held[k]
+    assert sum(played) > 0
+    # the same seed makes the same scene again, in another process order: one scene alone
+    world = SimWorld(seed=cfg.seed)
+    try:
+        again = generate_scene(world, cfg, seeds[-1])
+    finally:
+        world.close()
+    assert int(again["rollout_grasps"]) == played[-1]
+    assert np.array_equal(again["grasp_success"], shards[-1]["grasp_success"][0])
+    # a fresh data set of the same seeds plays nothing
+    fresh = generate(tmp_path / "b", 1, replace(cfg, rollout=RolloutConfig()), workers=1, show_progress=False,
+                     engine="inline")
+    assert "rollout" not in fresh["config"]
+    assert int(load_shard(tmp_path / "b" / "shard_00000.npz")["rollout_grasps"][0]) == 0
