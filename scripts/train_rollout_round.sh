@@ -3,8 +3,9 @@
 # or resumes what exists). scripts/train_onpolicy_round.sh labels $START's top candidates on fresh scenes only; the
 # report's rounds make most of their grasps on scenes their earlier grasps emptied and disturbed, where the paper's
 # MAP is weakest (docs/training.md, "Rolled-out scenes"). This recipe
-#   1. generates rollout_packed ($SCENES packed scenes of 5 objects, scene seeds 4,000,000 onwards) and rollout_pile
-#      ($PILE_SCENES piles of 5, seeds 4,100,000 onwards): each scene first played by k ~ U{0..4} grasps of $START's
+#   1. generates rollout${R}_packed ($SCENES packed scenes of 5 objects, scene seeds 4,000,000 + 200,000 (R - 1)
+#      onwards; the first round's sets are named rollout_packed and rollout_pile) and rollout${R}_pile ($PILE_SCENES
+#      piles of 5, seeds 4,100,000 + 200,000 (R - 1) onwards): each scene first played by k ~ U{0..4} grasps of $START's
 #      MAP under the benchmark's rules (datagen --rollout-grasps 4, sim_bridge/sim/rollout.py), then labelled as
 #      train_onpolicy_round.sh's rounds are (60 % of the trials $START's own top-ranked candidates, views near the
 #      benchmark's), and the test set where it is missing;
@@ -14,24 +15,30 @@
 #   4. exports them with $START's occupancy network and U-Net to $WEIGHTS, this script in the card;
 #   5. averages each with the $START member it was fine-tuned from (train.combine --how soup, weight $ALPHA on the
 #      fine-tuned one) into $SOUP.
-#   scripts/train_rollout_round.sh     # writes runs/train_rollout_round/{weights,soup}
+# Round 1 starts from weights/candidates/onpolicy13_soup, round R > 1 from round R-1's soup (which must exist).
+#   scripts/train_rollout_round.sh [R]    # R = 1 by default; writes runs/train_rollout_round{,R}/{weights,soup}
 # Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
 # THREADS; DATA_ONLY=1 stops after step 2.
 set -euo pipefail
 # shellcheck disable=SC1091
+ROUND="${1:-1}"
+[[ "$ROUND" =~ ^[0-9]+$ && "$ROUND" -ge 1 ]] || { echo "round must be an integer >= 1, got '$ROUND'" >&2; exit 2; }
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
+suffix() { [[ "$1" == 1 ]] || echo "$1"; }  # round 1's names carry no number
+NAME="rollout$(suffix "$ROUND")"
 DATA="${DATA:-data}"
-RUNS="${RUNS:-runs/train_rollout_round}"
+RUNS="${RUNS:-runs/train_rollout_round$(suffix "$ROUND")}"
 WEIGHTS="${WEIGHTS:-$RUNS/weights}"
 SOUP="${SOUP:-$RUNS/soup}"
 ALPHA="${ALPHA:-0.5}"
-START="${START:-weights/candidates/onpolicy13_soup}"
+if [[ "$ROUND" == 1 ]]; then START="${START:-weights/candidates/onpolicy13_soup}"
+else START="${START:-runs/train_rollout_round$(suffix $((ROUND - 1)))/soup}"; fi
 WORKERS="${WORKERS:-$(nproc)}"
 SCENES="${SCENES:-600}"
 PILE_SCENES="${PILE_SCENES:-300}"
 STEPS="${STEPS:-1000}"
 LR="${LR:-3e-4}"
-SHARES="${SHARES:-0.65 0.35}"  # rollout_packed rollout_pile
+SHARES="${SHARES:-0.65 0.35}"  # ${NAME}_packed ${NAME}_pile
 THREADS="${THREADS:-$(nproc)}"
 [[ -f "$START/configs.json" ]] || { echo "no weights at START='$START' (no configs.json)" >&2; exit 2; }
 TOP=posterior=0.6,informed=0.25,near_surface=0.1,uniform=0.05
@@ -42,10 +49,10 @@ gen() {  # a data set: gen NAME SCENES SEED OBJECTS [datagen options]; datagen r
 }
 ROLL=(--num-objects 5 --polar-range 0.85 1.0472 --mix "$TOP" --posterior-weights "$START" --posterior-pick top
       --rollout-grasps 4)
-gen rollout_packed "$SCENES" 4000000 train+procedural --scene-type packed "${ROLL[@]}"
-gen rollout_pile "$PILE_SCENES" 4100000 train+procedural --scene-type pile "${ROLL[@]}"
+gen "${NAME}_packed" "$SCENES" $((4000000 + 200000 * (ROUND - 1))) train+procedural --scene-type packed "${ROLL[@]}"
+gen "${NAME}_pile" "$PILE_SCENES" $((4100000 + 200000 * (ROUND - 1))) train+procedural --scene-type pile "${ROLL[@]}"
 gen test_v2 100 0 test
-SOURCES=(rollout_packed rollout_pile)
+SOURCES=("${NAME}_packed" "${NAME}_pile")
 TRAIN=()
 for d in "${SOURCES[@]}" test_v2; do
   [[ -f "$DATA/${d}_unet/manifest.json" ]] || \
@@ -59,7 +66,7 @@ python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHAR
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
   --members 6 --segmenter-from "$START" --occupancy-from "$START" --train-data "${TRAIN[@]}" \
   --test-data "$DATA/test_v2_unet" --recipe "$0" \
-  --note "a round on the states START's own clutter removal leaves (scripts/train_rollout_round.sh)" \
+  --note "rollout round $ROUND: the states START's own clutter removal leaves (scripts/train_rollout_round.sh $ROUND)" \
   --note "fine-tuned from START=$START"
 [[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$START" --tuned "$WEIGHTS" \
   --to "$SOUP" --how soup --alpha "$ALPHA"

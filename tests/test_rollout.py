@@ -81,3 +81,32 @@ def test_rolled_out_scenes_are_drawn_from_their_seed_and_record_what_was_played(
                      engine="inline")
     assert "rollout" not in fresh["config"]
     assert int(load_shard(tmp_path / "b" / "shard_00000.npz")["rollout_grasps"][0]) == 0
+
+
+def test_the_maps_outcomes_are_grouped_by_objects_left_and_by_whether_the_scene_was_played(tmp_path: Path) -> None:
+    import json
+
+    from sim_bridge.sim.proposals import PROPOSALS
+    from sim_bridge.sim.rollout_outcomes import main
+
+    post, near = PROPOSALS.index("posterior"), PROPOSALS.index("near_surface")
+    # four scenes: the MAP is each one's first posterior trial (a near-surface trial may come before it)
+    proposal = np.array([[near, post, post], [post, post, near], [post, near, near], [near, near, near]], np.uint8)
+    success = np.array([[True, False, True], [True, False, False], [False, True, True], [True, True, True]])
+    np.savez(tmp_path / "shard_00000.npz", schema_version=np.int32(2), grasp_proposal=proposal, grasp_success=success,
+             num_objects=np.array([1, 1, 3, 2], np.int32), rollout_grasps=np.array([2, 0, 1, 3], np.int32))
+    (tmp_path / "manifest.json").write_text(json.dumps({"proposals": list(PROPOSALS)}))
+    out = tmp_path / "rollout_data.json"
+    assert main(["--data", str(tmp_path), "--what", "four scenes", "--out", str(out)]) == 0
+    table = json.loads(out.read_text())["data"][str(tmp_path)]
+    assert table["without_map"] == 1  # the last scene's posterior proposal fell back: no MAP
+    assert (table["all"]["scenes"], table["all"]["successes"]) == (3, 1)
+    assert table["by_objects"]["1"]["played"]["successes"] == 0 and table["by_objects"]["1"]["fresh"]["successes"] == 1
+    assert table["by_objects"]["3"]["played"]["scenes"] == 1 and table["fresh"]["scenes"] == 1
+    from sim_bridge.sim.rollout_outcomes import render
+
+    text = "\n".join(render(json.loads(out.read_text())))
+    assert "four scenes" in text and "| 3 left, played | 1 left, played |" in text  # no MAP: no 2-object column
+    assert f"| `{tmp_path}` | 3 | 33.3 [" in text
+    with pytest.raises(SystemExit):  # a directory without data is refused with the reason
+        main(["--data", str(tmp_path / "none"), "--what", "x", "--out", str(out)])

@@ -26,6 +26,7 @@ from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage,
                                           view_outcomes, weight_candidates)
 from sim_bridge.sim.collision_sides import render as collision_sides
 from sim_bridge.sim.report_progress import render as report_progress
+from sim_bridge.sim.rollout_outcomes import render as rollout_outcomes
 
 __all__ = ["Block", "BLOCKS", "render_block", "update", "main", "ROOT"]
 
@@ -356,6 +357,10 @@ BLOCKS = (
     Block("margin_report_packed", "docs/training.md", "docs/benchmarks/margin_report_packed.json", paired_rounds),
     Block("margin_report_pile", "docs/training.md", "docs/benchmarks/margin_report_pile.json", paired_rounds),
     Block("soup_margin_packed_dev", "docs/training.md", "docs/benchmarks/soup_margin_packed_dev.json", paired_rounds),
+    Block("rollout_data", "docs/training.md", "docs/benchmarks/rollout_data.json", rollout_outcomes),
+    Block("objects_left_rollout", "docs/training.md", "docs/benchmarks/objects_left_rollout.json", objects_left),
+    Block("rollout1_packed_dev", "docs/training.md", "docs/benchmarks/rollout1_packed_dev.json", paired_rounds),
+    Block("rollout1_pile_dev", "docs/training.md", "docs/benchmarks/rollout1_pile_dev.json", paired_rounds),
     Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed.json", paired_rounds),
     Block("served_readme_pile", "README.md", "docs/benchmarks/served_report_pile.json", paired_rounds),
 )

@@ -1,10 +1,10 @@
 """Scenes as a model's own clutter removal leaves them: the states its later grasps meet (issue 11).
 
 A policy trained on the states of fresh scenes is then run on the states its own earlier grasps make (DAgger, Ross
-et al. 2011, trains on the second). In the committed report the paper's MAP (``full``) succeeds in 86 % of its
-fresh grasps with two or more objects left and in 74 % of its fresh grasps on a round's last object, 66 % after a
-failure there; on a lone object placed fresh, 81 %: the last object of a round is harder than an object alone
-(docs/training.md, "Rolled-out scenes"). The training scenes are all fresh.
+et al. 2011, trains on the second). On 400 development packed rounds the paper's MAP (``full``, round 13's soup)
+succeeds in 82-87 % of its grasps with two to five objects left and in 77 % on a round's last object, while on a lone
+test object placed fresh it succeeds in 83 %: the last object of a round is harder than an object alone
+(docs/training.md, "Rolled-out scenes"). Every earlier training scene was placed fresh, the sparse ones too.
 
 :func:`advance` plays, on a scene just built and settled, k grasps of the paper's MAP (``method = "full"`` of
 :mod:`sim_bridge.sim.methods`, from the weights ``RolloutConfig.weights``) with the benchmark's rules
