@@ -361,6 +361,10 @@ BLOCKS = (
     Block("objects_left_rollout", "docs/training.md", "docs/benchmarks/objects_left_rollout.json", objects_left),
     Block("rollout1_packed_dev", "docs/training.md", "docs/benchmarks/rollout1_packed_dev.json", paired_rounds),
     Block("rollout1_pile_dev", "docs/training.md", "docs/benchmarks/rollout1_pile_dev.json", paired_rounds),
+    Block("rollout1_tuned_packed_dev", "docs/training.md", "docs/benchmarks/rollout1_tuned_packed_dev.json",
+          paired_rounds),
+    Block("rollout1_tuned_pile_dev", "docs/training.md", "docs/benchmarks/rollout1_tuned_pile_dev.json",
+          paired_rounds),
     Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed.json", paired_rounds),
     Block("served_readme_pile", "README.md", "docs/benchmarks/served_report_pile.json", paired_rounds),
 )
