@@ -10,14 +10,16 @@
 #      train_onpolicy_round.sh's rounds are (60 % of the trials $START's own top-ranked candidates, views near the
 #      benchmark's), and the test set where it is missing;
 #   2. re-makes their object clouds under $START's U-Net (train.recloud, into DIR_unet);
-#   3. fine-tunes $START's six members over $START's occupancy network, $STEPS steps at $LR, the two sets drawing
-#      $SHARES of the scenes;
-#   4. exports them with $START's occupancy network and U-Net to $WEIGHTS, this script in the card;
-#   5. averages each with the $START member it was fine-tuned from (train.combine --how soup, weight $ALPHA on the
+#   3. fine-tunes $INIT's six members ($START's by default) over $INIT's occupancy network, $STEPS steps at $LR, the
+#      two sets drawing $SHARES of the scenes;
+#   4. exports them with $INIT's occupancy network and U-Net to $WEIGHTS, this script in the card;
+#   5. averages each with the $INIT member it was fine-tuned from (train.combine --how soup, weight $ALPHA on the
 #      fine-tuned one) into $SOUP.
 # Round 1 starts from weights/candidates/onpolicy13_soup, round R > 1 from round R-1's soup (which must exist).
+# Session 35's round 2 (docs/training.md, "Rolled-out scenes"): round 1's soup made the data, its fine-tuned members
+# were fine-tuned again:  INIT=weights/candidates/rollout1_tuned scripts/train_rollout_round.sh 2
 #   scripts/train_rollout_round.sh [R]    # R = 1 by default; writes runs/train_rollout_round{,R}/{weights,soup}
-# Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
+# Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, INIT, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
 # THREADS; DATA_ONLY=1 stops after step 2.
 set -euo pipefail
 # shellcheck disable=SC1091
@@ -33,14 +35,17 @@ SOUP="${SOUP:-$RUNS/soup}"
 ALPHA="${ALPHA:-0.5}"
 if [[ "$ROUND" == 1 ]]; then START="${START:-weights/candidates/onpolicy13_soup}"
 else START="${START:-runs/train_rollout_round$(suffix $((ROUND - 1)))/soup}"; fi
-WORKERS="${WORKERS:-$(nproc)}"
+INIT="${INIT:-$START}"
+WORKERS="${WORKERS:-$(OMP_NUM_THREADS= nproc)}"  # nproc alone obeys OMP_NUM_THREADS
 SCENES="${SCENES:-600}"
 PILE_SCENES="${PILE_SCENES:-300}"
 STEPS="${STEPS:-1000}"
 LR="${LR:-3e-4}"
 SHARES="${SHARES:-0.65 0.35}"  # ${NAME}_packed ${NAME}_pile
-THREADS="${THREADS:-$(nproc)}"
-[[ -f "$START/configs.json" ]] || { echo "no weights at START='$START' (no configs.json)" >&2; exit 2; }
+THREADS="${THREADS:-$(OMP_NUM_THREADS= nproc)}"
+for w in "$START" "$INIT"; do
+  [[ -f "$w/configs.json" ]] || { echo "no weights at '$w' (no configs.json; START or INIT)" >&2; exit 2; }
+done
 TOP=posterior=0.6,informed=0.25,near_surface=0.1,uniform=0.05
 gen() {  # a data set: gen NAME SCENES SEED OBJECTS [datagen options]; datagen resumes or skips what exists
   local name="$1" scenes="$2" seed="$3" objects="$4"; shift 4
@@ -62,12 +67,12 @@ done
 [[ "${DATA_ONLY:-0}" == 1 ]] && exit 0
 # shellcheck disable=SC2086
 python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHARES --test "$DATA/test_v2_unet" \
-  --out "$RUNS" --init-from "$START" --members 6 --steps "$STEPS" --learning-rate "$LR" --threads "$THREADS"
+  --out "$RUNS" --init-from "$INIT" --members 6 --steps "$STEPS" --learning-rate "$LR" --threads "$THREADS"
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
-  --members 6 --segmenter-from "$START" --occupancy-from "$START" --train-data "${TRAIN[@]}" \
+  --members 6 --segmenter-from "$INIT" --occupancy-from "$INIT" --train-data "${TRAIN[@]}" \
   --test-data "$DATA/test_v2_unet" --recipe "$0" \
   --note "rollout round $ROUND: the states START's own clutter removal leaves (scripts/train_rollout_round.sh $ROUND)" \
-  --note "fine-tuned from START=$START"
-[[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$START" --tuned "$WEIGHTS" \
+  --note "data made by START=$START; fine-tuned from INIT=$INIT"
+[[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$INIT" --tuned "$WEIGHTS" \
   --to "$SOUP" --how soup --alpha "$ALPHA"
 echo "wrote $WEIGHTS and $SOUP"
