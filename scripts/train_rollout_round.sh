@@ -18,8 +18,10 @@
 # Round 1 starts from weights/candidates/onpolicy13_soup, round R > 1 from round R-1's soup (which must exist).
 # Session 35's round 2 (docs/training.md, "Rolled-out scenes"): round 1's soup made the data, its fine-tuned members
 # were fine-tuned again:  INIT=weights/candidates/rollout1_tuned scripts/train_rollout_round.sh 2
+# MIN_GRASPS=M (> 0) draws k in M..4 instead (datagen --rollout-min-grasps; the data leans to a round's last objects):
+# its sets and runs carry "_min$M" in their names and their scene seeds start 50,000 further on (fresh scenes).
 #   scripts/train_rollout_round.sh [R]    # R = 1 by default; writes runs/train_rollout_round{,R}/{weights,soup}
-# Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, INIT, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
+# Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, INIT, MIN_GRASPS, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
 # THREADS; DATA_ONLY=1 stops after step 2.
 set -euo pipefail
 # shellcheck disable=SC1091
@@ -27,9 +29,13 @@ ROUND="${1:-1}"
 [[ "$ROUND" =~ ^[0-9]+$ && "$ROUND" -ge 1 ]] || { echo "round must be an integer >= 1, got '$ROUND'" >&2; exit 2; }
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
 suffix() { [[ "$1" == 1 ]] || echo "$1"; }  # round 1's names carry no number
-NAME="rollout$(suffix "$ROUND")"
+MIN_GRASPS="${MIN_GRASPS:-0}"
+[[ "$MIN_GRASPS" =~ ^[0-4]$ ]] || { echo "MIN_GRASPS must be in 0..4, got '$MIN_GRASPS'" >&2; exit 2; }
+LEAN=""; SEED_SHIFT=0
+[[ "$MIN_GRASPS" == 0 ]] || { LEAN="_min$MIN_GRASPS"; SEED_SHIFT=50000; }
+NAME="rollout$(suffix "$ROUND")$LEAN"
 DATA="${DATA:-data}"
-RUNS="${RUNS:-runs/train_rollout_round$(suffix "$ROUND")}"
+RUNS="${RUNS:-runs/train_rollout_round$(suffix "$ROUND")$LEAN}"
 WEIGHTS="${WEIGHTS:-$RUNS/weights}"
 SOUP="${SOUP:-$RUNS/soup}"
 ALPHA="${ALPHA:-0.5}"
@@ -53,9 +59,11 @@ gen() {  # a data set: gen NAME SCENES SEED OBJECTS [datagen options]; datagen r
     --workers "$WORKERS" "$@"
 }
 ROLL=(--num-objects 5 --polar-range 0.85 1.0472 --mix "$TOP" --posterior-weights "$START" --posterior-pick top
-      --rollout-grasps 4)
-gen "${NAME}_packed" "$SCENES" $((4000000 + 200000 * (ROUND - 1))) train+procedural --scene-type packed "${ROLL[@]}"
-gen "${NAME}_pile" "$PILE_SCENES" $((4100000 + 200000 * (ROUND - 1))) train+procedural --scene-type pile "${ROLL[@]}"
+      --rollout-grasps 4 --rollout-min-grasps "$MIN_GRASPS")
+gen "${NAME}_packed" "$SCENES" $((4000000 + 200000 * (ROUND - 1) + SEED_SHIFT)) train+procedural --scene-type packed \
+  "${ROLL[@]}"
+gen "${NAME}_pile" "$PILE_SCENES" $((4100000 + 200000 * (ROUND - 1) + SEED_SHIFT)) train+procedural --scene-type pile \
+  "${ROLL[@]}"
 gen test_v2 100 0 test
 SOURCES=("${NAME}_packed" "${NAME}_pile")
 TRAIN=()
@@ -71,7 +79,8 @@ python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHAR
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
   --members 6 --segmenter-from "$INIT" --occupancy-from "$INIT" --train-data "${TRAIN[@]}" \
   --test-data "$DATA/test_v2_unet" --recipe "$0" \
-  --note "rollout round $ROUND: the states START's own clutter removal leaves (scripts/train_rollout_round.sh $ROUND)" \
+  --note "rollout round $ROUND: the states START's own clutter removal leaves (scripts/train_rollout_round.sh $ROUND; \
+MIN_GRASPS=$MIN_GRASPS)" \
   --note "data made by START=$START; fine-tuned from INIT=$INIT"
 [[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$INIT" --tuned "$WEIGHTS" \
   --to "$SOUP" --how soup --alpha "$ALPHA"

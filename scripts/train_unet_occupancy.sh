@@ -10,7 +10,11 @@
 #   3. fine-tunes $START's six members over it, $STEPS steps at $LR, round 12's shares;
 #   4. exports both with $START's U-Net to $WEIGHTS, this script in the card.
 #   scripts/train_unet_occupancy.sh          # writes runs/train_unet_occupancy/weights
-# Environment overrides: DATA, RUNS, START, WEIGHTS, OCC_STEPS, OCC_LR, STEPS, LR, THREADS.
+# Session 36 (docs/training.md, "Rolled-out scenes"): both networks of the rollout candidate on the rolled-out states
+#   START=weights/candidates/rollout1_tuned SOURCES="rollout_packed rollout_pile rollout2_packed rollout2_pile" \
+#   SHARES="0.33 0.17 0.33 0.17" RUNS=runs/rollout_occupancy scripts/train_unet_occupancy.sh
+# (SOURCES: data sets whose U-Net clouds DATA/NAME_unet exist; only the default ones are regenerated when missing).
+# Environment overrides: DATA, RUNS, START, WEIGHTS, SOURCES, SHARES, OCC_STEPS, OCC_LR, STEPS, LR, THREADS.
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
@@ -24,11 +28,15 @@ STEPS="${STEPS:-1000}"
 LR="${LR:-3e-4}"
 THREADS="${THREADS:-$(nproc)}"
 HERE="$(dirname "${BASH_SOURCE[0]}")"
-SOURCES=(round8_sparse_top round9_packed_top replay_v2 round10_pile_top round11_packed_top round12_packed_top)
-SHARES=(0.2 0.2 0.15 0.15 0.15 0.3)
+DEFAULT_SOURCES="round8_sparse_top round9_packed_top replay_v2 round10_pile_top round11_packed_top round12_packed_top"
+read -r -a SOURCES <<<"${SOURCES:-$DEFAULT_SOURCES}"
+read -r -a SHARES <<<"${SHARES:-0.2 0.2 0.15 0.15 0.15 0.3}"
+[[ ${#SOURCES[@]} == "${#SHARES[@]}" ]] || { echo "SOURCES and SHARES differ in length" >&2; exit 2; }
 # 1. the U-Net's clouds (train_unet_clouds.sh regenerates the rounds' data where they are missing)
 for d in "${SOURCES[@]}" test_v2; do
-  [[ -f "$DATA/${d}_unet/manifest.json" ]] || { DATA="$DATA" DATA_ONLY=1 bash "$HERE/train_unet_clouds.sh"; break; }
+  [[ -f "$DATA/${d}_unet/manifest.json" ]] && continue
+  [[ "${SOURCES[*]}" == "$DEFAULT_SOURCES" ]] || { echo "no U-Net clouds at $DATA/${d}_unet" >&2; exit 2; }
+  DATA="$DATA" DATA_ONLY=1 bash "$HERE/train_unet_clouds.sh"; break
 done
 TRAIN=()
 for d in "${SOURCES[@]}"; do TRAIN+=("$DATA/${d}_unet"); done
@@ -43,5 +51,5 @@ python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares "${SH
 # 4. the weights
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
   --members 6 --segmenter-from "$START" --train-data "${TRAIN[@]}" --test-data "$DATA/test_v2_unet" --recipe "$0" \
-  --note "round 12's networks, both fine-tuned on the U-Net's clouds (scripts/train_unet_occupancy.sh)"
+  --note "$START's networks, both fine-tuned on the U-Net's clouds of ${SOURCES[*]} (scripts/train_unet_occupancy.sh)"
 echo "wrote $WEIGHTS"

@@ -35,9 +35,34 @@ def test_a_rollout_needs_its_model_and_a_sane_count() -> None:
         RolloutConfig(max_grasps=-1, weights="w")
     with pytest.raises(ValueError, match="max_consecutive_failures"):
         RolloutConfig(max_grasps=1, weights="w", max_consecutive_failures=0)
+    with pytest.raises(ValueError, match="min_grasps"):
+        RolloutConfig(max_grasps=2, min_grasps=3, weights="w")
     # data sets made before the field existed have no rollout in their manifests and still resume
     assert "rollout" not in _config_json(DataConfig())
     assert _config_json(_config(1, 2))["rollout"]["max_grasps"] == 2
+    # ... nor do rolled-out sets made before min_grasps existed (drawn in 0..K) name it; a set drawn in M..K does
+    assert "min_grasps" not in _config_json(_config(1, 2))["rollout"]
+    leaning = replace(_config(1, 2), rollout=RolloutConfig(max_grasps=2, min_grasps=1, weights="w"))
+    assert _config_json(leaning)["rollout"]["min_grasps"] == 1
+
+
+def test_the_fewest_grasps_drawn_bounds_k_and_the_cli_passes_it(tmp_path: Path) -> None:
+    from sim_bridge.sim import datagen
+
+    world = SimWorld(seed=0)
+    try:
+        world.new_scene(SceneConfig(object_set="train", num_objects=2), seed=910090)
+        world.settle(2.0, 0.001)
+        cfg = RolloutConfig(max_grasps=3, min_grasps=3, weights=_weights())
+        record = advance(world, cfg, 910090, CameraIntrinsics(), NoiseConfig(), GripperConfig())
+        assert record.drawn == 3  # always the most: played until 3 grasps, an empty scene, 2 failures or no grasp
+        assert 1 <= record.played <= 3 and record.successes <= min(2, record.played)
+        assert len(world.objects) <= 2 - record.successes  # each held grasp removed its object
+    finally:
+        world.close()
+    with pytest.raises(SystemExit):  # M > K is refused with the reason
+        datagen.main(["--out", str(tmp_path / "x"), "--scenes", "1", "--rollout-grasps", "1",
+                      "--rollout-min-grasps", "2", "--posterior-weights", _weights()])
 
 
 def test_without_a_rollout_the_scene_is_untouched() -> None:

@@ -3,7 +3,7 @@
 ``python -m sim_bridge.sim.datagen --out data/train --scenes 1000 [--engine process|ray|inline] [--workers 2]
 [--ray-address ADDR] [--seed 0] [--objects train] [--grasps-per-scene 128] [--labels fast|dynamic]
 [--mix near_surface=0.3,informed=0.6,uniform=0.1] [--posterior-weights DIR] [--num-objects 5]
-[--min-objects N] [--polar-range MIN MAX] [--rollout-grasps K [--rollout-weights DIR]]``
+[--min-objects N] [--polar-range MIN MAX] [--rollout-grasps K [--rollout-min-grasps M] [--rollout-weights DIR]]``
 
 Each scene (seed = base seed + scene index, so any scene can be regenerated alone, by any engine and worker): a packed
 (or pile) scene of N objects (``--num-objects``; with ``--min-objects``, N ~ U{min, ..., num-objects} per scene: the
@@ -82,8 +82,10 @@ LABEL_PATHS = [DYNAMIC_TRIAL] + [p.value for p in LabelPath]
 """How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 OBJECT_COUNT_STREAM = 1
 """Second word of the seed of the generator that draws a scene's object count (``DataConfig.min_objects``)."""
-ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0, "rollout": asdict(RolloutConfig())}
-"""DataConfig fields newer than some data sets, with the value those sets were made with."""
+ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0, "rollout": asdict(RolloutConfig()),
+                "rollout.min_grasps": 0}
+"""DataConfig fields newer than some data sets, with the value those sets were made with (a dotted name: a field of
+a nested config)."""
 
 
 @dataclass
@@ -274,8 +276,12 @@ def _config_json(cfg: DataConfig) -> dict:
     made with (:data:`ADDED_FIELDS`), so an old data set still resumes."""
     config = json.loads(json.dumps(asdict(cfg), default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
     for name, old_value in ADDED_FIELDS.items():
-        if config.get(name) == old_value:
-            config.pop(name)
+        *parents, leaf = name.split(".")
+        fields = config
+        for parent in parents:
+            fields = fields.get(parent, {}) if isinstance(fields, dict) else {}
+        if isinstance(fields, dict) and leaf in fields and fields[leaf] == old_value:
+            fields.pop(leaf)
     return config
 
 
@@ -396,6 +402,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rollout-grasps", type=int, default=0, metavar="K",
                         help="play each scene first with up to K grasps (drawn in 0..K) of a model's MAP under the "
                              "benchmark's rules: the states clutter removal leaves (default 0: fresh scenes)")
+    parser.add_argument("--rollout-min-grasps", type=int, default=0, metavar="M",
+                        help="draw the rollout's grasps in M..K instead (M > 0 leans the data towards a round's last "
+                             "objects; default 0)")
     parser.add_argument("--rollout-weights", default=None,
                         help="weights directory of the model that plays the rollout (default: --posterior-weights)")
     args = parser.parse_args(argv)
@@ -407,7 +416,7 @@ def main(argv: list[str] | None = None) -> int:
             num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
             settle_extra_s=args.settle_extra, min_objects=args.min_objects, min_polar_rad=args.polar_range[0],
             max_polar_rad=args.polar_range[1],
-            rollout=RolloutConfig(max_grasps=args.rollout_grasps,
+            rollout=RolloutConfig(max_grasps=args.rollout_grasps, min_grasps=args.rollout_min_grasps,
                                   weights=args.rollout_weights or (args.posterior_weights if args.rollout_grasps else None)))
     except ValueError as err:
         parser.error(str(err))

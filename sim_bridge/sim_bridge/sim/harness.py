@@ -40,13 +40,17 @@ from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.metrics import wilson_interval
 from sim_bridge.sim.camera import DepthFrame, camera_fields
 from sim_bridge.sim.geometry import CameraIntrinsics, WorkspaceConfig, camera_pose_on_sphere
-from sim_bridge.sim.gripper import FrankaHand, GripperConfig
+from sim_bridge.sim.gripper import FrankaHand, GripperConfig, GraspResult
 from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
-from sim_bridge.sim.policies import HeuristicPolicy, Observation, Policy, RandomPolicy
+from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
-__all__ = ["HarnessConfig", "RoundLog", "wilson_interval", "run_round", "run_benchmark", "summarize", "main",
-           "read_jsonl", "camera_pose_W", "observe", "add_camera_arguments", "camera_from_args"]
+__all__ = ["HarnessConfig", "RoundLog", "PlayedGrasp", "SETTLE_AFTER_GRASP_S", "wilson_interval", "play_grasp",
+           "run_round", "run_benchmark", "summarize", "main", "read_jsonl", "camera_pose_W", "observe",
+           "add_camera_arguments", "camera_from_args"]
+
+SETTLE_AFTER_GRASP_S = 1.0
+"""Simulated seconds the world settles after each grasp, before the next frame."""
 
 
 @dataclass
@@ -83,6 +87,32 @@ class RoundLog:
     objects_fell_out: int = 0
     end_reason: str = ""
     wall_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class PlayedGrasp:
+    """One grasp of clutter removal: the policy's grasp, what the hand did, the objects that then left the workspace."""
+
+    grasp: Grasp
+    result: GraspResult
+    fell_out: int
+
+
+def play_grasp(world: SimWorld, hand: FrankaHand, policy: Policy, observation: Callable[[], Observation],
+               settle_s: float = SETTLE_AFTER_GRASP_S) -> PlayedGrasp | None:
+    """The step of a round (the module docstring): park the hand, observe, ask the policy for one grasp, execute it
+    with the free hand and park; a held object is removed, the world settles for settle_s and objects that left the
+    workspace are dropped. None: the policy gave no grasp (nothing was executed)."""
+    hand.park()
+    grasp = policy(observation())
+    if grasp is None:
+        return None
+    result = hand.execute(grasp.x_S, grasp.yaw_rad)
+    hand.park()
+    if result.success:
+        world.remove_object(result.object_id)
+    world.settle(settle_s)
+    return PlayedGrasp(grasp, result, len(world.remove_outside_workspace()))
 
 
 def camera_pose_W(cfg: HarnessConfig, workspace: WorkspaceConfig) -> np.ndarray:
@@ -131,6 +161,20 @@ def camera_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) 
     return camera
 
 
+def _attempt_record(played: PlayedGrasp) -> dict:
+    """An attempt of rounds.jsonl: the grasp, its outcome, what a collision touched and where, the policy's info."""
+    grasp, result = played.grasp, played.result
+    attempt = {"x_S": [round(float(v), 5) for v in grasp.x_S], "yaw_rad": round(float(grasp.yaw_rad), 5),
+               "success": result.success, "outcome": result.outcome.value}
+    if result.touched:
+        attempt["touched"] = list(result.touched)
+    if result.contact_S is not None:
+        attempt["contact_S"] = [round(float(v), 5) for v in result.contact_S]
+    if grasp.info:
+        attempt["info"] = {name: round(float(v), 5) for name, v in grasp.info.items() if math.isfinite(v)}
+    return attempt
+
+
 def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: int) -> RoundLog:
     """Play one round of clutter removal (see the module docstring)."""
     t0 = time.perf_counter()
@@ -143,6 +187,11 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
     start_round, record_outcome = getattr(policy, "start_round", None), getattr(policy, "record_outcome", None)
     if start_round is not None:  # a policy that remembers its round (e.g. methods' full_memory)
         start_round()
+
+    def observation() -> Observation:
+        frame = observe(world, cfg, T_WC)
+        return Observation(frame.depth_m, frame.K, T_WC, world.workspace, frame.mask)
+
     try:
         while True:
             if not world.objects:
@@ -154,33 +203,16 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
             if len(log.attempts) >= cfg.max_attempts_per_round:
                 log.end_reason = "attempt limit"
                 break
-            hand.park()
-            frame = observe(world, cfg, T_WC)
-            grasp = policy(Observation(frame.depth_m, frame.K, T_WC, world.workspace, frame.mask))
-            if grasp is None:
+            played = play_grasp(world, hand, policy, observation)
+            if played is None:
                 log.end_reason = "no grasp"
                 break
-            result = hand.execute(grasp.x_S, grasp.yaw_rad)
-            attempt = {"x_S": [round(float(v), 5) for v in grasp.x_S], "yaw_rad": round(float(grasp.yaw_rad), 5),
-                       "success": result.success, "outcome": result.outcome.value}
-            if result.touched:
-                attempt["touched"] = list(result.touched)
-            if result.contact_S is not None:
-                attempt["contact_S"] = [round(float(v), 5) for v in result.contact_S]
-            if grasp.info:
-                attempt["info"] = {name: round(float(v), 5) for name, v in grasp.info.items() if math.isfinite(v)}
-            log.attempts.append(attempt)
+            log.attempts.append(_attempt_record(played))
             if record_outcome is not None:
-                record_outcome(grasp, result.success)
-            hand.park()
-            if result.success:
-                world.remove_object(result.object_id)
-                log.objects_cleared += 1
-                failures = 0
-            else:
-                failures += 1
-            world.settle(1.0)
-            log.objects_fell_out += len(world.remove_outside_workspace())
+                record_outcome(played.grasp, played.result.success)
+            log.objects_cleared += played.result.success
+            failures = 0 if played.result.success else failures + 1
+            log.objects_fell_out += played.fell_out
     finally:
         hand.close()
     log.wall_s = time.perf_counter() - t0

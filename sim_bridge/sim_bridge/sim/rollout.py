@@ -11,7 +11,7 @@ test object placed fresh it succeeds in 83 %: the last object of a round is hard
 (:func:`sim_bridge.sim.harness.run_round`): one noisy frame from a view at ``polar_rad`` from the vertical and an
 azimuth drawn per scene, the grasp executed by the free hand, a held object removed, the world settled for
 ``settle_s`` and objects that left the workspace dropped; it stops early on an empty scene, on no grasp, or after
-``max_consecutive_failures`` failures in a row. k ~ U{0, ..., max_grasps}, drawn (with the azimuth and the policy's
+``max_consecutive_failures`` failures in a row. k ~ U{min_grasps, ..., max_grasps}, drawn (with the azimuth and the policy's
 seed) from a generator of the scene seed's own stream, so a scene is still made again from its seed alone. The data
 engine then observes and labels the state left (``DataConfig.rollout``; ``--rollout-grasps``).
 """
@@ -25,6 +25,7 @@ import numpy as np
 
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GripperConfig
+from sim_bridge.sim.harness import SETTLE_AFTER_GRASP_S, play_grasp
 from sim_bridge.sim.policies import Observation
 from sim_bridge.sim.world import NoiseConfig, SimWorld
 
@@ -40,7 +41,9 @@ class RolloutConfig:
     """How far each scene is played before it is labelled (``max_grasps = 0``: fresh scenes, as before)."""
 
     max_grasps: int = 0
-    """k, the grasps played on a scene, is drawn uniformly in [0, max_grasps]."""
+    """k, the grasps played on a scene, is drawn uniformly in [min_grasps, max_grasps]."""
+    min_grasps: int = 0
+    """The fewest grasps drawn: k >= min_grasps (> 0 leans the data towards a round's last objects)."""
     weights: str | None = None
     """Weights directory of the model whose MAP plays the grasps (needed when ``max_grasps > 0``)."""
     method: str = "full"
@@ -49,12 +52,15 @@ class RolloutConfig:
     polar_rad: float = math.pi / 3
     """The view the rollout plans on: the benchmark's polar angle; the azimuth is drawn per scene."""
     max_consecutive_failures: int = 2
-    settle_s: float = 1.0
+    settle_s: float = SETTLE_AFTER_GRASP_S
     """The settling after each grasp (the harness's)."""
 
     def __post_init__(self) -> None:
         if self.max_grasps < 0:
             raise ValueError(f"max_grasps must be >= 0, got {self.max_grasps}")
+        if not 0 <= self.min_grasps <= self.max_grasps:
+            raise ValueError(f"need 0 <= min_grasps <= max_grasps, got min_grasps = {self.min_grasps}, "
+                             f"max_grasps = {self.max_grasps}")
         if self.max_grasps > 0 and not self.weights:
             raise ValueError("a rollout needs the weights of the model that plays it (RolloutConfig.weights)")
         if self.max_consecutive_failures < 1:
@@ -85,30 +91,25 @@ def advance(world: SimWorld, cfg: RolloutConfig, scene_seed: int, intrinsics: Ca
         return RolloutRecord(0, 0, 0)
 
     rng = np.random.default_rng([scene_seed, ROLLOUT_STREAM])
-    drawn = int(rng.integers(0, cfg.max_grasps + 1))
+    drawn = int(rng.integers(cfg.min_grasps, cfg.max_grasps + 1))
     T_WC = camera_pose_on_sphere(world.workspace, cfg.camera_radius_m, cfg.polar_rad,
                                  float(rng.uniform(0.0, 2.0 * math.pi)))
     policy = _policy(cfg, int(rng.integers(0, 2**31 - 1)))
     hand = FrankaHand(world, gripper)
     played = successes = failures = 0
+
+    def observation() -> Observation:
+        frame = world.render_depth(intrinsics, T_WC, noise)
+        return Observation(frame.depth_m, frame.K, T_WC, world.workspace)
+
     try:
         while played < drawn and world.objects and failures < cfg.max_consecutive_failures:
-            hand.park()
-            frame = world.render_depth(intrinsics, T_WC, noise)
-            grasp = policy(Observation(frame.depth_m, frame.K, T_WC, world.workspace))
-            if grasp is None:
+            step = play_grasp(world, hand, policy, observation, cfg.settle_s)
+            if step is None:
                 break
-            result = hand.execute(grasp.x_S, grasp.yaw_rad)
             played += 1
-            hand.park()
-            if result.success:
-                world.remove_object(result.object_id)
-                successes += 1
-                failures = 0
-            else:
-                failures += 1
-            world.settle(cfg.settle_s)
-            world.remove_outside_workspace()
+            successes += step.result.success
+            failures = 0 if step.result.success else failures + 1
     finally:
         hand.close()
     return RolloutRecord(drawn, played, successes)
