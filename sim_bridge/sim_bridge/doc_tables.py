@@ -367,6 +367,8 @@ BLOCKS = (
           paired_rounds),
     Block("rollout2_packed_dev", "docs/training.md", "docs/benchmarks/rollout2_packed_dev.json", paired_rounds),
     Block("rollout2_pile_dev", "docs/training.md", "docs/benchmarks/rollout2_pile_dev.json", paired_rounds),
+    Block("rollout_occupancy_packed_dev", "docs/training.md", "docs/benchmarks/rollout_occupancy_packed_dev.json",
+          paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
           report_progress),
     Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed.json", paired_rounds),
