@@ -73,6 +73,7 @@ def test_ensembles_that_are_not_a_fine_tune_of_one_another_are_refused() -> None
 def test_the_cli_writes_weights_that_load_with_a_card_naming_both_sources(tmp_path: Path) -> None:
     base = _models(_members(0))
     base.save(tmp_path / "a")
+    (tmp_path / "a" / "occupancy_metrics.json").write_text('{"iou_all_queries": 0.5}')
     _tuned(base).save(tmp_path / "b")
     assert combine.main(["--base", str(tmp_path / "a"), "--tuned", str(tmp_path / "b"), "--to",
                          str(tmp_path / "soup"), "--alpha", "0.3"]) == 0
@@ -80,5 +81,8 @@ def test_the_cli_writes_weights_that_load_with_a_card_naming_both_sources(tmp_pa
     assert len(soup.ratio.members) == 2
     card = (tmp_path / "soup" / "MODEL_CARD.md").read_text()
     assert str(tmp_path / "a") in card and str(tmp_path / "b") in card and "--alpha 0.3" in card
+    # the kept occupancy network's metrics travel with it; the base has no segmenter metrics to copy
+    assert (tmp_path / "soup" / "occupancy_metrics.json").read_text() == '{"iou_all_queries": 0.5}'
+    assert not (tmp_path / "soup" / "segmenter_metrics.json").exists()
     with pytest.raises(SystemExit):  # no weights there: refused with the loader's reason
         combine.main(["--base", str(tmp_path / "missing"), "--tuned", str(tmp_path / "b"), "--to", str(tmp_path / "x")])

@@ -16,13 +16,15 @@ exported with A's: ``train.export --segmenter-from A --occupancy-from A``), whic
 * ``--how members``: OUT's ensemble is A's members followed by B's (2K members; twice the ratio's cost).
 
 OUT's model card names both sources and this command; the members' test metrics are not recomputed here (the card
-says so).
+says so). The test metrics and training configs of A's segmenter and occupancy network, which OUT keeps, are copied
+beside it (``export.SEGMENTER_FILES``, ``OCCUPANCY_FILES``), so weights exported later over OUT's networks cite them.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -30,6 +32,7 @@ import torch
 
 from bayesgrasp_core.models.ratio import RatioEnsemble, RatioNet
 from bayesgrasp_core.posterior import GraspModels, WeightsError
+from bayesgrasp_core.train.export import OCCUPANCY_FILES, SEGMENTER_FILES
 
 __all__ = ["COMBINATIONS", "combine", "soup_member", "main"]
 
@@ -100,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     for source, name in ((args.base, "SOURCE_BASE.md"), (args.tuned, "SOURCE_TUNED.md")):
         if (source / "MODEL_CARD.md").is_file():
             (args.to / name).write_text((source / "MODEL_CARD.md").read_text())
+    for name in (*SEGMENTER_FILES, *OCCUPANCY_FILES):  # the networks OUT keeps are A's
+        if (args.base / name).is_file():
+            shutil.copy(args.base / name, args.to / name)
     (args.to / "combine.json").write_text(json.dumps({"base": str(args.base), "tuned": str(args.tuned),
                                                       "how": args.how, "alpha": args.alpha}, indent=2) + "\n")
     print(f"wrote {args.to}: {len(models.ratio.members)} members ({args.how})")

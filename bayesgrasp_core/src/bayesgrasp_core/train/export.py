@@ -20,7 +20,12 @@ from bayesgrasp_core.models.ratio import RatioConfig, RatioEnsemble, RatioNet
 from bayesgrasp_core.posterior import GraspModels, Segmenter, SegmenterConfig
 from bayesgrasp_core.train.occupancy import load_occupancy_checkpoint
 
-__all__ = ["export", "main"]
+__all__ = ["SEGMENTER_FILES", "OCCUPANCY_FILES", "export", "main"]
+
+SEGMENTER_FILES = ("segmenter_metrics.json", "train_segmenter.config.json")
+OCCUPANCY_FILES = ("occupancy_metrics.json", "train_occupancy.config.json")
+"""A weights directory's test metrics and training config of its segmenter, of its occupancy network: they travel
+with the network when other weights keep it (``--segmenter-from``, ``--occupancy-from``, ``train.combine``)."""
 
 
 def _config(path: Path) -> dict:
@@ -57,8 +62,7 @@ def export(runs: Path, to: Path, members: int, segmenter_from: Path | None = Non
     for name in ("segmenter", "occupancy", "ratio_seed0"):
         if (runs / f"{name}.config.json").exists():
             shutil.copy(runs / f"{name}.config.json", to / f"train_{name}.config.json")
-    for source, names in ((segmenter_from, ("segmenter_metrics.json", "train_segmenter.config.json")),
-                          (occupancy_from, ("occupancy_metrics.json", "train_occupancy.config.json")),
+    for source, names in ((segmenter_from, SEGMENTER_FILES), (occupancy_from, OCCUPANCY_FILES),
                           (ratio_from, ("ratio_metrics.json", "ratio_reliability.png", "train_ratio_seed0.config.json"))):
         for name in names if source is not None else ():
             if (source / name).exists() and not (to / name).exists():
