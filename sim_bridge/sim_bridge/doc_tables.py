@@ -371,8 +371,8 @@ BLOCKS = (
           paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
           report_progress),
-    Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed.json", paired_rounds),
-    Block("served_readme_pile", "README.md", "docs/benchmarks/served_report_pile.json", paired_rounds),
+    Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed_rollout1.json", paired_rounds),
+    Block("served_readme_pile", "README.md", "docs/benchmarks/served_report_pile_rollout1.json", paired_rounds),
 )
 
 
