@@ -11,9 +11,10 @@ test object placed fresh it succeeds in 83 %: the last object of a round is hard
 (:func:`sim_bridge.sim.harness.run_round`): one noisy frame from a view at ``polar_rad`` from the vertical and an
 azimuth drawn per scene, the grasp executed by the free hand, a held object removed, the world settled for
 ``settle_s`` and objects that left the workspace dropped; it stops early on an empty scene, on no grasp, or after
-``max_consecutive_failures`` failures in a row. k ~ U{min_grasps, ..., max_grasps}, drawn (with the azimuth and the policy's
-seed) from a generator of the scene seed's own stream, so a scene is still made again from its seed alone. The data
-engine then observes and labels the state left (``DataConfig.rollout``; ``--rollout-grasps``).
+``max_consecutive_failures`` failures in a row. k ~ U{min_grasps, ..., max_grasps}, drawn (with the azimuth and the
+policy's seed) from a generator of the scene seed's own stream, so a scene is still made again from its seed alone.
+The data engine then observes and labels the state left (``DataConfig.rollout``; ``--rollout-grasps``,
+``--rollout-min-grasps``).
 """
 
 from __future__ import annotations
