@@ -20,6 +20,8 @@
 # were fine-tuned again:  INIT=weights/candidates/rollout1_tuned scripts/train_rollout_round.sh 2
 # MIN_GRASPS=M (> 0) draws k in M..4 instead (datagen --rollout-min-grasps; the data leans to a round's last objects):
 # its sets and runs carry "_min$M" in their names and their scene seeds start 50,000 further on (fresh scenes).
+# Session 38's MIN_GRASPS=3 round 2 did worse than its start on every scene state (docs/training.md, "Rollout
+# round 2 on a round's last states"): not a recipe to reuse as it is.
 #   scripts/train_rollout_round.sh [R]    # R = 1 by default; writes runs/train_rollout_round{,R}/{weights,soup}
 # Environment overrides: DATA, RUNS, WEIGHTS, SOUP, START, INIT, MIN_GRASPS, WORKERS, SCENES, PILE_SCENES, STEPS, LR, SHARES, ALPHA,
 # THREADS; DATA_ONLY=1 stops after step 2.
