@@ -71,6 +71,9 @@ def test_runs_that_cannot_be_compared_are_refused(tmp_path: Path) -> None:
     other_scenes = load_side("B", [_run(tmp_path / "b", "full", {0: 3}, harness={**HARNESS, "camera_polar_rad": 0.5})])
     with pytest.raises(ValueError, match="other scenes"):
         compare(load_side("A", [a1]), other_scenes)
+    second_camera = load_side("D", [_run(tmp_path / "d", "full", {0: 2},
+                                         harness={**HARNESS, "extra_view_azimuths_rad": [3.14]})])
+    assert compare(load_side("A", [a1]), second_camera)["paired"]["rounds_b_cleared_more"] == 0  # same scenes
     disjoint = load_side("C", [_run(tmp_path / "c", "full", {5: 3})])
     with pytest.raises(ValueError, match="share no scene"):
         compare(load_side("A", [a1]), disjoint)

@@ -19,7 +19,7 @@ import numpy as np
 from bayesgrasp_core.frames import back_project, invert_transform, transform_points
 
 __all__ = ["CloudConfig", "PerceptionError", "EmptyMaskError", "InsufficientPointsError", "InvalidFrameError",
-           "depth_to_cloud_S"]
+           "depth_to_cloud_S", "object_points_S", "subsample_indices"]
 
 
 class PerceptionError(ValueError):
@@ -55,19 +55,13 @@ class CloudConfig:
     """Seed of the subsampling."""
 
 
-def depth_to_cloud_S(
+def object_points_S(
     depth_m: np.ndarray, mask: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
     config: CloudConfig | None = None,
-) -> tuple[np.ndarray, int]:
-    """The object cloud P (num_points, 3) float32 in S, metres, and the number of valid object points it came from.
-
-    Args:
-        depth_m: (H, W) metric depth; 0 / NaN / inf = no reading.
-        mask: (H, W) bool, True on objects.
-        K: (3, 3) intrinsics.
-        T_WC: (4, 4) camera (optical) pose in W.
-        T_WS: (4, 4) workspace pose in W.
-    """
+) -> np.ndarray:
+    """Every valid object point (M, 3) float64 in S, metres, of one frame: masked, with a reading, inside the workspace
+    box (and above ``floor_z_S_m``); the arguments as :func:`depth_to_cloud_S`'s. Raises InvalidFrameError,
+    EmptyMaskError."""
     cfg = config if config is not None else CloudConfig()
     if depth_m.ndim != 2 or mask.shape != depth_m.shape:
         raise InvalidFrameError(f"depth {depth_m.shape} and mask {mask.shape} must be the same (H, W)")
@@ -83,13 +77,33 @@ def depth_to_cloud_S(
     inside = np.all((p_S >= 0.0) & (p_S <= cfg.workspace_size_m), axis=1)
     if cfg.floor_z_S_m > 0.0:
         inside &= p_S[:, 2] > cfg.floor_z_S_m
-    p_S = p_S[inside]
-    n = len(p_S)
+    return p_S[inside]
+
+
+def subsample_indices(n: int, config: CloudConfig | None = None) -> np.ndarray:
+    """The (num_points,) indices into n valid points that make P (the module docstring's rule, seeded).
+    Raises InsufficientPointsError when n < min_points."""
+    cfg = config if config is not None else CloudConfig()
     if n < cfg.min_points:
         raise InsufficientPointsError(f"{n} valid object points in the workspace, at least {cfg.min_points} needed")
     rng = np.random.default_rng(cfg.seed)
     if n >= cfg.num_points:
-        idx = rng.choice(n, cfg.num_points, replace=False)
-    else:
-        idx = np.concatenate([np.arange(n), rng.integers(0, n, cfg.num_points - n)])
-    return p_S[idx].astype(np.float32), n
+        return rng.choice(n, cfg.num_points, replace=False)
+    return np.concatenate([np.arange(n), rng.integers(0, n, cfg.num_points - n)])
+
+
+def depth_to_cloud_S(
+    depth_m: np.ndarray, mask: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
+    config: CloudConfig | None = None,
+) -> tuple[np.ndarray, int]:
+    """The object cloud P (num_points, 3) float32 in S, metres, and the number of valid object points it came from.
+
+    Args:
+        depth_m: (H, W) metric depth; 0 / NaN / inf = no reading.
+        mask: (H, W) bool, True on objects.
+        K: (3, 3) intrinsics.
+        T_WC: (4, 4) camera (optical) pose in W.
+        T_WS: (4, 4) workspace pose in W.
+    """
+    p_S = object_points_S(depth_m, mask, K, T_WC, T_WS, config)
+    return p_S[subsample_indices(len(p_S), config)].astype(np.float32), len(p_S)

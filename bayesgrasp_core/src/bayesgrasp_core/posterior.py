@@ -64,10 +64,13 @@ class GraspPosterior:
     """log p^(h | S=1, o=1, P) for one cloud, with its gradient on R^3 x S^1 (planes cached)."""
 
     def __init__(self, models: GraspModels, points_S: np.ndarray | Tensor, config: PlanConfig | None = None,
-                 viewpoint_S: np.ndarray | Tensor | None = None, depth: DepthView | None = None) -> None:
+                 viewpoint_S: np.ndarray | Tensor | None = None, depth: DepthView | None = None,
+                 ray_origins_S: np.ndarray | Tensor | None = None) -> None:
         """points_S (N, 3) in S, metres; viewpoint_S (3,), where the cloud was seen from (the camera's optical
         centre in S), needed by weights that read the view (:attr:`GraspModels.reads_view`); depth, the frame it
-        came from (:meth:`GraspModels.depth_view`), needed by weights that read it (:attr:`GraspModels.reads_depth`)."""
+        came from (:meth:`GraspModels.depth_view`), needed by weights that read it (:attr:`GraspModels.reads_depth`);
+        ray_origins_S (N, 3), each point's camera centre when the cloud was fused from several views
+        (:mod:`bayesgrasp_core.multiview`; viewpoint_S is then the first view's)."""
         self.models = models
         self.config = cfg = config if config is not None else PlanConfig()
         self.dtype = next(models.occupancy.parameters()).dtype
@@ -81,7 +84,8 @@ class GraspPosterior:
                              "frame's view (GraspModels.depth_view)")
         view = None if viewpoint_S is None else torch.as_tensor(viewpoint_S, dtype=self.dtype).reshape(1, 3)
         with torch.no_grad():
-            self.planes: Planes = models.occupancy.encode(pts, view).with_depth(depth)
+            origins = None if ray_origins_S is None else torch.as_tensor(ray_origins_S, dtype=self.dtype)[None]
+            self.planes: Planes = models.occupancy.encode(pts, view, origins).with_depth(depth)
         size = models.occupancy.config.workspace_size_m
         self.lower = torch.tensor([0.0, 0.0, cfg.table_height_m + cfg.min_height_above_table_m], dtype=self.dtype)
         self.upper = torch.full((3,), size, dtype=self.dtype)
@@ -261,7 +265,8 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
 
 def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | None = None,
                 num_object_points: int | None = None, timings: dict[str, float] | None = None,
-                viewpoint_S: np.ndarray | None = None, depth: DepthView | None = None) -> PlanResult:
+                viewpoint_S: np.ndarray | None = None, depth: DepthView | None = None,
+                ray_origins_S: np.ndarray | None = None) -> PlanResult:
     """Object cloud -> MAP grasp and posterior samples: :func:`plan` after its cloud stage (for a cloud already in
     S, e.g. segmentation_node's ``/bayesgrasp/object_points``).
 
@@ -272,6 +277,8 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         viewpoint_S: (3,) the camera's optical centre in S (metres), for weights that read the view and for the
             unseen-side check (``hidden_side``: a ValueError without it).
         depth: the frame the cloud came from (:meth:`GraspModels.depth_view`), for weights that read it.
+        ray_origins_S: (N, 3) each point's camera centre in S, for a cloud fused from several views
+            (:func:`bayesgrasp_core.multiview.plan_frames`).
     """
     cfg = config if config is not None else PlanConfig()
     timings = {} if timings is None else timings
@@ -281,7 +288,7 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
         raise ValueError("the unseen-side check (PlanConfig.hidden_side) needs the camera's optical centre "
                          "(viewpoint_S)")
     n_valid = len(points_S) if num_object_points is None else num_object_points
-    post = GraspPosterior(models, points_S, cfg, viewpoint_S, depth)
+    post = GraspPosterior(models, points_S, cfg, viewpoint_S, depth, ray_origins_S)
     lap("encoding")
     g = torch.Generator().manual_seed(cfg.seed)
     h_prior = post.sample_prior(cfg.prior_chains, g)

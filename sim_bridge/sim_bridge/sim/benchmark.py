@@ -302,6 +302,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))
     add_camera_arguments(parser)
+    parser.add_argument("--extra-view-azimuths", type=float, nargs="+", default=[], metavar="RAD",
+                        help="cameras besides the protocol's, on its sphere at these azimuths; the posterior pools "
+                             "their clouds (a setting of its own: docs/benchmarks.md, \"A second camera\"; "
+                             "default: none)")
     parser.add_argument("--seed", type=int, default=0, help="round r uses scene seed seed + r")
     parser.add_argument("--max-attempts", type=int, default=HarnessConfig.max_attempts_per_round,
                         help="grasps per round at most (1: the first grasp's success on each scene)")
@@ -318,7 +322,8 @@ def harness_config(args: argparse.Namespace, scene_type: str, camera: CameraConf
         scene=SceneConfig(scene_type=scene_type, num_objects=args.num_objects, object_set=args.objects,
                           scale_range=tuple(args.scale_range)),
         **camera_fields(camera), depth_encoding=camera.depth_encoding, seed=args.seed,
-        max_attempts_per_round=args.max_attempts)
+        max_attempts_per_round=args.max_attempts,
+        extra_view_azimuths_rad=tuple(getattr(args, "extra_view_azimuths", ())))
 
 
 def run_simulation(args: argparse.Namespace, out: Path, show_progress: bool = True,
@@ -351,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
     add_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("runs/report/sim"))
     args = parser.parse_args(argv)
+    if not all(math.isfinite(a) for a in args.extra_view_azimuths):
+        parser.error(f"--extra-view-azimuths must be finite radians, got {args.extra_view_azimuths}")
     results = run_simulation(args, args.out, camera=camera_from_args(parser, args))
     for scene_type, summaries in results["clutter"].items():
         print(f"{scene_type}:")

@@ -38,6 +38,7 @@ from bayesgrasp_core.camera_config import CameraConfig, CameraConfigError, Camer
     load_camera_file
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.metrics import wilson_interval
+from bayesgrasp_core.multiview import CameraFrame
 from sim_bridge.sim.camera import DepthFrame, camera_fields
 from sim_bridge.sim.geometry import CameraIntrinsics, WorkspaceConfig, camera_pose_on_sphere
 from sim_bridge.sim.gripper import FrankaHand, GripperConfig, GraspResult
@@ -46,8 +47,8 @@ from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy,
 from sim_bridge.sim.world import NoiseConfig, SceneConfig, SimWorld
 
 __all__ = ["HarnessConfig", "RoundLog", "PlayedGrasp", "SETTLE_AFTER_GRASP_S", "wilson_interval", "play_grasp",
-           "run_round", "run_benchmark", "summarize", "main", "read_jsonl", "camera_pose_W", "observe",
-           "add_camera_arguments", "camera_from_args"]
+           "run_round", "run_benchmark", "summarize", "main", "read_jsonl", "camera_pose_W", "extra_camera_poses_W",
+           "observe", "add_camera_arguments", "camera_from_args"]
 
 SETTLE_AFTER_GRASP_S = 1.0
 """Simulated seconds the world settles after each grasp, before the next frame."""
@@ -69,6 +70,9 @@ class HarnessConfig:
     """[x, y, z, qx, qy, qz, qw] of the optical frame in world (a camera file's pose_W); None: on the sphere above."""
     depth_encoding: str = "32FC1"
     """The depth as the policy receives it: 16UC1 rounds it to millimetres, as a 16-bit camera delivers it."""
+    extra_view_azimuths_rad: tuple[float, ...] = ()
+    """Cameras besides the protocol's one, on its sphere (camera_radius_m, camera_polar_rad) at these azimuths, each
+    frame handed to the policy too (Observation.other_views; a setting of its own, not the protocol's)."""
     max_consecutive_failures: int = 2
     max_attempts_per_round: int = 50
     """Hard stop (a round cannot take more grasps than this)."""
@@ -120,6 +124,12 @@ def camera_pose_W(cfg: HarnessConfig, workspace: WorkspaceConfig) -> np.ndarray:
     if cfg.camera_pose_W is not None:
         return pose7_to_matrix(cfg.camera_pose_W)
     return camera_pose_on_sphere(workspace, cfg.camera_radius_m, cfg.camera_polar_rad, cfg.camera_azimuth_rad)
+
+
+def extra_camera_poses_W(cfg: HarnessConfig, workspace: WorkspaceConfig) -> list[np.ndarray]:
+    """T_WC (4, 4) of each extra camera (HarnessConfig.extra_view_azimuths_rad), in that order."""
+    return [camera_pose_on_sphere(workspace, cfg.camera_radius_m, cfg.camera_polar_rad, azimuth)
+            for azimuth in cfg.extra_view_azimuths_rad]
 
 
 def observe(world: SimWorld, cfg: HarnessConfig, T_WC: np.ndarray) -> DepthFrame:
@@ -182,6 +192,7 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
     placed = world.new_scene(cfg.scene, seed=seed)
     log = RoundLog(round_index, seed, placed)
     T_WC = camera_pose_W(cfg, world.workspace)
+    extra_T_WC = extra_camera_poses_W(cfg, world.workspace)
     hand = FrankaHand(world, cfg.gripper)
     failures = 0
     start_round, record_outcome = getattr(policy, "start_round", None), getattr(policy, "record_outcome", None)
@@ -190,7 +201,8 @@ def run_round(world: SimWorld, policy: Policy, cfg: HarnessConfig, round_index: 
 
     def observation() -> Observation:
         frame = observe(world, cfg, T_WC)
-        return Observation(frame.depth_m, frame.K, T_WC, world.workspace, frame.mask)
+        others = tuple(CameraFrame(observe(world, cfg, T).depth_m, frame.K, T) for T in extra_T_WC)
+        return Observation(frame.depth_m, frame.K, T_WC, world.workspace, frame.mask, others)
 
     try:
         while True:

@@ -92,6 +92,7 @@ from bayesgrasp_core.approach_slide import ViewSlide, slide_from_view
 from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, ranked_rows
 from bayesgrasp_core.decision import robust_choice
 from bayesgrasp_core.models.ratio import RatioEnsemble
+from bayesgrasp_core.multiview import CameraFrame, plan_frames
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import GraspModels, GraspPosterior, PlanConfig, PlanResult, camera_centre_S, plan
 from bayesgrasp_core.plan_types import APPROACH_GATE, OCCUPANCY_RANKING_WEIGHT
@@ -180,9 +181,15 @@ class PosteriorPolicy:
         t0 = time.perf_counter()
         if self.true_mask and observation.true_mask is None:
             raise ValueError("full_true_mask needs the simulator's object mask (Observation.true_mask)")
+        if self.true_mask and observation.other_views:
+            raise ValueError("full_true_mask reads one frame's simulator mask: run it without extra views")
         try:
-            result = plan(observation.depth_m, observation.K, observation.T_WC, observation.workspace.T_WS,
-                          self.models, self.config, mask=observation.true_mask if self.true_mask else None)
+            if observation.other_views:  # several cameras: the posterior on their pooled cloud
+                frames = [CameraFrame(observation.depth_m, observation.K, observation.T_WC), *observation.other_views]
+                result = plan_frames(frames, observation.workspace.T_WS, self.models, self.config)
+            else:
+                result = plan(observation.depth_m, observation.K, observation.T_WC, observation.workspace.T_WS,
+                              self.models, self.config, mask=observation.true_mask if self.true_mask else None)
         except PerceptionError:
             return None
         finally:

@@ -11,7 +11,7 @@ objects each side cleared, the rounds one side cleared more of, and the exact tw
 round differ between methods, so success per grasp is not paired, only reported.
 
 Refused: a directory that is not a run, runs of one side made with other weights or another method, and two sides
-whose scenes differ (the harness records less the seed: camera, noise, objects, scene type).
+whose scenes differ (the harness records less the seed and the extra cameras: camera, noise, objects, scene type).
 """
 
 from __future__ import annotations
@@ -47,9 +47,14 @@ class Side:
     dirs: list[str]
 
 
+NOT_OF_THE_SCENES = ("seed", "extra_view_azimuths_rad")
+"""Harness record entries two sides may differ in: the seed (joined on per round) and the extra cameras, which
+observe the same scenes (a run with a second camera paired with its one-camera run)."""
+
+
 def _scenes(harness: dict) -> dict:
-    """The harness record less the seed: what two runs must share to be of the same scenes."""
-    return {k: v for k, v in harness.items() if k != "seed"}
+    """The harness record less NOT_OF_THE_SCENES: what two runs must share to be of the same scenes."""
+    return {k: v for k, v in harness.items() if k not in NOT_OF_THE_SCENES}
 
 
 def load_side(label: str, dirs: list[Path]) -> Side:

@@ -22,6 +22,7 @@ from typing import Protocol
 import numpy as np
 from scipy import ndimage
 
+from bayesgrasp_core.multiview import CameraFrame
 from sim_bridge.sim.geometry import WorkspaceConfig, back_project, invert_transform, transform_points
 
 __all__ = ["Observation", "Grasp", "Policy", "RandomPolicy", "HeuristicPolicy", "HeuristicConfig", "observation_cloud_S"]
@@ -31,13 +32,15 @@ __all__ = ["Observation", "Grasp", "Policy", "RandomPolicy", "HeuristicPolicy", 
 class Observation:
     """What a policy sees: depth (H, W) float32 metres (0/NaN = no reading), K (3, 3), T_WC (4, 4), workspace; and,
     privileged, the simulator's object mask (H, W) bool, which only the diagnostic method ``full_true_mask`` reads
-    (None where the caller has none)."""
+    (None where the caller has none); other_views, the frames of further cameras where the run has them
+    (HarnessConfig.extra_view_azimuths_rad; the posterior pools their clouds, bayesgrasp_core.multiview)."""
 
     depth_m: np.ndarray
     K: np.ndarray
     T_WC: np.ndarray
     workspace: WorkspaceConfig
     true_mask: np.ndarray | None = None
+    other_views: tuple[CameraFrame, ...] = ()
 
 
 @dataclass

@@ -21,7 +21,7 @@ __all__ = ["LATER_HARNESS_FIELDS", "WEIGHTS_KEY", "run_record", "check_run_confi
 WEIGHTS_KEY = "weights_fingerprint"
 """The run record's entry for the models' fingerprint (:meth:`GraspModels.fingerprint`)."""
 
-LATER_HARNESS_FIELDS = {"camera_pose_W": None, "depth_encoding": "32FC1"}
+LATER_HARNESS_FIELDS = {"camera_pose_W": None, "depth_encoding": "32FC1", "extra_view_azimuths_rad": ()}
 """HarnessConfig fields added after results were first recorded: left out of the record at these defaults, so a
 directory made before them resumes."""
 

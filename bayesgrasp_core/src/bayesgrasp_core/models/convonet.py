@@ -198,9 +198,11 @@ class ConvONet(nn.Module):
             1, index[..., None].expand(b, n, c), feat, reduce="amax", include_self=True)
         return pooled.gather(1, index[..., None].expand(b, n, c))
 
-    def encode(self, points_S: Tensor, viewpoint_S: Tensor | None = None) -> Planes:
+    def encode(self, points_S: Tensor, viewpoint_S: Tensor | None = None,
+               ray_origins_S: Tensor | None = None) -> Planes:
         """Clouds (B, N, 3) in S (metres), seen from viewpoint_S (B, 3) in S (required with ``view_inputs``) -> the
-        three planes (carrying the viewpoints)."""
+        three planes (carrying the viewpoints). ray_origins_S (B, N, 3): each point's own camera centre, for a cloud
+        fused from several views (:mod:`bayesgrasp_core.multiview`); the rays then start there, not at viewpoint_S."""
         u = normalise_S(points_S, self.config.workspace_size_m)
         idx = {k: self._cell_index(u, axes) for k, axes in PLANE_AXES.items()}
         inputs = u
@@ -208,7 +210,8 @@ class ConvONet(nn.Module):
             if viewpoint_S is None:
                 raise ValueError("this occupancy network reads the view (view_inputs): pass the clouds' viewpoint_S "
                                  "(plan() takes it from T_WC)")
-            ray = points_S - viewpoint_S[:, None, :].to(points_S.dtype)
+            origins = viewpoint_S[:, None, :] if ray_origins_S is None else ray_origins_S
+            ray = points_S - origins.to(points_S.dtype)
             inputs = torch.cat([u, ray / ray.norm(dim=-1, keepdim=True).clamp_min(1e-6)], dim=-1)
         x = self.block0(self.point_in(inputs))
         x = self.block1(self.pool_mix(torch.cat([x, self._local_max(x, idx["xy"])], dim=-1)))
