@@ -15,7 +15,8 @@ transitions (chains fixed) and of chains (transitions fixed).
 
 Every run appends to JSON lines under ``out`` and resumes where it stopped (refusing a directory made with other
 settings). ``python -m sim_bridge.sim.benchmark --rounds 200 --out runs/report/sim`` runs this part alone;
-``--camera FILE`` evaluates on another camera (a camera YAML, docs/camera.md).
+``--camera FILE`` evaluates on another camera (a camera YAML, docs/camera.md); ``--extra-view-azimuths RAD ...`` adds
+cameras on its sphere whose clouds the posterior pools (a setting of its own: docs/benchmarks.md, "A second camera").
 """
 
 from __future__ import annotations
