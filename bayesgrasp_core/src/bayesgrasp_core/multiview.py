@@ -7,9 +7,9 @@ from the pool by the same seeded rule as one frame's (``num_points``, without re
 so each view contributes in proportion to the object pixels it saw. Each point keeps its own camera centre
 :math:`c_k` (``ray_origins_S``): an occupancy network that reads the view (``view_inputs``) gets every point's true
 viewing ray :math:`(p - c_k) / \lVert p - c_k \rVert`, and the points of the second view tell it the far side the
-first one could not see. The rest of the inference (prior HMC, ratio ensemble, gHMC, the MAP; Eqs. 3-4, Sec. III) runs on P
-unchanged, with the first frame as "the view" for whatever reads one camera (``viewpoint_S``: the unseen-side check,
-a ratio with view inputs; the depth view of weights that read the frame).
+first one could not see. The rest of the inference (prior HMC, ratio ensemble, gHMC, the MAP; Eqs. 3-4, Sec. III)
+runs on P unchanged, with the first frame as "the view" for whatever reads one camera (``viewpoint_S``: the
+unseen-side check, a ratio with view inputs; the depth view of weights that read the frame).
 
 Shapes: a frame's depth (H, W) metres, K (3, 3), T_WC (4, 4); P (num_points, 3) and its ray origins (num_points, 3)
 in S, metres.
