@@ -377,6 +377,7 @@ BLOCKS = (
           paired_rounds),
     Block("objects_left_min3", "docs/training.md", "docs/benchmarks/objects_left_min3.json", objects_left),
     Block("two_views_packed_dev", "docs/benchmarks.md", "docs/benchmarks/two_views_packed_dev.json", paired_rounds),
+    Block("two_views_pile_dev", "docs/benchmarks.md", "docs/benchmarks/two_views_pile_dev.json", paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
           report_progress),
     Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed_rollout1.json", paired_rounds),
