@@ -44,6 +44,8 @@ DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
 WAIT_S = 60.0
 SILENCE_S = 1.0
 """How long a silenced camera waits for the frames it already sent to land (5 of its periods)."""
+STALE_RETRIES = 3
+"""Requests Camera.request makes at most while the answers come from frames published before its last change."""
 
 
 def _pose7(T: np.ndarray) -> str:
@@ -86,6 +88,7 @@ class Camera:
         self.encoding = "32FC1"
         self.info_size = (DEPTH.shape[1], DEPTH.shape[0])
         self.published = 0
+        self.changed_ns = 0
         self._published_cv = threading.Condition()
         self.node.create_timer(0.2, self._publish)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -113,6 +116,7 @@ class Camera:
         callback has converted it, which under CI's load came after a request made at once."""
         for name, value in changes.items():
             setattr(self, name, value)
+        self.changed_ns = self.node.get_clock().now().nanoseconds  # frames stamped later are of the new kind
         if self.depth is None:
             time.sleep(SILENCE_S)
             return
@@ -121,6 +125,17 @@ class Camera:
             assert self._published_cv.wait_for(lambda: self.published >= target, timeout=WAIT_S)
 
     def request(self, timeout_s: float = 20.0, num_samples: int = 64, map_only: bool = False) -> RequestGrasp.Response:
+        """The node's answer; a grasp planned on a frame of the kind before the last set() (stamped before it: a
+        frame that was still in flight when the node took the request, as under CI's load) is asked for again, at
+        most STALE_RETRIES times."""
+        for _ in range(STALE_RETRIES):
+            resp = self._request_once(timeout_s, num_samples, map_only)
+            stamp = resp.observation_stamp
+            if not (resp.success and stamp.sec * 10 ** 9 + stamp.nanosec < self.changed_ns):
+                break
+        return resp
+
+    def _request_once(self, timeout_s: float, num_samples: int, map_only: bool) -> RequestGrasp.Response:
         assert self.client.wait_for_service(timeout_sec=WAIT_S), "infer_node did not come up"
         event = threading.Event()
         future = self.client.call_async(RequestGrasp.Request(num_samples=num_samples, map_only=map_only,
