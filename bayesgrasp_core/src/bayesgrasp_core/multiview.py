@@ -17,7 +17,6 @@ in S, metres.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -27,7 +26,7 @@ from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.grasp_models import GraspModels
 from bayesgrasp_core.perception import CloudConfig, EmptyMaskError, object_points_S, subsample_indices
 from bayesgrasp_core.plan_types import PlanConfig, PlanResult
-from bayesgrasp_core.posterior import plan_points
+from bayesgrasp_core.posterior import plan_points, stopwatch
 
 __all__ = ["CameraFrame", "FusedCloud", "fuse_frames", "plan_frames"]
 
@@ -64,16 +63,12 @@ def fuse_frames(frames: Sequence[CameraFrame], masks: Sequence[np.ndarray], T_WS
     if len(masks) != len(frames):
         raise ValueError(f"{len(frames)} frames but {len(masks)} masks")
     cfg = config if config is not None else CloudConfig()
-    parts: list[np.ndarray] = []
-    origins: list[np.ndarray] = []
-    for frame, mask in zip(frames, masks):
-        if not np.asarray(mask).any():
-            parts.append(np.zeros((0, 3)))
-        else:
-            parts.append(object_points_S(frame.depth_m, mask, frame.K, frame.T_WC, T_WS, cfg))
-        origins.append(np.broadcast_to(camera_centre_S(frame.T_WC, T_WS), parts[-1].shape))
-    if not any(np.asarray(m).any() for m in masks):
+    seen = [bool(np.asarray(mask).any()) for mask in masks]
+    if not any(seen):
         raise EmptyMaskError(f"no object pixel in any of the {len(frames)} frames' masks (empty workspace?)")
+    parts = [object_points_S(frame.depth_m, mask, frame.K, frame.T_WC, T_WS, cfg) if any_pixel else np.zeros((0, 3))
+             for frame, mask, any_pixel in zip(frames, masks, seen)]
+    origins = [np.broadcast_to(camera_centre_S(frame.T_WC, T_WS), part.shape) for frame, part in zip(frames, parts)]
     pool, pool_origins = np.concatenate(parts), np.concatenate(origins)
     idx = subsample_indices(len(pool), cfg)
     return FusedCloud(pool[idx].astype(np.float32), pool_origins[idx].astype(np.float32), len(pool),
@@ -86,12 +81,11 @@ def plan_frames(frames: Sequence[CameraFrame], T_WS: np.ndarray, models: GraspMo
     one frame gives what :func:`bayesgrasp_core.posterior.plan` gives on it. Raises as :func:`fuse_frames`."""
     cfg = config if config is not None else PlanConfig()
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
+    lap = stopwatch(timings)
     masks = [models.segmenter.mask(frame.depth_m) for frame in frames]
-    t1 = time.perf_counter()
+    lap("segmentation")
     fused = fuse_frames(frames, masks, T_WS, cfg.cloud)
-    t2 = time.perf_counter()
-    timings["segmentation"], timings["cloud"] = 1000.0 * (t1 - t0), 1000.0 * (t2 - t1)
+    lap("cloud")
     first = frames[0]
     return plan_points(fused.points_S, models, cfg, fused.num_object_points, timings,
                        camera_centre_S(first.T_WC, T_WS), models.depth_view(first.depth_m, first.K, first.T_WC, T_WS),

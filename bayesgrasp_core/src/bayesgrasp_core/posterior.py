@@ -57,7 +57,7 @@ from bayesgrasp_core.plan_types import SAMPLED_ODDS_CHOICES, PlanConfig, PlanRes
 from bayesgrasp_core.samplers import DensityWithGradient, LogDensity, geodesic_hmc, hmc_box
 
 __all__ = ["SegmenterConfig", "Segmenter", "GraspModels", "PlanConfig", "PlanResult", "GraspPosterior", "plan",
-           "plan_points", "camera_centre_S", "chain_starts", "DIGEST_OMITS_DEFAULTS",
+           "plan_points", "camera_centre_S", "chain_starts", "stopwatch", "DIGEST_OMITS_DEFAULTS",
            "WeightsError", "DEFAULT_WEIGHTS_DIR", "PRIORS"]  # the models: grasp_models; PlanConfig ...: plan_types
 
 class GraspPosterior:
@@ -218,7 +218,7 @@ class GraspPosterior:
         return self.from_scaled(res.h[order]).detach(), value[order].detach()
 
 
-def _stopwatch(timings: dict[str, float]):  # noqa: ANN202 - lap(name): the ms since the previous lap into timings
+def stopwatch(timings: dict[str, float]):  # noqa: ANN202 - lap(name): the ms since the previous lap into timings
     last = [time.perf_counter()]
 
     def lap(name: str) -> None:
@@ -250,7 +250,7 @@ def plan(depth_m: np.ndarray, K: np.ndarray, T_WC: np.ndarray, T_WS: np.ndarray,
     """
     cfg = config if config is not None else PlanConfig()
     timings: dict[str, float] = {}
-    lap = _stopwatch(timings)
+    lap = stopwatch(timings)
 
     if mask is None:
         mask = models.segmenter.mask(depth_m)
@@ -282,7 +282,7 @@ def plan_points(points_S: np.ndarray, models: GraspModels, config: PlanConfig | 
     """
     cfg = config if config is not None else PlanConfig()
     timings = {} if timings is None else timings
-    lap = _stopwatch(timings)
+    lap = stopwatch(timings)
 
     if cfg.hidden_side is not None and viewpoint_S is None:
         raise ValueError("the unseen-side check (PlanConfig.hidden_side) needs the camera's optical centre "
