@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -42,6 +43,21 @@ def test_fast_labels_agree_with_the_dynamic_trial_on_a_sample() -> None:
     for r in records:
         if r["fast_path"] in geometric:
             assert decide(r, DataConfig().fast_label) == r["fast"], r
+
+
+def test_label_agreement_measures_a_posterior_mix_and_refuses_an_unknown_proposal(tmp_path: Path) -> None:
+    from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR
+    from sim_bridge.sim.label_agreement import main
+
+    with pytest.raises(SystemExit):
+        main(["--mix", "grasp_everything=1", "--out", str(tmp_path / "x.json")])
+    out = tmp_path / "agreement.json"
+    assert main(["--trials", "8", "--trials-per-scene", "8", "--seed", "910001", "--engine", "inline", "--mix",
+                 "posterior=1", "--posterior-weights", str(DEFAULT_WEIGHTS_DIR), "--posterior-pick", "top",
+                 "--out", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    assert summary["trials"] == 8 and summary["mix"] == "posterior=1" and summary["posterior_pick"] == "top"
+    assert set(summary["per_proposal_success"]) == {"posterior"}
 
 
 def test_geometric_labels_are_exact_where_the_trial_is_obvious(world: SimWorld) -> None:

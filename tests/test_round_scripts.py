@@ -1,6 +1,7 @@
-"""scripts/train_unet_round.sh and train_onpolicy_round.sh refuse a round they do not make before they set anything up
-or run anything."""
+"""scripts/train_unet_round.sh and train_onpolicy_round.sh refuse a round they do not make, and train_two_view.sh
+weights or scene counts it cannot use, before they set anything up or run anything."""
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -16,4 +17,13 @@ def test_refuses_a_round_before_13(tmp_path: Path, round_arg: str, script: str) 
                             cwd=tmp_path)
     assert result.returncode == 2
     assert "round must be an integer >= 13" in result.stderr
+    assert not any(tmp_path.iterdir())  # nothing made
+
+
+@pytest.mark.parametrize("env", [{"START": "no/such/weights"}, {"SCENES": "0"}, {"PILE_SCENES": "many"}])
+def test_the_two_view_recipe_refuses_what_it_cannot_use(tmp_path: Path, env: dict[str, str]) -> None:
+    result = subprocess.run(["bash", str(SCRIPTS / "train_two_view.sh")], capture_output=True, text=True, timeout=60,
+                            cwd=tmp_path, env={**os.environ, "START": str(SCRIPTS.parent / "weights/candidates/rollout1_tuned"), **env})
+    assert result.returncode == 2
+    assert ("no weights at" if "START" in env else "SCENES must be") in result.stderr
     assert not any(tmp_path.iterdir())  # nothing made

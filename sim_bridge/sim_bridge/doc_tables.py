@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bayesgrasp_core.train.test_figures import render as test_figures
 from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
 from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text,
                                           confidence_curve, consistency_training, hidden_side,
@@ -378,6 +379,13 @@ BLOCKS = (
     Block("objects_left_min3", "docs/training.md", "docs/benchmarks/objects_left_min3.json", objects_left),
     Block("two_views_packed_dev", "docs/benchmarks.md", "docs/benchmarks/two_views_packed_dev.json", paired_rounds),
     Block("two_views_pile_dev", "docs/benchmarks.md", "docs/benchmarks/two_views_pile_dev.json", paired_rounds),
+    Block("rollout_data_2v", "docs/training.md", "docs/benchmarks/rollout_data_2v.json", rollout_outcomes),
+    Block("two_view_test_split", "docs/training.md", "docs/benchmarks/two_view_test_split.json", test_figures),
+    Block("two_view_trained_packed_dev", "docs/training.md", "docs/benchmarks/two_view_trained_packed_dev.json",
+          paired_rounds),
+    Block("two_view_trained_one_camera_packed_dev", "docs/training.md",
+          "docs/benchmarks/two_view_trained_one_camera_packed_dev.json", paired_rounds),
+    Block("rollout_mix_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_packed_dev.json", paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
           report_progress),
     Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed_rollout1.json", paired_rounds),

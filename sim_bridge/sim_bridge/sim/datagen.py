@@ -3,7 +3,8 @@
 ``python -m sim_bridge.sim.datagen --out data/train --scenes 1000 [--engine process|ray|inline] [--workers 2]
 [--ray-address ADDR] [--seed 0] [--objects train] [--grasps-per-scene 128] [--labels fast|dynamic]
 [--mix near_surface=0.3,informed=0.6,uniform=0.1] [--posterior-weights DIR] [--num-objects 5]
-[--min-objects N] [--polar-range MIN MAX] [--rollout-grasps K [--rollout-min-grasps M] [--rollout-weights DIR]]``
+[--min-objects N] [--polar-range MIN MAX] [--rollout-grasps K [--rollout-min-grasps M] [--rollout-weights DIR]]
+[--extra-view-azimuths RAD ...]``
 
 Each scene (seed = base seed + scene index, so any scene can be regenerated alone, by any engine and worker): a packed
 (or pile) scene of N objects (``--num-objects``; with ``--min-objects``, N ~ U{min, ..., num-objects} per scene: the
@@ -47,6 +48,9 @@ num_objects        (S,) int32        objects in the workspace after settling
 rollout_grasps     (S,) int32        grasps the rollout played before the frame (0: a fresh scene; newer sets)
 rollout_successes  (S,) int32        of which held (each removed an object)
 ================== ================= =====================================================================
+
+With ``--extra-view-azimuths``, further cameras' frames too (``view_depth_mm``, ``view_mask``, ``view_T_WC``; the
+first view's arrays above are unchanged): :mod:`sim_bridge.sim.extra_views`.
 """
 
 from __future__ import annotations
@@ -57,14 +61,15 @@ import math
 import os
 import sys
 import time
-from collections import Counter
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from sim_bridge.sim.datagen_stats import DYNAMIC_TRIAL, LABEL_PATHS, label_totals, summarize_labels
 from sim_bridge.sim.engines import ENGINES, fan_out
-from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial, LabelPath
+from sim_bridge.sim.extra_views import extra_view_poses_W, render_extra_views
+from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
 from sim_bridge.sim.proposals import POSTERIOR_PICKS, PROPOSALS, ProposalMix, draw_grasps
@@ -77,13 +82,10 @@ __all__ = ["DataConfig", "SCHEMA_VERSION", "LABEL_PATHS", "generate_scene", "gen
 SCHEMA_VERSION = 2
 READABLE_SCHEMAS = (1, 2)
 OUTCOMES = [o.value for o in GraspOutcome]
-DYNAMIC_TRIAL = "dynamic_trial"
-LABEL_PATHS = [DYNAMIC_TRIAL] + [p.value for p in LabelPath]
-"""How a label was decided: the whole dynamic trial (``--labels dynamic``), or a path of the fast labeller."""
 OBJECT_COUNT_STREAM = 1
 """Second word of the seed of the generator that draws a scene's object count (``DataConfig.min_objects``)."""
 ADDED_FIELDS = {"min_objects": None, "min_polar_rad": 0.0, "rollout": asdict(RolloutConfig()),
-                "rollout.min_grasps": 0}
+                "rollout.min_grasps": 0, "extra_view_azimuths_rad": []}
 """DataConfig fields newer than some data sets, with the value those sets were made with (a dotted name: a field of
 a nested config)."""
 
@@ -120,6 +122,8 @@ class DataConfig:
     [n, scene.num_objects] from its own seed (the sparse scenes clutter removal reaches once objects are gone)."""
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
     """How many grasps of which model's MAP play each scene before its frame (default: none, fresh scenes)."""
+    extra_view_azimuths_rad: tuple[float, ...] = ()
+    """Further cameras, each at the first view's polar angle and its azimuth plus this (sim_bridge.sim.extra_views)."""
 
     def __post_init__(self) -> None:
         if self.labels not in ("fast", "dynamic"):
@@ -129,6 +133,8 @@ class DataConfig:
         if not 0.0 <= self.min_polar_rad <= self.max_polar_rad <= math.pi / 2:
             raise ValueError(f"need 0 <= min_polar_rad <= max_polar_rad <= pi/2, got [{self.min_polar_rad}, "
                              f"{self.max_polar_rad}]")
+        if not all(math.isfinite(a) for a in self.extra_view_azimuths_rad):
+            raise ValueError(f"extra_view_azimuths_rad must be finite radians, got {self.extra_view_azimuths_rad}")
         if self.min_objects is not None and not 1 <= self.min_objects <= self.scene.num_objects:
             raise ValueError(f"min_objects must be in [1, num_objects = {self.scene.num_objects}], "
                              f"got {self.min_objects}")
@@ -143,13 +149,16 @@ class DataConfig:
         return replace(self.scene, num_objects=int(count))
 
 
-def _observe(world: SimWorld, cfg: DataConfig, rng: np.random.Generator):  # noqa: ANN202  (DepthFrame, cloud)
+def _observe(world: SimWorld, cfg: DataConfig, rng: np.random.Generator):  # noqa: ANN202
+    """The scene's frame from a viewpoint drawn on the camera sphere, its object cloud in S (from the ground-truth
+    mask), and the viewpoint's polar angle and azimuth (rad)."""
     ws = world.workspace
-    T_WC = camera_pose_on_sphere(ws, cfg.camera_radius_m, float(rng.uniform(cfg.min_polar_rad, cfg.max_polar_rad)),
-                                 float(rng.uniform(0.0, 2.0 * math.pi)))
+    polar_rad = float(rng.uniform(cfg.min_polar_rad, cfg.max_polar_rad))
+    azimuth_rad = float(rng.uniform(0.0, 2.0 * math.pi))
+    T_WC = camera_pose_on_sphere(ws, cfg.camera_radius_m, polar_rad, azimuth_rad)
     frame = world.render_depth(cfg.camera, T_WC, cfg.noise)
     T_SC = invert_transform(ws.T_WS) @ T_WC
-    return frame, transform_points(T_SC, back_project(frame.depth_m, frame.K, frame.mask))
+    return frame, transform_points(T_SC, back_project(frame.depth_m, frame.K, frame.mask)), polar_rad, azimuth_rad
 
 
 def _occupancy(world: SimWorld, cfg: DataConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -200,7 +209,7 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
     if rollout.played:
         world.settle(cfg.settle_extra_s, cfg.settle_max_speed_m_s)
         world.remove_outside_workspace()
-    frame, cloud = _observe(world, cfg, rng)
+    frame, cloud, polar_rad, azimuth_rad = _observe(world, cfg, rng)
     points = np.zeros((cfg.num_points, 3), np.float32)
     if len(cloud):
         idx = rng.choice(len(cloud), cfg.num_points, replace=len(cloud) < cfg.num_points)
@@ -208,6 +217,9 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
     queries, labels = _occupancy(world, cfg, rng)
     h, proposal = draw_grasps(world, frame, cfg.grasps_per_scene, cfg.proposals, rng)
     success, outcome, path = _label(world, cfg, h)
+    views = {} if not cfg.extra_view_azimuths_rad else render_extra_views(
+        world, cfg.camera, cfg.noise, extra_view_poses_W(world, cfg.camera_radius_m, polar_rad, azimuth_rad,
+                                                         cfg.extra_view_azimuths_rad), scene_seed)
     yaw = h[:, 3]
     return {
         "depth_mm": np.clip(np.round(frame.depth_m * 1000.0), 0, 65535).astype(np.uint16),
@@ -229,6 +241,7 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
         "num_objects": np.int32(len(world.objects)),
         "rollout_grasps": np.int32(rollout.played),
         "rollout_successes": np.int32(rollout.successes),
+        **views,
     }
 
 
@@ -254,14 +267,6 @@ def write_shard(out: Path, index: int, num_scenes: int, cfg: DataConfig) -> dict
             "seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - cpu0, **summarize_labels(stacked)}
 
 
-def summarize_labels(arrays: dict[str, np.ndarray]) -> dict:
-    """Trials and successes per proposal, trials per label path, of shard arrays (schema 2)."""
-    success, proposal, path = arrays["grasp_success"].ravel(), arrays["grasp_proposal"].ravel(), arrays["grasp_label_path"].ravel()
-    per_proposal = {name: [int((proposal == k).sum()), int(success[proposal == k].sum())]
-                    for k, name in enumerate(PROPOSALS) if (proposal == k).any()}
-    return {"per_proposal": per_proposal, "label_paths": {LABEL_PATHS[k]: int(n) for k, n in Counter(path.tolist()).items()}}
-
-
 def load_shard(path: str | Path) -> dict[str, np.ndarray]:
     """Read a shard (checks the schema version)."""
     with np.load(path) as data:
@@ -283,29 +288,6 @@ def _config_json(cfg: DataConfig) -> dict:
         if isinstance(fields, dict) and leaf in fields and fields[leaf] == old_value:
             fields.pop(leaf)
     return config
-
-
-def _totals(out: Path) -> dict:
-    """Label statistics over every shard in out (finished ones, whichever run made them)."""
-    per_proposal: dict[str, list[int]] = {}
-    paths: Counter = Counter()
-    trials = successes = 0
-    for shard in sorted(out.glob("shard_*.npz")):
-        with np.load(shard) as data:
-            if "grasp_proposal" not in data.files:
-                continue
-            stats = summarize_labels({k: data[k] for k in ("grasp_success", "grasp_proposal", "grasp_label_path")})
-            trials += int(data["grasp_success"].size)
-            successes += int(data["grasp_success"].sum())
-        for name, (n, k) in stats["per_proposal"].items():
-            acc = per_proposal.setdefault(name, [0, 0])
-            acc[0] += n
-            acc[1] += k
-        paths.update(stats["label_paths"])
-    return {"grasp_trials": trials, "positive_fraction": successes / trials if trials else None,
-            "per_proposal_success": {n: {"trials": t, "successes": k, "success_rate": k / t if t else None}
-                                     for n, (t, k) in per_proposal.items()},
-            "label_paths": dict(paths)}
 
 
 def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show_progress: bool = True,
@@ -348,7 +330,7 @@ def generate(out: Path, num_scenes: int, cfg: DataConfig, workers: int = 2, show
     manifest.update({
         # a resume that found every shard made keeps the record of the run that made them
         "this_run": previous["this_run"] if not scenes and "this_run" in previous else run,
-        "totals": _totals(out),
+        "totals": label_totals(out),
         "bytes_per_scene": sum(sizes) / max(1, num_scenes),
     })
     manifest_path.write_text(json.dumps(manifest, indent=2))
@@ -407,6 +389,9 @@ def main(argv: list[str] | None = None) -> int:
                              "objects; default 0)")
     parser.add_argument("--rollout-weights", default=None,
                         help="weights directory of the model that plays the rollout (default: --posterior-weights)")
+    parser.add_argument("--extra-view-azimuths", type=float, nargs="+", default=(), metavar="RAD",
+                        help="record further cameras' frames, each at the first view's polar angle and its azimuth "
+                             "plus this (pi: across the workspace; sim_bridge.sim.extra_views)")
     args = parser.parse_args(argv)
     try:
         cfg = DataConfig(
@@ -415,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
             proposals=parse_mix(args.mix, args.posterior_weights, args.posterior_pick), labels=args.labels,
             num_occupancy_queries=args.queries, scenes_per_shard=args.scenes_per_shard, seed=args.seed,
             settle_extra_s=args.settle_extra, min_objects=args.min_objects, min_polar_rad=args.polar_range[0],
-            max_polar_rad=args.polar_range[1],
+            max_polar_rad=args.polar_range[1], extra_view_azimuths_rad=tuple(args.extra_view_azimuths),
             rollout=RolloutConfig(max_grasps=args.rollout_grasps, min_grasps=args.rollout_min_grasps,
                                   weights=args.rollout_weights or (args.posterior_weights if args.rollout_grasps else None)))
     except ValueError as err:

@@ -30,11 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from bayesgrasp_core.benchmarks.machine import machine_description
-from sim_bridge.sim.datagen import DataConfig
+from sim_bridge.sim.datagen import DataConfig, parse_mix
 from sim_bridge.sim.engines import ENGINES, fan_out
 from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome
-from sim_bridge.sim.proposals import PROPOSALS, draw_grasps
+from sim_bridge.sim.proposals import POSTERIOR_PICKS, PROPOSALS, draw_grasps
 from sim_bridge.sim.world import SimWorld
 
 __all__ = ["measure_scene", "decide", "summarize", "main"]
@@ -57,7 +57,7 @@ def measure_scene(cfg: DataConfig, scene_seed: int, trials: int) -> list[dict]:
         world.new_scene(cfg.scene, seed=scene_seed)
         world.settle(cfg.settle_extra_s, cfg.settle_max_speed_m_s)
         world.remove_outside_workspace()
-        frame, _ = _observe(world, cfg, rng)
+        frame = _observe(world, cfg, rng)[0]
         h, proposal = draw_grasps(world, frame, trials, cfg.proposals, rng)
         hand = FrankaHand(world, cfg.gripper)
         fast = FastTrial(world, hand, cfg.fast_label)
@@ -187,8 +187,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks/label_agreement.json"))
     parser.add_argument("--records", type=Path, default=None, help="also write every trial's record (JSON lines)")
+    parser.add_argument("--mix", default=None, help="the trials' proposal fractions as datagen's --mix (default: "
+                        "the data engine's mix), e.g. posterior=1 for a model's own candidates")
+    parser.add_argument("--posterior-weights", default=None, help="weights directory of the posterior proposal")
+    parser.add_argument("--posterior-pick", choices=POSTERIOR_PICKS, default="random",
+                        help="the posterior proposal's grasps: random among its samples and the MAP, or the top ranked")
     args = parser.parse_args(argv)
     cfg = DataConfig()
+    if args.mix is not None:
+        try:
+            cfg = replace(cfg, proposals=parse_mix(args.mix, args.posterior_weights, args.posterior_pick))
+        except ValueError as err:
+            parser.error(str(err))
     cfg.scene.object_set = args.objects
     scenes = math.ceil(args.trials / args.trials_per_scene)
     tasks = [(cfg, args.seed + k, args.trials_per_scene) for k in range(scenes)]
@@ -201,8 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     records.sort(key=lambda r: r["scene_seed"])
     summary = summarize(records, cfg.fast_label)
     summary.update(date=datetime.date.today().isoformat(), machine=machine_description(), wall_s=time.perf_counter() - t0,
-                   objects=args.objects,
-                   first_scene_seed=args.seed)
+                   objects=args.objects, first_scene_seed=args.seed,
+                   mix=args.mix, posterior_weights=args.posterior_weights, posterior_pick=args.posterior_pick)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(summary, indent=2))
     if args.records is not None:

@@ -233,6 +233,8 @@ class ConvONet(nn.Module):
             h = block(h + fc_c(psi))
         return self.dec_out(F.relu(h)).squeeze(-1)
 
-    def forward(self, points_S: Tensor, x_S: Tensor, viewpoint_S: Tensor | None = None) -> Tensor:
-        """Occupancy logits (B, M) of queries x_S (B, M, 3) given clouds points_S (B, N, 3) seen from viewpoint_S."""
-        return self.decode(self.encode(points_S, viewpoint_S), x_S)
+    def forward(self, points_S: Tensor, x_S: Tensor, viewpoint_S: Tensor | None = None,
+                ray_origins_S: Tensor | None = None) -> Tensor:
+        """Occupancy logits (B, M) of queries x_S (B, M, 3) given clouds points_S (B, N, 3) seen from viewpoint_S (and,
+        for pooled clouds, each point's camera centre ray_origins_S (B, N, 3); see :meth:`encode`)."""
+        return self.decode(self.encode(points_S, viewpoint_S, ray_origins_S), x_S)

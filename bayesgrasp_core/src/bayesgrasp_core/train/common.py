@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +19,8 @@ import torch
 
 from bayesgrasp_core.frames import camera_centre_S
 
-__all__ = ["load_scenes", "proposal_indices", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "scene_probabilities",
+__all__ = ["load_scenes", "proposal_indices", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "RAY_ORIGINS_KEY",
+           "RAY_FILL", "one_camera_ray_origins_S", "scene_probabilities",
            "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
@@ -30,25 +31,34 @@ SOURCE_KEY = "source_index"
 """Key :func:`load_scenes` adds: the index (into the given directories) of the directory each scene came from."""
 
 
+Fill = Mapping[str, Callable[[dict[str, np.ndarray]], np.ndarray]]
+
+
 def load_scenes(directory: Path | str | Sequence[Path | str], keys: list[str],
-                max_scenes: int | None = None) -> dict[str, np.ndarray]:
+                max_scenes: int | None = None, fill: Fill | None = None) -> dict[str, np.ndarray]:
     """Concatenate the given keys of every shard in directory (or in each of several directories, in order: a data
     set and its sequential rounds) along the scene axis; the first max_scenes scenes only when given.
 
-    The result also holds ``SOURCE_KEY``: (S,) int64, the directory index of each scene."""
+    fill: keys some shards may lack, each with the function that makes it from a shard's ``keys`` arrays where it is
+    missing (:data:`RAY_FILL`: a one-camera shard's rays, beside shards that pool several cameras). The result also
+    holds ``SOURCE_KEY``: (S,) int64, the directory index of each scene."""
+    fill = fill or {}
     directories = [directory] if isinstance(directory, (str, Path)) else list(directory)
     paths = [(i, p) for i, d in enumerate(directories) for p in sorted(Path(d).glob("shard_*.npz"))]
     if not paths:
         raise FileNotFoundError(f"no shard_*.npz in {', '.join(map(str, directories))}: generate data first "
                                 "(python -m sim_bridge.sim.datagen)")
-    out: dict[str, list[np.ndarray]] = {k: [] for k in [*keys, SOURCE_KEY]}
+    out: dict[str, list[np.ndarray]] = {k: [] for k in [*keys, *fill, SOURCE_KEY]}
     count = 0
     for source, path in paths:
         with np.load(path) as data:
             if int(data["schema_version"]) not in SCHEMA_VERSIONS:
                 raise ValueError(f"{path}: schema {int(data['schema_version'])}, this code reads {SCHEMA_VERSIONS}")
-            for k in keys:
-                out[k].append(data[k])
+            loaded = {k: data[k] for k in keys}
+            for k, make in fill.items():
+                loaded[k] = data[k] if k in data.files else make(loaded)
+            for k, value in loaded.items():
+                out[k].append(value)
             out[SOURCE_KEY].append(np.full(len(data[keys[0]]), source, dtype=np.int64))
             count += len(data[keys[0]])
         if max_scenes is not None and count >= max_scenes:
@@ -80,6 +90,22 @@ VIEW_KEYS = ["T_WC", "T_WS"]
 def scene_viewpoints_S(T_WC: np.ndarray, T_WS: np.ndarray) -> np.ndarray:
     """Each scene's camera optical centre in S, (S, 3) float32 metres, from its poses T_WC, T_WS (S, 4, 4) in W."""
     return camera_centre_S(T_WC, T_WS).astype(np.float32)
+
+
+RAY_ORIGINS_KEY = "ray_origins_S"
+"""(S, N, 3) float32: each point's own camera centre in S, in clouds pooled from several cameras
+(``train.recloud --views all``)."""
+
+
+def one_camera_ray_origins_S(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """(S, N, 3) float32: every point's ray origin in a one-camera shard, its scene's camera centre (needs
+    ``points_S`` and :data:`VIEW_KEYS`)."""
+    centre = scene_viewpoints_S(arrays["T_WC"], arrays["T_WS"])[:, None, :]
+    return np.ascontiguousarray(np.broadcast_to(centre, arrays["points_S"].shape), dtype=np.float32)
+
+
+RAY_FILL: Fill = {RAY_ORIGINS_KEY: one_camera_ray_origins_S}
+"""load_scenes' fill for the rays: pooled shards keep theirs, one-camera shards get their camera's."""
 
 
 def scene_probabilities(source_index: np.ndarray, shares: Sequence[float] | None) -> np.ndarray | None:

@@ -35,7 +35,7 @@ from torch.nn import functional as F
 
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, load_scenes, run_steps, save_json,
-                                          scene_viewpoints_S, VIEW_KEYS)
+                                          RAY_FILL, RAY_ORIGINS_KEY, scene_viewpoints_S, VIEW_KEYS)
 from bayesgrasp_core.train.visibility import occluded_queries_of
 
 __all__ = ["OccTrainConfig", "train_occupancy", "occupancy_iou", "start_state", "widen_occupancy_state",
@@ -89,15 +89,18 @@ def widen_occupancy_state(state: dict[str, torch.Tensor], model: ConvONetConfig)
 
 
 def occupancy_iou(model: ConvONet, points: np.ndarray, queries: np.ndarray, labels: np.ndarray,
-                  hidden: np.ndarray | None = None, viewpoints: np.ndarray | None = None) -> dict[str, float]:
+                  hidden: np.ndarray | None = None, viewpoints: np.ndarray | None = None,
+                  ray_origins: np.ndarray | None = None) -> dict[str, float]:
     """IoU over all queries and over the uniform half (the first half of each scene's queries); with hidden (S, Q)
     bool (the queries the frames did not see, :mod:`bayesgrasp_core.train.visibility`), also over the hidden and the
-    seen queries apart. viewpoints (S, 3): the clouds' camera centres in S (a network with view_inputs needs them)."""
+    seen queries apart. viewpoints (S, 3): the clouds' camera centres in S (a network with view_inputs needs them);
+    ray_origins (S, N, 3): each point's camera centre, for clouds pooled from several cameras."""
     preds = []
     with torch.no_grad():
         for i in range(len(points)):
             view = None if viewpoints is None else torch.from_numpy(viewpoints[i:i + 1])
-            logits = model(torch.from_numpy(points[i:i + 1]), torch.from_numpy(queries[i:i + 1]), view)
+            rays = None if ray_origins is None else torch.from_numpy(ray_origins[i:i + 1])
+            logits = model(torch.from_numpy(points[i:i + 1]), torch.from_numpy(queries[i:i + 1]), view, rays)
             preds.append(logits[0].numpy() > 0.0)
     pred = np.stack(preds)
     half = queries.shape[1] // 2
@@ -129,8 +132,10 @@ def run_figures(model: torch.nn.Module, test_scenes: int, train_scenes: int, ste
 def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg: OccTrainConfig, show_progress: bool = True) -> tuple[ConvONet, dict]:
     torch.manual_seed(cfg.seed)
     keys = ["points_S", "occ_points_S", "occ_labels"] + (VIEW_KEYS if cfg.model.view_inputs else [])
-    data = load_scenes(train_dir, keys)
+    fill = RAY_FILL if cfg.model.view_inputs else None  # pooled clouds keep their own rays
+    data = load_scenes(train_dir, keys, fill=fill)
     view = scene_viewpoints_S(data["T_WC"], data["T_WS"]) if cfg.model.view_inputs else None
+    rays = data.get(RAY_ORIGINS_KEY)
     model = ConvONet(cfg.model)
     if cfg.init_from is not None:  # refused if shapes differ (beyond the view's inputs)
         model.load_state_dict(widen_occupancy_state(start_state(cfg.init_from), cfg.model))
@@ -147,7 +152,8 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
         q = rng.integers(0, n_queries, (cfg.batch_size, cfg.queries_per_scene))
         pts = torch.from_numpy(data["points_S"][scenes])
         xq, y = query_batch(data, scenes, q)
-        logits = model(pts, xq, None if view is None else torch.from_numpy(view[scenes]))
+        logits = model(pts, xq, None if view is None else torch.from_numpy(view[scenes]),
+                       None if rays is None else torch.from_numpy(rays[scenes]))
         if hidden is None:
             return F.binary_cross_entropy_with_logits(logits, y)
         weight = np.where(np.take_along_axis(hidden[scenes], q, axis=1), cfg.occluded_weight, 1.0)
@@ -156,10 +162,11 @@ def train_occupancy(train_dir: Path | list[Path], test_dir: Path, out: Path, cfg
 
     step, wall = run_steps("occupancy", model, opt, Checkpoint(out / "occupancy.pt", cfg), cfg.steps,
                            cfg.checkpoint_every, loss_fn, cfg.seed, show_progress)
-    test = load_scenes(test_dir, keys)
+    test = load_scenes(test_dir, keys, fill=fill)
     metrics = occupancy_iou(model, test["points_S"], test["occ_points_S"], test["occ_labels"],
                             occluded_queries_of([test_dir]),
-                            scene_viewpoints_S(test["T_WC"], test["T_WS"]) if cfg.model.view_inputs else None)
+                            scene_viewpoints_S(test["T_WC"], test["T_WS"]) if cfg.model.view_inputs else None,
+                            test.get(RAY_ORIGINS_KEY))
     metrics.update(run_figures(model, len(test["points_S"]), n_scenes, step, wall))
     save_json(out / "occupancy_metrics.json", metrics)
     return model, metrics

@@ -42,7 +42,7 @@ from bayesgrasp_core.models.depth_view import DepthView, depth_view_of
 from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, proposal_indices,
                                           run_steps, save_json, scene_probabilities, scene_viewpoints_S, SOURCE_KEY,
-                                          VIEW_KEYS)
+                                          RAY_FILL, RAY_ORIGINS_KEY, VIEW_KEYS)
 from bayesgrasp_core.train.consistency import ConsistencyConfig, consistency_penalty
 from bayesgrasp_core.train.member_inputs import widen_state
 from bayesgrasp_core.train.pose_jitter import jitter_poses, PoseJitter
@@ -79,17 +79,19 @@ class RatioTrainConfig:
 
 
 def encode_scenes(occupancy: ConvONet, points: np.ndarray, batch: int = 8, T_WC: np.ndarray | None = None,
-                  T_WS: np.ndarray | None = None) -> Planes:
+                  T_WS: np.ndarray | None = None, ray_origins_S: np.ndarray | None = None) -> Planes:
     """Planes of every scene's cloud (S, N, 3) with the frozen encoder; with the scenes' camera and workspace poses
-    (S, 4, 4) each, also their viewpoints (the camera's optical centre in S)."""
+    (S, 4, 4) each, also their viewpoints (the camera's optical centre in S); with ray_origins_S (S, N, 3), each
+    point's own camera centre (clouds pooled from several cameras, ``train.recloud --views all``)."""
     view = None
     if T_WC is not None and T_WS is not None:
         view = torch.from_numpy(scene_viewpoints_S(T_WC, T_WS))
     parts = []
     with torch.no_grad():
         for i in range(0, len(points), batch):
+            rays = None if ray_origins_S is None else torch.from_numpy(ray_origins_S[i:i + batch])
             parts.append(occupancy.encode(torch.from_numpy(points[i:i + batch]),
-                                          None if view is None else view[i:i + batch]))
+                                          None if view is None else view[i:i + batch], rays))
     return Planes(*(torch.cat([p.as_tuple()[k] for p in parts]) for k in range(3)), view)
 
 
@@ -337,8 +339,9 @@ def main(argv: list[str] | None = None) -> int:
     keys = ["points_S", "grasp_h", "grasp_success"] + (["grasp_proposal"] if args.trial_proposals else []) + \
         (VIEW_KEYS if view or occupancy.config.view_inputs else [])
     keys += [k for k in DEPTH_KEYS if depth and k not in keys]
-    train = load_scenes(args.train, keys, max_scenes=args.max_scenes)
-    test = load_scenes(args.test, keys)
+    fill = RAY_FILL if occupancy.config.view_inputs else None  # clouds pooled from several cameras keep their rays
+    train = load_scenes(args.train, keys, max_scenes=args.max_scenes, fill=fill)
+    test = load_scenes(args.test, keys, fill=fill)
     if args.trial_proposals:
         try:
             train = keep_trials(train, args.train, args.trial_proposals)
@@ -347,8 +350,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--trial-proposals: {err}")
         print(f"--trial-proposals {' '.join(args.trial_proposals)}: {train['grasp_h'].shape[:2]} training and "
               f"{test['grasp_h'].shape[:2]} test (scenes, trials)")
-    planes_train = encode_scenes(occupancy, train["points_S"], T_WC=train.get("T_WC"), T_WS=train.get("T_WS"))
-    planes_test = encode_scenes(occupancy, test["points_S"], T_WC=test.get("T_WC"), T_WS=test.get("T_WS"))
+    planes_train, planes_test = (encode_scenes(occupancy, d["points_S"], T_WC=d.get("T_WC"), T_WS=d.get("T_WS"),
+                                               ray_origins_S=d.get(RAY_ORIGINS_KEY)) for d in (train, test))
     shares = tuple(args.train_shares) if args.train_shares is not None else None
     if shares is not None:
         scene_probabilities(train[SOURCE_KEY], shares)  # refuse a wrong count or sign before the first step
