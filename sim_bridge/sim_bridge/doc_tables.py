@@ -386,6 +386,8 @@ BLOCKS = (
     Block("two_view_trained_one_camera_packed_dev", "docs/training.md",
           "docs/benchmarks/two_view_trained_one_camera_packed_dev.json", paired_rounds),
     Block("rollout_mix_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_packed_dev.json", paired_rounds),
+    Block("rollout_mix_parent_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_parent_packed_dev.json",
+          paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
           report_progress),
     Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed_rollout1.json", paired_rounds),
