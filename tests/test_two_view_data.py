@@ -151,3 +151,51 @@ def test_test_figures_sets_weights_beside_each_other_on_one_camera_and_pooled_se
     assert len(render(result)) == 4 + 2
     with pytest.raises(SystemExit):
         main(["--weights", "shipped", str(tmp_path / "none"), "--test", "one", str(tmp_path / "one"), "--out", str(out)])
+
+
+def test_the_table_gives_back_a_frames_depth_scale_and_undoing_it_restores_the_points() -> None:
+    from bayesgrasp_core.depth_scale import TableScaleConfig, rescale_points_S, table_depth_scale
+    from bayesgrasp_core.perception import InsufficientPointsError, object_points_S
+
+    arrays = _shard(views=False)  # a camera 0.6 m above S's origin plane, the table (z_S = 0.05) 0.55 m below it
+    true_m = arrays["depth_mm"][0].astype(np.float64) * 1e-3
+    mask = BlockMask().mask(true_m)
+    T_WC, T_WS = arrays["T_WC"][0], arrays["T_WS"][0]
+    scaled_m = 1.03 * true_m
+    scale = table_depth_scale(scaled_m, mask, K, T_WC, T_WS)
+    assert scale == pytest.approx(1.03, abs=1e-9)
+    assert table_depth_scale(true_m, mask, K, T_WC, T_WS) == pytest.approx(1.0, abs=1e-9)
+    centre = camera_centre_S(T_WC, T_WS)
+    seen = object_points_S(scaled_m, mask, K, T_WC, T_WS)
+    np.testing.assert_allclose(rescale_points_S(seen, centre, scale), object_points_S(true_m, mask, K, T_WC, T_WS),
+                               atol=1e-9)
+    assert np.allclose(rescale_points_S(seen, centre, scale)[:, 2], 0.09)  # the block's top, 4 cm above the table
+    with pytest.raises(InsufficientPointsError):
+        table_depth_scale(scaled_m, mask, K, T_WC, T_WS, TableScaleConfig(min_table_pixels=10 ** 6))
+    with pytest.raises(ValueError, match="finite and positive"):
+        rescale_points_S(seen, centre, 0.0)
+
+
+def test_table_scale_iou_sets_the_four_clouds_side_by_side(tmp_path) -> None:  # noqa: ANN001
+    from bayesgrasp_core.grasp_models import DEFAULT_WEIGHTS_DIR
+    from bayesgrasp_core.train.table_scale_iou import SETTINGS, main, render
+
+    rng = np.random.default_rng(0)
+    arrays = _shard(views=True)
+    arrays["mask"] = BlockMask().mask(arrays["depth_mm"][0])[None]
+    arrays["view_mask"] = arrays["mask"][:, None]
+    arrays["view_depth_mm"] = np.round(arrays["view_depth_mm"] * 1.02).astype(np.uint16)  # the second frame scaled
+    arrays.update(occ_points_S=rng.uniform(0.0, 0.3, (1, 32, 3)).astype(np.float32), occ_labels=rng.random((1, 32)) < 0.3)
+    data = tmp_path / "data"
+    data.mkdir()
+    np.savez(data / "shard_00000.npz", schema_version=np.int32(2), **arrays)
+    out = tmp_path / "iou.json"
+    assert main(["--weights", str(DEFAULT_WEIGHTS_DIR), "--data", str(data), "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert list(result["settings"]) == list(SETTINGS) and result["scenes"] == 1
+    assert result["scale_mean"] == pytest.approx(1.01, abs=2e-3)  # frames scaled by 1 and 1.02
+    assert len(render(result)) == 4 + len(SETTINGS)
+    arrays["view_mask"][:] = True  # the second camera sees no table: no scene is left
+    np.savez(data / "shard_00000.npz", schema_version=np.int32(2), **arrays)
+    with pytest.raises(SystemExit):
+        main(["--weights", str(DEFAULT_WEIGHTS_DIR), "--data", str(data), "--out", str(out)])

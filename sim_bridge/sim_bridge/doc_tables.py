@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bayesgrasp_core.train.table_scale_iou import render as table_scale_iou
 from bayesgrasp_core.train.test_figures import render as test_figures
 from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
 from sim_bridge.doc_tables_ranking import (approach_ranking, candidate_coverage, candidate_picks, ci_text,
@@ -386,6 +387,7 @@ BLOCKS = (
     Block("two_view_trained_one_camera_packed_dev", "docs/training.md",
           "docs/benchmarks/two_view_trained_one_camera_packed_dev.json", paired_rounds),
     Block("rollout_mix_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_packed_dev.json", paired_rounds),
+    Block("table_scale_iou", "docs/training.md", "docs/benchmarks/table_scale_iou.json", table_scale_iou),
     Block("rollout_mix_parent_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_parent_packed_dev.json",
           paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",

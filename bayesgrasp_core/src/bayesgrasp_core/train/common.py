@@ -21,7 +21,7 @@ from bayesgrasp_core.frames import camera_centre_S
 
 __all__ = ["load_scenes", "proposal_indices", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "RAY_ORIGINS_KEY",
            "RAY_FILL", "one_camera_ray_origins_S", "scene_probabilities",
-           "Checkpoint", "run_steps", "binary_auc", "save_json", "add_data_arguments"]
+           "Checkpoint", "run_steps", "binary_auc", "save_json", "save_measurement", "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
@@ -123,6 +123,20 @@ def scene_probabilities(source_index: np.ndarray, shares: Sequence[float] | None
         raise ValueError(f"shares must be >= 0 with one > 0 on a non-empty directory, got {list(shares_arr)}")
     per_scene = np.where(counts > 0, shares_arr / np.maximum(counts, 1), 0.0)[source_index]
     return per_scene / per_scene.sum()
+
+
+def save_measurement(path: Path, fields: dict, render: Callable[[dict], list[str]]) -> dict:
+    """Write a measurement's JSON (today's date and this machine, then fields) and print its table (render's
+    markdown lines); returns what was written."""
+    import datetime
+
+    from bayesgrasp_core.benchmarks.machine import machine_description
+
+    result = {"date": datetime.date.today().isoformat(), "machine": machine_description(), **fields}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_json(path, result)
+    print("\n".join(render(result)))
+    return result
 
 
 def save_json(path: Path, payload: Any) -> None:

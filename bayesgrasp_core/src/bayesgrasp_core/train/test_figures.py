@@ -15,15 +15,14 @@ the base rate :math:`p(S=1 \mid P)` of the data each was trained on.
 from __future__ import annotations
 
 import argparse
-import datetime
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.grasp_models import GraspModels, WeightsError
-from bayesgrasp_core.train.common import RAY_FILL, RAY_ORIGINS_KEY, VIEW_KEYS, load_scenes, save_json, scene_viewpoints_S
+from bayesgrasp_core.train.common import (RAY_FILL, RAY_ORIGINS_KEY, VIEW_KEYS, load_scenes, save_measurement,
+                                          scene_viewpoints_S)
 from bayesgrasp_core.train.occupancy import occupancy_iou
 from bayesgrasp_core.train.ratio import encode_scenes, evaluate_ratios
 
@@ -90,12 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(row)
             print(f"{w_label} on {t_label}: IoU {row['iou_uniform_queries']:.3f} / {row['iou_all_queries']:.3f}, "
                   f"AUC {row['ensemble_auc']:.3f}")
-    result = {"date": datetime.date.today().isoformat(),
-              "machine": machine_description(),
-              "rows": rows}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    save_json(args.out, result)
-    print("\n".join(render(result)))
+    save_measurement(args.out, {"rows": rows}, render)
     return 0
 
 

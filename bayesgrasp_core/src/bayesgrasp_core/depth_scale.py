@@ -1,0 +1,69 @@
+r"""A depth frame's scale error, estimated from the table plane (beyond the paper: what a cell with several cameras
+needs before it pools their clouds; not yet in the served pipeline).
+
+A depth camera may scale a whole frame: the measured depth is :math:`d' = g\,d`. The simulator's "dex" noise draws
+:math:`g \sim \Gamma(1000, 0.001)` per frame (standard deviation 3.2 %, about 2 cm at the protocol's 0.6 m), and real
+cameras drift likewise with temperature and calibration. Every point then moves along its ray from the camera centre
+:math:`c`: :math:`p' = c + g\,(p - c)`. One camera's cloud moves as a whole; two cameras' clouds of the same object
+no longer meet (their scales differ by 4.5 % on average). The pixels that see the table, whose height
+:math:`z_T` in S is known, give :math:`g = (z'_S - c_z) / (z_T - c_z)`; the median over the non-object pixels whose
+back-projected height lies within ``band_m`` of the plane is the frame's estimate, and :math:`p = c + (p' - c) / g`
+undoes it (:func:`rescale_points_S`).
+
+Shapes: depth (H, W) metres (0 / NaN = no reading), mask (H, W) bool (True on objects), K (3, 3), T_WC and T_WS
+(4, 4) in W; points (N, 3) in S, metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bayesgrasp_core.frames import back_project, camera_centre_S, invert_transform, transform_points
+from bayesgrasp_core.perception import InsufficientPointsError, InvalidFrameError
+
+__all__ = ["TableScaleConfig", "table_depth_scale", "rescale_points_S"]
+
+
+@dataclass(frozen=True)
+class TableScaleConfig:
+    """Where the table is and which pixels count as seeing it."""
+
+    table_height_S_m: float = 0.05
+    """The table top's height in S (the protocol's workspace: 5 cm above S's origin)."""
+    band_m: float = 0.03
+    """Non-object pixels whose back-projected height lies within this of the table count as table pixels (the
+    scale error moves a pixel by at most a few cm at the protocol's range)."""
+    min_table_pixels: int = 500
+    """Fewer table pixels than this: no estimate (InsufficientPointsError)."""
+
+
+def table_depth_scale(depth_m: np.ndarray, object_mask: np.ndarray, K: np.ndarray, T_WC: np.ndarray,
+                      T_WS: np.ndarray, config: TableScaleConfig | None = None) -> float:
+    """The frame's depth scale g (measured depth / true depth) from its table pixels (the module docstring).
+
+    Raises InvalidFrameError for mismatched shapes or a camera level with the table, InsufficientPointsError when
+    fewer than ``min_table_pixels`` pixels see the table."""
+    cfg = config if config is not None else TableScaleConfig()
+    if depth_m.ndim != 2 or object_mask.shape != depth_m.shape:
+        raise InvalidFrameError(f"depth {depth_m.shape} and mask {object_mask.shape} must be the same (H, W)")
+    centre_S = camera_centre_S(T_WC, T_WS)
+    height_m = cfg.table_height_S_m - centre_S[2]
+    if abs(height_m) < 1e-6:
+        raise InvalidFrameError("the camera is level with the table: its pixels cannot measure the depth scale")
+    valid = ~object_mask.astype(bool) & np.isfinite(depth_m) & (depth_m > 0)
+    p_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(depth_m.astype(np.float64), K, valid))
+    table = p_S[np.abs(p_S[:, 2] - cfg.table_height_S_m) < cfg.band_m]
+    if len(table) < cfg.min_table_pixels:
+        raise InsufficientPointsError(f"{len(table)} table pixels, fewer than {cfg.min_table_pixels}: no depth scale")
+    return float(np.median((table[:, 2] - centre_S[2]) / height_m))
+
+
+def rescale_points_S(points_S: np.ndarray, centre_S: np.ndarray, scale: float) -> np.ndarray:
+    """Points (N, 3) in S seen by a camera at centre_S (3,) whose depth was scaled by ``scale``, moved back along
+    their rays: c + (p - c) / scale. Raises ValueError for a scale that is not finite and positive."""
+    if not np.isfinite(scale) or scale <= 0.0:
+        raise ValueError(f"a depth scale must be finite and positive, got {scale}")
+    centre = np.asarray(centre_S, dtype=np.float64)
+    return centre + (np.asarray(points_S, dtype=np.float64) - centre) / scale
