@@ -199,3 +199,24 @@ def test_table_scale_iou_sets_the_four_clouds_side_by_side(tmp_path) -> None:  #
     np.savez(data / "shard_00000.npz", schema_version=np.int32(2), **arrays)
     with pytest.raises(SystemExit):
         main(["--weights", str(DEFAULT_WEIGHTS_DIR), "--data", str(data), "--out", str(out)])
+
+
+def test_the_measurement_driver_undoes_each_frames_scale_where_it_patches(monkeypatch) -> None:  # noqa: ANN001
+    import importlib.util
+    from pathlib import Path
+
+    import bayesgrasp_core.perception as perception
+
+    spec = importlib.util.spec_from_file_location(
+        "table_scale_benchmark", Path(__file__).resolve().parents[1] / "scripts" / "table_scale_benchmark.py")
+    driver = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(driver)
+    monkeypatch.setattr(perception, "object_points_S", perception.object_points_S)  # restored after the test
+    arrays = _shard(views=False)
+    true_m = arrays["depth_mm"][0].astype(np.float64) * 1e-3
+    mask = BlockMask().mask(true_m)
+    args = (K, arrays["T_WC"][0], arrays["T_WS"][0])
+    before = perception.depth_to_cloud_S(1.03 * true_m, mask, *args, CloudConfig(num_points=64))[0]
+    driver.patch(driver.WHERE["perception"])
+    after = perception.depth_to_cloud_S(1.03 * true_m, mask, *args, CloudConfig(num_points=64))[0]
+    assert np.allclose(after[:, 2], 0.09, atol=1e-6) and not np.allclose(before[:, 2], 0.09, atol=1e-3)
