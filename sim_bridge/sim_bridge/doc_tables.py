@@ -394,6 +394,8 @@ BLOCKS = (
           "docs/benchmarks/table_scale_two_views_vs_one_packed_dev.json", paired_rounds),
     Block("table_scale_one_camera_packed_dev", "docs/benchmarks.md",
           "docs/benchmarks/table_scale_one_camera_packed_dev.json", paired_rounds),
+    Block("table_scale_one_camera_pile_dev", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_camera_pile_dev.json",
+          paired_rounds),
     Block("rollout_mix_parent_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_parent_packed_dev.json",
           paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
