@@ -68,7 +68,7 @@ import numpy as np
 
 from sim_bridge.sim.datagen_stats import DYNAMIC_TRIAL, LABEL_PATHS, label_totals, summarize_labels
 from sim_bridge.sim.engines import ENGINES, fan_out
-from sim_bridge.sim.extra_views import extra_view_poses_W, render_extra_views
+from sim_bridge.sim.extra_views import depth_mm_of, extra_view_poses_W, render_extra_views
 from sim_bridge.sim.fastlabel import FastLabelConfig, FastTrial
 from sim_bridge.sim.geometry import CameraIntrinsics, back_project, camera_pose_on_sphere, invert_transform, transform_points
 from sim_bridge.sim.gripper import FrankaHand, GraspOutcome, GripperConfig
@@ -222,7 +222,7 @@ def generate_scene(world: SimWorld, cfg: DataConfig, scene_seed: int) -> dict[st
                                                          cfg.extra_view_azimuths_rad), scene_seed)
     yaw = h[:, 3]
     return {
-        "depth_mm": np.clip(np.round(frame.depth_m * 1000.0), 0, 65535).astype(np.uint16),
+        "depth_mm": depth_mm_of(frame.depth_m),
         "mask": frame.mask,
         "K": frame.K.astype(np.float32),
         "T_WC": frame.T_WC,

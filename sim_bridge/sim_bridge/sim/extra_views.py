@@ -28,13 +28,18 @@ from sim_bridge.sim import camera
 from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
 from sim_bridge.sim.world import NoiseConfig, SimWorld
 
-__all__ = ["EXTRA_VIEW_STREAM", "VIEW_KEYS", "extra_view_poses_W", "render_extra_views"]
+__all__ = ["EXTRA_VIEW_STREAM", "VIEW_KEYS", "depth_mm_of", "extra_view_poses_W", "render_extra_views"]
 
 EXTRA_VIEW_STREAM = 2
 """Second word of the seed of the generator that draws the extra frames' noise (datagen.OBJECT_COUNT_STREAM is 1)."""
 VIEW_KEYS = ("view_depth_mm", "view_mask", "view_T_WC")
 MM_PER_M = 1000.0
 UINT16_MAX = 65535
+
+
+def depth_mm_of(depth_m: np.ndarray) -> np.ndarray:
+    """A frame's depth (..., H, W) metres as the shards store it: uint16 millimetres, 0 = no reading."""
+    return np.clip(np.round(depth_m * MM_PER_M), 0, UINT16_MAX).astype(np.uint16)
 
 
 def extra_view_poses_W(world: SimWorld, radius_m: float, polar_rad: float, azimuth_rad: float,
@@ -54,8 +59,7 @@ def render_extra_views(world: SimWorld, intrinsics: CameraIntrinsics, noise: Noi
     rng = np.random.default_rng([scene_seed, EXTRA_VIEW_STREAM])
     frames = [camera.render_depth(world.client, intrinsics, T_WC, list(world.objects), noise, rng) for T_WC in poses_W]
     return {
-        "view_depth_mm": np.stack([np.clip(np.round(f.depth_m * MM_PER_M), 0, UINT16_MAX).astype(np.uint16)
-                                   for f in frames]),
+        "view_depth_mm": np.stack([depth_mm_of(f.depth_m) for f in frames]),
         "view_mask": np.stack([f.mask for f in frames]),
         "view_T_WC": np.stack([np.asarray(f.T_WC, dtype=np.float64) for f in frames]),
     }

@@ -20,12 +20,15 @@ import torch
 from bayesgrasp_core.frames import camera_centre_S
 
 __all__ = ["load_scenes", "proposal_indices", "scene_viewpoints_S", "VIEW_KEYS", "SOURCE_KEY", "RAY_ORIGINS_KEY",
-           "RAY_FILL", "one_camera_ray_origins_S", "scene_probabilities",
+           "RAY_FILL", "one_camera_ray_origins_S", "MM", "scene_probabilities",
            "Checkpoint", "run_steps", "binary_auc", "save_json", "save_measurement", "add_data_arguments"]
 
 SCHEMA_VERSIONS = (1, 2)
 """Data-set schemas this code reads (sim_bridge.sim.datagen; 2 adds the proposal and label-path tags)."""
 
+
+MM = 1e-3
+"""Metres per millimetre: the shards' ``depth_mm`` times this is depth in metres."""
 
 SOURCE_KEY = "source_index"
 """Key :func:`load_scenes` adds: the index (into the given directories) of the directory each scene came from."""

@@ -42,7 +42,7 @@ from bayesgrasp_core.models.depth_view import DepthView, depth_view_of
 from bayesgrasp_core.models.ratio import CROP_KINDS, RatioConfig, RatioNet, nre_loss_within_scene
 from bayesgrasp_core.train.common import (add_data_arguments, Checkpoint, binary_auc, load_scenes, proposal_indices,
                                           run_steps, save_json, scene_probabilities, scene_viewpoints_S, SOURCE_KEY,
-                                          RAY_FILL, RAY_ORIGINS_KEY, VIEW_KEYS)
+                                          MM, RAY_FILL, RAY_ORIGINS_KEY, VIEW_KEYS)
 from bayesgrasp_core.train.consistency import ConsistencyConfig, consistency_penalty
 from bayesgrasp_core.train.member_inputs import widen_state
 from bayesgrasp_core.train.pose_jitter import jitter_poses, PoseJitter
@@ -55,7 +55,6 @@ __all__ = ["RatioTrainConfig", "encode_scenes", "scene_depth_views", "widen_stat
 
 DEPTH_KEYS = ["depth_mm", "K", "T_WC", "T_WS"]
 """The shard keys :func:`scene_depth_views` reads."""
-MM = 0.001
 """Metres per unit of the shards' ``depth_mm``."""
 
 

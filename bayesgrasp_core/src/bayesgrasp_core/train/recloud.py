@@ -38,7 +38,7 @@ from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.multiview import CameraFrame, fuse_frames
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
 from bayesgrasp_core.posterior import GraspModels, Segmenter, WeightsError
-from bayesgrasp_core.train.common import RAY_ORIGINS_KEY
+from bayesgrasp_core.train.common import MM, RAY_ORIGINS_KEY
 
 __all__ = ["recloud_shard", "recloud_shard_views", "segmenter_sha256", "VIEWS", "main"]
 
@@ -48,7 +48,6 @@ BEGUN_FILE = "recloud.json"
 VIEWS = ("first", "all")
 """--views: the shard's own frame (the protocol's one camera), or it pooled with the extra cameras' frames."""
 VIEW_DEPTH_KEY, VIEW_POSE_KEY = "view_depth_mm", "view_T_WC"
-MM = 1e-3
 
 
 def recloud_shard(arrays: dict[str, np.ndarray], segmenter: Segmenter,

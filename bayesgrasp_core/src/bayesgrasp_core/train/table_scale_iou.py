@@ -23,14 +23,13 @@ from bayesgrasp_core.depth_scale import TableScaleConfig, rescale_points_S, tabl
 from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.grasp_models import GraspModels, WeightsError
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, object_points_S, subsample_indices
-from bayesgrasp_core.train.common import load_scenes, save_measurement, scene_viewpoints_S
+from bayesgrasp_core.train.common import MM, load_scenes, save_measurement, scene_viewpoints_S
 from bayesgrasp_core.train.occupancy import occupancy_iou
 
 __all__ = ["scene_clouds", "main"]
 
 KEYS = ["occ_points_S", "occ_labels", "T_WC", "T_WS", "depth_mm", "K", "mask", "view_depth_mm", "view_mask",
         "view_T_WC"]
-MM = 1e-3
 SETTINGS = ("first camera", "first camera, scale undone", "pooled", "pooled, scale undone")
 
 
