@@ -82,7 +82,9 @@ SURFACE_SAMPLES = 40_000
 SETTLE_S = 5.0
 """Simulated seconds the replica runs after building the scene: new_scene's settling stops while an object may still
 slide (seed 3: one slides 1.4 cm in the next second, then rests), and sim_node simulates on while it runs the arm's
-goal; measured: the frames then agree with the replica on 99.7-100 % of the object pixels, 81 % without."""
+goal; measured: the frames then agree with the replica on 99.7-100 % of the object pixels, 81 % without. The test
+holds the arm this long before it swings it and takes only frames stamped after that hold (CI under load once had
+an answer from a frame infer_node had queued before the physics ran: 0.79 and 0.92 agreement)."""
 SAME_DEPTH_M = 0.005
 """A pixel of the received frame agrees with the replica's rendering when their depths are this close."""
 MIN_AGREEMENT = 0.95
@@ -235,6 +237,24 @@ def _swing_goal() -> FollowJointTrajectory.Goal:
     return FollowJointTrajectory.Goal(trajectory=JointTrajectory(joint_names=ARM, points=points))
 
 
+def _hold_goal() -> FollowJointTrajectory.Goal:
+    """Q_READY held for ``SETTLE_S`` simulated seconds: sim_node steps its physics only while it runs a goal, and the
+    objects of its new scene may still slide in the first of them (what the replica's ``SETTLE_S`` covers)."""
+    point = JointTrajectoryPoint(positions=list(Q_READY), time_from_start=Duration(sec=int(SETTLE_S)))
+    return FollowJointTrajectory.Goal(trajectory=JointTrajectory(joint_names=ARM, points=[point]))
+
+
+def _run_to_end(arm: RaceFreeActionClient, goal_msg: FollowJointTrajectory.Goal, timeout_s: float) -> bool:
+    """Send a goal and wait for its result: True when it was accepted and ended in time."""
+    accepted, done = threading.Event(), threading.Event()
+    goal = arm.send_goal_async(goal_msg)
+    goal.add_done_callback(lambda _: accepted.set())
+    if not accepted.wait(timeout_s) or not goal.result().accepted:
+        return False
+    goal.result().get_result_async().add_done_callback(lambda _: done.set())
+    return done.wait(timeout_s)
+
+
 def _wrong_pose(T_WC: np.ndarray, cameras_W: list[np.ndarray]) -> np.ndarray:
     """Among the recorded camera poses, the one farthest from T_WC (another arm configuration of the same swing)."""
     return max(cameras_W, key=lambda T: float(np.linalg.norm(T[:3, 3] - T_WC[:3, 3])))
@@ -260,6 +280,9 @@ def test_grasp_is_on_an_object_while_the_arm_and_its_camera_move(cell, truth) ->
         assert request.wait_for_service(timeout_sec=240), infer.output()[-3000:]  # weights load on 2 busy cores
         assert wait_until(lambda: recorder.static is not None and recorder.info is not None, 30.0)
         T_hand_C = recorder.buffer().lookup(HAND, CAMERA, 0.0)
+        # frames stamped after this saw the scene settled (a frame queued in infer_node from before it may not have)
+        assert _run_to_end(arm, _hold_goal(), 120.0), sim.output()[-3000:]
+        settled_s = time_to_seconds(probe.node.get_clock().now().to_msg())
         answer = None
         for _ in range(6):  # the node loads its weights, then needs a frame
             event = threading.Event()
@@ -270,10 +293,11 @@ def test_grasp_is_on_an_object_while_the_arm_and_its_camera_move(cell, truth) ->
             assert wait_until(lambda: _camera_span_m(recorder, T_hand_C) > 2 * MIN_WRONG_SHIFT_M, 120.0), \
                 _camera_span_m(recorder, T_hand_C)
             answer = probe.call(request, RequestGrasp.Request(num_samples=0, max_candidates=5), 120.0)
-            if answer is not None and answer.success:
+            if answer is not None and answer.success and time_to_seconds(answer.observation_stamp) > settled_s:
                 break
             time.sleep(5.0)
         assert answer is not None and answer.success, (answer, infer.output()[-3000:])
+        assert time_to_seconds(answer.observation_stamp) > settled_s, "every answer used a frame from before settling"
         stamp_s = time_to_seconds(answer.observation_stamp)
         image = recorder.image_at(stamp_s)
         assert image is not None, f"the frame of {stamp_s} s was not recorded"

@@ -229,6 +229,7 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
     (["-p", "miss_weight:=-1.0"], "configure failed: miss_weight must be finite and >= 0, got -1.0"),
     (["-p", "approach_gate:=1.5"], "configure failed: approach_gate must lie in (0, 1) (None: no gate), got 1.5"),
     (["-p", "hidden_side_m:=-0.01"], "configure failed: hidden_side_m must be finite and >= 0 (0: off), got -0.01"),
+    (["-p", "table_height_S_m:=.nan"], "configure failed: table_height_S_m must be finite"),
     (["-p", "choose_by:=best"],
      "configure failed: choose_by must be one of ('posterior', 'success_odds', 'success_odds_sampled', "
      "'success_odds_ascended'), got 'best'"),
@@ -423,6 +424,34 @@ def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_be
     blocked = check.blocked(np.array([[*g.x_S, np.cos(g.yaw_rad), np.sin(g.yaw_rad)] for g in grasps])).tolist()
     assert blocked == sorted(blocked), blocked  # the free ones first
     assert not all(blocked), "the fixture scene should leave a candidate free"
+
+
+def test_table_depth_scale_serves_the_plan_on_the_cloud_with_the_frames_scale_undone() -> None:
+    """With table_depth_scale the node's MAP is plan()'s on the same frame with CloudConfig.table_scale, and the
+    frame's (noisy) scale moves it from the raw cloud's."""
+    from bayesgrasp_core.depth_scale import TableScaleConfig, table_depth_scale
+    from bayesgrasp_core.perception import CloudConfig
+    from bayesgrasp_core.posterior import GraspModels, plan
+
+    service = "/bayesgrasp/request_grasp_table_scale"
+    proc = _start(["-p", "table_depth_scale:=true", "-p", "choose_by:=posterior", "-p", f"service:={service}"])
+    cam = Camera(service)
+    try:
+        resp = cam.request(map_only=True)
+    finally:
+        cam.close()
+        out = _stop(proc)
+    assert resp.success, (resp.message, out)
+    models = GraspModels.load()
+    args = (DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models)
+    mask = models.segmenter.mask(DEPTH)
+    scale = table_depth_scale(DEPTH, mask, *args[1:4])
+    assert abs(scale - 1.0) > 1e-3, scale  # the fixture's frame has a scale error to undo
+    undone = plan(*args, PlanConfig(posterior_chains=0, cloud=CloudConfig(table_scale=TableScaleConfig())))
+    raw = plan(*args, PlanConfig(posterior_chains=0))
+    served = np.asarray(msg_to_scored_grasp(resp.best).x_S)
+    assert np.allclose(served, undone.h_map[:3], atol=1e-3)  # the node's one torch thread: rounding apart
+    assert np.linalg.norm(served - raw.h_map[:3]) > 0.01  # on this frame the raw cloud's MAP is on another object
 
 
 def test_choose_by_success_odds_serves_the_candidate_of_highest_odds() -> None:

@@ -11,45 +11,17 @@ import numpy as np
 import pytest
 import torch
 
-from bayesgrasp_core.frames import camera_centre_S, make_transform, rot_x
+from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.models.convonet import ConvONet, ConvONetConfig
 from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.train.common import RAY_FILL, RAY_ORIGINS_KEY, load_scenes
 from bayesgrasp_core.train.ratio import encode_scenes
 from bayesgrasp_core.train.recloud import begun_by_another_unet, recloud_shard, recloud_shard_views
-
-K = np.array([[300.0, 0, 80], [0, 300.0, 60], [0, 0, 1]])
-
-
-class BlockMask:
-    """A stand-in U-Net: the block's pixels (rows 40-79, columns 60-99) as objects."""
-
-    def mask(self, depth_m: np.ndarray) -> np.ndarray:
-        out = np.zeros(depth_m.shape, dtype=bool)
-        out[40:80, 60:100] = True
-        return out
-
-
-def _down(x_m: float) -> np.ndarray:
-    return make_transform(rot_x(math.pi), np.array([x_m, 0.15, 0.6]))
-
-
-def _shard(views: bool) -> dict[str, np.ndarray]:
-    """One scene: a 4 cm block seen from above by a camera at x = 0.15 m (and, with views, a second at x = 0.25 m)."""
-    depth_mm = np.full((1, 120, 160), 550, dtype=np.uint16)
-    depth_mm[0, 40:80, 60:100] = 510
-    arrays = {"depth_mm": depth_mm, "K": K[None], "T_WC": _down(0.15)[None], "T_WS": np.eye(4)[None],
-              "points_S": np.zeros((1, 64, 3), dtype=np.float32), "points_valid": np.array([7]),
-              "grasp_success": np.array([[True, False]])}
-    if views:
-        arrays.update(view_depth_mm=depth_mm[:, None], view_mask=np.ones((1, 1, 120, 160), bool),
-                      view_T_WC=_down(0.25)[None, None])
-    return arrays
-
+from helpers.block_scene import K, BlockMask, block_shard, camera_down
 
 def test_the_pooled_cloud_takes_both_cameras_points_each_with_its_own_ray() -> None:
-    out, kept = recloud_shard_views(_shard(views=True), BlockMask(), CloudConfig(num_points=64))
-    one, _ = recloud_shard(_shard(views=False), BlockMask(), CloudConfig(num_points=64))
+    out, kept = recloud_shard_views(block_shard(views=True), BlockMask(), CloudConfig(num_points=64))
+    one, _ = recloud_shard(block_shard(views=False), BlockMask(), CloudConfig(num_points=64))
     assert kept == 0 and out["points_valid"][0] == 2 * one["points_valid"][0]
     origins = np.unique(out[RAY_ORIGINS_KEY][0], axis=0)
     assert out[RAY_ORIGINS_KEY].shape == (1, 64, 3) and out[RAY_ORIGINS_KEY].dtype == np.float32
@@ -59,7 +31,7 @@ def test_the_pooled_cloud_takes_both_cameras_points_each_with_its_own_ray() -> N
     assert np.all(np.abs(out["points_S"][0, first, 0] - 0.15) < 0.04)
     assert np.all(np.abs(out["points_S"][0, ~first, 0] - 0.25) < 0.04)
     with pytest.raises(KeyError, match="extra cameras"):
-        recloud_shard_views(_shard(views=False), BlockMask(), CloudConfig(num_points=64))
+        recloud_shard_views(block_shard(views=False), BlockMask(), CloudConfig(num_points=64))
 
 
 def test_one_directory_never_mixes_one_camera_and_pooled_clouds(tmp_path) -> None:  # noqa: ANN001
@@ -75,8 +47,8 @@ def test_one_directory_never_mixes_one_camera_and_pooled_clouds(tmp_path) -> Non
 
 
 def test_one_camera_shards_get_their_cameras_rays_beside_pooled_ones(tmp_path) -> None:  # noqa: ANN001
-    pooled, _ = recloud_shard_views(_shard(views=True), BlockMask(), CloudConfig(num_points=64))
-    single, _ = recloud_shard(_shard(views=False), BlockMask(), CloudConfig(num_points=64))
+    pooled, _ = recloud_shard_views(block_shard(views=True), BlockMask(), CloudConfig(num_points=64))
+    single, _ = recloud_shard(block_shard(views=False), BlockMask(), CloudConfig(num_points=64))
     for name, arrays in (("a", pooled), ("b", single)):
         (tmp_path / name).mkdir()
         np.savez(tmp_path / name / "shard_00000.npz", schema_version=np.int32(2), **arrays)
@@ -91,12 +63,12 @@ def test_one_cameras_rays_encode_as_its_viewpoint() -> None:
     torch.manual_seed(0)
     net = ConvONet(ConvONetConfig(resolution=16, feature_dim=8, hidden_dim=16, unet_depth=2, view_inputs=True)).eval()
     points = np.random.default_rng(0).uniform(0.05, 0.25, (3, 128, 3)).astype(np.float32)
-    T_WC, T_WS = np.stack([_down(0.1 * k) for k in range(3)]), np.stack([np.eye(4)] * 3)
+    T_WC, T_WS = np.stack([camera_down(0.1 * k) for k in range(3)]), np.stack([np.eye(4)] * 3)
     rays = RAY_FILL[RAY_ORIGINS_KEY]({"points_S": points, "T_WC": T_WC, "T_WS": T_WS})
     a = encode_scenes(net, points, T_WC=T_WC, T_WS=T_WS)
     b = encode_scenes(net, points, T_WC=T_WC, T_WS=T_WS, ray_origins_S=rays)
     far = rays.copy()
-    far[:, ::2] = camera_centre_S(_down(0.9), np.eye(4))  # half the points seen from elsewhere
+    far[:, ::2] = camera_centre_S(camera_down(0.9), np.eye(4))  # half the points seen from elsewhere
     c = encode_scenes(net, points, T_WC=T_WC, T_WS=T_WS, ray_origins_S=far.astype(np.float32))
     assert all(torch.equal(x, y) for x, y in zip(a.as_tuple(), b.as_tuple()))
     assert not torch.allclose(a.as_tuple()[0], c.as_tuple()[0])
@@ -132,7 +104,7 @@ def test_test_figures_sets_weights_beside_each_other_on_one_camera_and_pooled_se
 
     rng = np.random.default_rng(0)
     for name, pooled in (("one", False), ("two", True)):
-        arrays, _ = (recloud_shard_views if pooled else recloud_shard)(_shard(views=pooled), BlockMask(),
+        arrays, _ = (recloud_shard_views if pooled else recloud_shard)(block_shard(views=pooled), BlockMask(),
                                                                         CloudConfig(num_points=64))
         arrays.update(occ_points_S=rng.uniform(0.0, 0.3, (1, 32, 3)).astype(np.float32),
                       occ_labels=rng.random((1, 32)) < 0.3,
@@ -153,35 +125,12 @@ def test_test_figures_sets_weights_beside_each_other_on_one_camera_and_pooled_se
         main(["--weights", "shipped", str(tmp_path / "none"), "--test", "one", str(tmp_path / "one"), "--out", str(out)])
 
 
-def test_the_table_gives_back_a_frames_depth_scale_and_undoing_it_restores_the_points() -> None:
-    from bayesgrasp_core.depth_scale import TableScaleConfig, rescale_points_S, table_depth_scale
-    from bayesgrasp_core.perception import InsufficientPointsError, object_points_S
-
-    arrays = _shard(views=False)  # a camera 0.6 m above S's origin plane, the table (z_S = 0.05) 0.55 m below it
-    true_m = arrays["depth_mm"][0].astype(np.float64) * 1e-3
-    mask = BlockMask().mask(true_m)
-    T_WC, T_WS = arrays["T_WC"][0], arrays["T_WS"][0]
-    scaled_m = 1.03 * true_m
-    scale = table_depth_scale(scaled_m, mask, K, T_WC, T_WS)
-    assert scale == pytest.approx(1.03, abs=1e-9)
-    assert table_depth_scale(true_m, mask, K, T_WC, T_WS) == pytest.approx(1.0, abs=1e-9)
-    centre = camera_centre_S(T_WC, T_WS)
-    seen = object_points_S(scaled_m, mask, K, T_WC, T_WS)
-    np.testing.assert_allclose(rescale_points_S(seen, centre, scale), object_points_S(true_m, mask, K, T_WC, T_WS),
-                               atol=1e-9)
-    assert np.allclose(rescale_points_S(seen, centre, scale)[:, 2], 0.09)  # the block's top, 4 cm above the table
-    with pytest.raises(InsufficientPointsError):
-        table_depth_scale(scaled_m, mask, K, T_WC, T_WS, TableScaleConfig(min_table_pixels=10 ** 6))
-    with pytest.raises(ValueError, match="finite and positive"):
-        rescale_points_S(seen, centre, 0.0)
-
-
 def test_table_scale_iou_sets_the_four_clouds_side_by_side(tmp_path) -> None:  # noqa: ANN001
     from bayesgrasp_core.grasp_models import DEFAULT_WEIGHTS_DIR
     from bayesgrasp_core.train.table_scale_iou import SETTINGS, main, render
 
     rng = np.random.default_rng(0)
-    arrays = _shard(views=True)
+    arrays = block_shard(views=True)
     arrays["mask"] = BlockMask().mask(arrays["depth_mm"][0])[None]
     arrays["view_mask"] = arrays["mask"][:, None]
     arrays["view_depth_mm"] = np.round(arrays["view_depth_mm"] * 1.02).astype(np.uint16)  # the second frame scaled
@@ -199,24 +148,3 @@ def test_table_scale_iou_sets_the_four_clouds_side_by_side(tmp_path) -> None:  #
     np.savez(data / "shard_00000.npz", schema_version=np.int32(2), **arrays)
     with pytest.raises(SystemExit):
         main(["--weights", str(DEFAULT_WEIGHTS_DIR), "--data", str(data), "--out", str(out)])
-
-
-def test_the_measurement_driver_undoes_each_frames_scale_where_it_patches(monkeypatch) -> None:  # noqa: ANN001
-    import importlib.util
-    from pathlib import Path
-
-    import bayesgrasp_core.perception as perception
-
-    spec = importlib.util.spec_from_file_location(
-        "table_scale_benchmark", Path(__file__).resolve().parents[1] / "scripts" / "table_scale_benchmark.py")
-    driver = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(driver)
-    monkeypatch.setattr(perception, "object_points_S", perception.object_points_S)  # restored after the test
-    arrays = _shard(views=False)
-    true_m = arrays["depth_mm"][0].astype(np.float64) * 1e-3
-    mask = BlockMask().mask(true_m)
-    args = (K, arrays["T_WC"][0], arrays["T_WS"][0])
-    before = perception.depth_to_cloud_S(1.03 * true_m, mask, *args, CloudConfig(num_points=64))[0]
-    driver.patch(driver.WHERE["perception"])
-    after = perception.depth_to_cloud_S(1.03 * true_m, mask, *args, CloudConfig(num_points=64))[0]
-    assert np.allclose(after[:, 2], 0.09, atol=1e-6) and not np.allclose(before[:, 2], 0.09, atol=1e-3)

@@ -49,7 +49,8 @@ class FramePlanner:
         if models is None or results is None:
             return "the node is not configured"
         cfg = PlanConfig(seed=int(node.p("seed")), approach_weight=node.approach_weight, miss_weight=node.miss_weight,
-                         approach_gate=node.approach_gate, hidden_side=node.hidden_side, choose_by=node.choose_by)
+                         approach_gate=node.approach_gate, hidden_side=node.hidden_side, choose_by=node.choose_by,
+                         cloud=node.cloud_config)
         cfg.set_num_samples(num_samples)
         T_WC, points_S, viewpoint = None, frame.points_S, None
         if points_S is None:

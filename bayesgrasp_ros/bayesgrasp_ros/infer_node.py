@@ -62,7 +62,9 @@ from std_msgs.msg import Header
 
 from bayesgrasp_core.approach import HiddenSide
 from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, CandidateConfig
+from bayesgrasp_core.depth_scale import served_table_scale
 from bayesgrasp_core.frames import pose7_to_matrix
+from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.plan_types import SERVED_CHOICE
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, WeightsError
 from bayesgrasp_interfaces.srv import RequestGrasp
@@ -139,6 +141,10 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "for, else the prior's; bayesgrasp_core.candidates, the benchmark's full_margin_ghmc; alone, without a "
              "weight, gate or hidden side), 'success_odds', the same among the end points only (full_margin), or "
              "'posterior', the MAP (the paper's; with a weight, gate or hidden side the first of the ranking)"),
+            ("table_depth_scale", False,
+             "read each depth frame's scale error off the table pixels and undo it before the cloud "
+             "(bayesgrasp_core.depth_scale; the benchmark's *_table_scale methods); depth inputs only"),
+            ("table_height_S_m", PlanConfig.table_height_m, "the table top's height in the workspace frame (metres)"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),
@@ -171,6 +177,7 @@ class InferNode(LifecycleNode):
         self.miss_weight: float = PlanConfig.miss_weight
         self.approach_gate: float | None = PlanConfig.approach_gate
         self.hidden_side: HiddenSide | None = PlanConfig.hidden_side
+        self.cloud_config = CloudConfig()
         self.camera_pose: CameraPose | None = None
         self.results: ResultPublisher | None = None
         self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
@@ -213,6 +220,8 @@ class InferNode(LifecycleNode):
                                  approach_gate=None if gate == 0.0 else gate,
                                  hidden_side=HiddenSide(depth_m=hidden_m) if hidden_m > 0.0 else None,
                                  choose_by=str(self.p("choose_by")))  # refuses bad values with the reason
+            self.cloud_config = CloudConfig(table_scale=served_table_scale(bool(self.p("table_depth_scale")),
+                                                                           float(self.p("table_height_S_m"))))
             self.approach_weight, self.miss_weight = checked.approach_weight, checked.miss_weight
             self.approach_gate, self.hidden_side, self.choose_by = (checked.approach_gate, checked.hidden_side,
                                                                     checked.choose_by)

@@ -6,7 +6,8 @@ and its CameraInfo; for every frame publishes ``/bayesgrasp/mask`` (mono8, 255 o
 Both outputs use the input's ``camera_qos`` (sensor_data or reliable). ``infer_node`` with ``mask_topic`` set
 consumes the mask; ``infer_node`` with ``cloud_topic`` set consumes the cloud (docs/latency.md). The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W``, or /tf_static
 (``world_frame`` -> the image's frame), or the latched PoseStamped on ``camera_pose_topic``
-(:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. A frame without objects (or with
+(:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. ``table_depth_scale`` undoes each
+frame's depth scale, read off the table at ``table_height_S_m`` (:mod:`bayesgrasp_core.depth_scale`). A frame without objects (or with
 fewer valid object points than the cloud needs) publishes the (empty) mask and an **empty cloud** (0 points, the
 frame's stamp: "no object", so that infer_node answers at once instead of waiting for a cloud), with a log line; bad
 input is logged and skipped (images beyond ``max_image_pixels`` included).
@@ -21,10 +22,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
+from bayesgrasp_core.depth_scale import served_table_scale
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import (CloudConfig, EmptyMaskError, InsufficientPointsError, PerceptionError,
                                         depth_to_cloud_S)
-from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, WeightsError
+from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, WeightsError
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import mask_to_image, points_to_cloud_msg
@@ -50,7 +52,8 @@ class SegmentationNode(Node):
         self.workspace_frame = d("workspace_frame", "workspace")
         self.camera_pose = CameraPose(cam, d("world_frame", "world"), pose_topic)
         self.segmenter = GraspModels.load(weights).segmenter  # raises WeightsError with the reason
-        self.cloud_config = CloudConfig()
+        self.cloud_config = CloudConfig(table_scale=served_table_scale(d("table_depth_scale", False),
+                                                                       d("table_height_S_m", PlanConfig.table_height_m)))
         qos = camera_qos(d("camera_qos", "sensor_data"))
         self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask"), qos)
         self.cloud_pub = self.create_publisher(PointCloud2, d("cloud_topic", "/bayesgrasp/object_points"), qos)

@@ -1,5 +1,6 @@
 r"""A depth frame's scale error, estimated from the table plane (beyond the paper: what a cell with several cameras
-needs before it pools their clouds; not yet in the served pipeline).
+needs before it pools their clouds, and what moves one camera's cloud off its objects; ``CloudConfig.table_scale``
+applies it in :func:`bayesgrasp_core.perception.object_points_S`).
 
 A depth camera may scale a whole frame: the measured depth is :math:`d' = g\,d`. The simulator's "dex" noise draws
 :math:`g \sim \Gamma(1000, 0.001)` per frame (standard deviation 3.2 %, about 2 cm at the protocol's 0.6 m), and real
@@ -8,7 +9,9 @@ cameras drift likewise with temperature and calibration. Every point then moves 
 no longer meet (their scales differ by 4.5 % on average). The pixels that see the table, whose height
 :math:`z_T` in S is known, give :math:`g = (z'_S - c_z) / (z_T - c_z)`; the median over the non-object pixels whose
 back-projected height lies within ``band_m`` of the plane is the frame's estimate, and :math:`p = c + (p' - c) / g`
-undoes it (:func:`rescale_points_S`).
+undoes it (:func:`rescale_points_S`). :func:`undo_table_scale` does both and keeps the raw points when the frame
+sees too little table or the estimate is off by more than ``max_scale_error`` (a table not where the configuration
+says it is, rather than a scale error).
 
 Shapes: depth (H, W) metres (0 / NaN = no reading), mask (H, W) bool (True on objects), K (3, 3), T_WC and T_WS
 (4, 4) in W; points (N, 3) in S, metres.
@@ -16,14 +19,15 @@ Shapes: depth (H, W) metres (0 / NaN = no reading), mask (H, W) bool (True on ob
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from bayesgrasp_core.frame_errors import InsufficientPointsError, InvalidFrameError
 from bayesgrasp_core.frames import back_project, camera_centre_S, invert_transform, transform_points
-from bayesgrasp_core.perception import InsufficientPointsError, InvalidFrameError
 
-__all__ = ["TableScaleConfig", "table_depth_scale", "rescale_points_S"]
+__all__ = ["TableScaleConfig", "table_depth_scale", "rescale_points_S", "undo_table_scale", "served_table_scale"]
 
 
 @dataclass(frozen=True)
@@ -37,21 +41,24 @@ class TableScaleConfig:
     scale error moves a pixel by at most a few cm at the protocol's range)."""
     min_table_pixels: int = 500
     """Fewer table pixels than this: no estimate (InsufficientPointsError)."""
+    max_scale_error: float = 0.15
+    """:func:`undo_table_scale` trusts an estimate g with |g - 1| at most this (the simulator's noise: 3.2 % standard
+    deviation, so 4.7 of them)."""
 
 
 def table_depth_scale(depth_m: np.ndarray, object_mask: np.ndarray, K: np.ndarray, T_WC: np.ndarray,
                       T_WS: np.ndarray, config: TableScaleConfig | None = None) -> float:
     """The frame's depth scale g (measured depth / true depth) from its table pixels (the module docstring).
 
-    Raises InvalidFrameError for mismatched shapes or a camera level with the table, InsufficientPointsError when
-    fewer than ``min_table_pixels`` pixels see the table."""
+    Raises InvalidFrameError for mismatched shapes, InsufficientPointsError when fewer than ``min_table_pixels``
+    pixels see the table (none do from a camera level with it)."""
     cfg = config if config is not None else TableScaleConfig()
     if depth_m.ndim != 2 or object_mask.shape != depth_m.shape:
         raise InvalidFrameError(f"depth {depth_m.shape} and mask {object_mask.shape} must be the same (H, W)")
     centre_S = camera_centre_S(T_WC, T_WS)
     height_m = cfg.table_height_S_m - centre_S[2]
     if abs(height_m) < 1e-6:
-        raise InvalidFrameError("the camera is level with the table: its pixels cannot measure the depth scale")
+        raise InsufficientPointsError("the camera is level with the table: no pixel can measure the depth scale")
     valid = ~object_mask.astype(bool) & np.isfinite(depth_m) & (depth_m > 0)
     p_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(depth_m.astype(np.float64), K, valid))
     table = p_S[np.abs(p_S[:, 2] - cfg.table_height_S_m) < cfg.band_m]
@@ -67,3 +74,27 @@ def rescale_points_S(points_S: np.ndarray, centre_S: np.ndarray, scale: float) -
         raise ValueError(f"a depth scale must be finite and positive, got {scale}")
     centre = np.asarray(centre_S, dtype=np.float64)
     return centre + (np.asarray(points_S, dtype=np.float64) - centre) / scale
+
+
+def undo_table_scale(points_S: np.ndarray, depth_m: np.ndarray, object_mask: np.ndarray, K: np.ndarray,
+                     T_WC: np.ndarray, T_WS: np.ndarray, config: TableScaleConfig | None = None,
+                     ) -> tuple[np.ndarray, float | None]:
+    """The frame's points (N, 3) in S moved back along their rays by the frame's depth scale, and that scale; the
+    points unchanged and None when the frame gives no trusted estimate (too few table pixels, or |g - 1| beyond
+    ``max_scale_error``). Raises InvalidFrameError as :func:`table_depth_scale`."""
+    cfg = config if config is not None else TableScaleConfig()
+    try:
+        scale = table_depth_scale(depth_m, object_mask, K, T_WC, T_WS, cfg)
+    except InsufficientPointsError:
+        return points_S, None
+    if abs(scale - 1.0) > cfg.max_scale_error:
+        return points_S, None
+    return rescale_points_S(points_S, camera_centre_S(T_WC, T_WS), scale), scale
+
+
+def served_table_scale(enabled: bool, table_height_S_m: float) -> TableScaleConfig | None:
+    """The nodes' ``table_depth_scale`` / ``table_height_S_m`` parameters as ``CloudConfig.table_scale``: None when
+    off. Raises ValueError (with the reason) for a table height that is not finite."""
+    if not math.isfinite(table_height_S_m):
+        raise ValueError(f"table_height_S_m must be finite (metres in the workspace frame), got {table_height_S_m}")
+    return TableScaleConfig(table_height_S_m=float(table_height_S_m)) if enabled else None

@@ -3,7 +3,8 @@ r"""From a depth frame to the object cloud P in the workspace frame S (the paper
 Back-projection (pinhole, REP 103 optical frame): a pixel (u, v) with depth z gives
 :math:`p_C = z\,((u - c_x)/f_x, (v - c_y)/f_y, 1)` and :math:`p_S = T_{SW} T_{WC}\, p_C`. Pixels with no reading
 (0, NaN, inf) or outside the mask are dropped, and so are points outside the workspace box (and, with
-``floor_z_S_m`` > 0, those at or below that height: the table top). P has exactly
+``floor_z_S_m`` > 0, those at or below that height: the table top; with ``table_scale``, after the frame's depth
+scale, read off the table, was undone: :mod:`bayesgrasp_core.depth_scale`). P has exactly
 ``num_points`` (2048) points: a uniform random subset without replacement when there are more valid points; when
 there are fewer but at least ``min_points``, all of them plus uniform draws with replacement (duplicates are
 harmless to the encoder's mean pooling); fewer than ``min_points`` raise :class:`InsufficientPointsError`, an empty
@@ -16,26 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bayesgrasp_core.depth_scale import TableScaleConfig, undo_table_scale
+from bayesgrasp_core.frame_errors import EmptyMaskError, InsufficientPointsError, InvalidFrameError, PerceptionError
 from bayesgrasp_core.frames import back_project, invert_transform, transform_points
 
 __all__ = ["CloudConfig", "PerceptionError", "EmptyMaskError", "InsufficientPointsError", "InvalidFrameError",
            "depth_to_cloud_S", "object_points_S", "subsample_indices"]
-
-
-class PerceptionError(ValueError):
-    """A frame from which no cloud can be made (the message says why)."""
-
-
-class EmptyMaskError(PerceptionError):
-    """The segmentation found no object pixel: an empty workspace."""
-
-
-class InsufficientPointsError(PerceptionError):
-    """Fewer valid object points than the configured minimum."""
-
-
-class InvalidFrameError(PerceptionError):
-    """Depth, K or a pose with the wrong shape or non-finite entries."""
 
 
 @dataclass
@@ -53,6 +40,9 @@ class CloudConfig:
     lets through (0: the workspace box alone)."""
     seed: int = 0
     """Seed of the subsampling."""
+    table_scale: TableScaleConfig | None = None
+    """Undo each frame's depth scale, read off the table pixels (:mod:`bayesgrasp_core.depth_scale`), before the
+    workspace box crops the points; None: the raw depth (the paper's pipeline)."""
 
 
 def object_points_S(
@@ -74,6 +64,8 @@ def object_points_S(
     if not mask.any():
         raise EmptyMaskError("no object pixel in the mask (empty workspace?)")
     p_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(depth_m.astype(np.float64), K, valid))
+    if cfg.table_scale is not None:
+        p_S, _ = undo_table_scale(p_S, depth_m, mask, K, T_WC, T_WS, cfg.table_scale)
     inside = np.all((p_S >= 0.0) & (p_S <= cfg.workspace_size_m), axis=1)
     if cfg.floor_z_S_m > 0.0:
         inside &= p_S[:, 2] > cfg.floor_z_S_m

@@ -298,7 +298,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="packed scenes (default: all but the candidate methods, sim_bridge.sim.methods)")
     parser.add_argument("--pile-methods", nargs="+", choices=METHODS,
                         default=["full", "full_margin_ghmc", "full_margin", "full_checked", "full_robust",
-                                 "full_occupancy", "random", "heuristic", "oracle"])
+                                 "full_occupancy", "full_table_scale", "full_margin_ghmc_table_scale", "random",
+                                 "heuristic", "oracle"])
     parser.add_argument("--objects", default="test", help='"train", "test", a .urdf, or a file listing URDFs')
     parser.add_argument("--num-objects", type=int, default=5)
     parser.add_argument("--scale-range", type=float, nargs=2, default=(0.6, 0.8))

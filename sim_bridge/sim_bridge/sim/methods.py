@@ -74,6 +74,11 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   since): the full method's candidates (the MAP and the gHMC samples) ranked by log posterior minus
   ``OCCUPANCY_RANKING_WEIGHT`` (lambda = 100) x the occupancy network's maximum in the hand's swept volume
   (:mod:`bayesgrasp_core.plan_types`), the first of them; not part of the paper's method;
+* ``full_table_scale``, ``full_margin_ghmc_table_scale``, ``uniform_prior_table_scale``, ``prior_only_table_scale``,
+  ``one_ratio_table_scale``: each method without the suffix with every frame's depth scale read off the table and
+  undone before the cloud is cut (``CloudConfig.table_scale``, :mod:`bayesgrasp_core.depth_scale`): a perception
+  step beyond the paper, whose Sec. II-A back-projects the raw depth; the simulator's noise scales each frame's
+  depth by ~3 % (docs/benchmarks.md, "A second camera");
 * ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
 * ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
   simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
@@ -91,6 +96,7 @@ from bayesgrasp_core.approach import HandGeometry, HiddenSide, approach_blocked,
 from bayesgrasp_core.approach_slide import ViewSlide, slide_from_view
 from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, ranked_rows
 from bayesgrasp_core.decision import robust_choice
+from bayesgrasp_core.depth_scale import TableScaleConfig
 from bayesgrasp_core.models.ratio import RatioEnsemble
 from bayesgrasp_core.multiview import CameraFrame, plan_frames
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
@@ -100,12 +106,16 @@ from sim_bridge.sim.oracle import OracleConfig, OraclePolicy
 from sim_bridge.sim.policies import Grasp, HeuristicPolicy, Observation, Policy, RandomPolicy, observation_cloud_S
 
 __all__ = ["CANDIDATE_METHODS", "DEFAULT_METHODS", "FINGER_MARGIN_M", "FLOOR_MARGIN_M", "GATE_CANDIDATES", "METHODS",
-           "MODEL_FREE_METHODS", "SCREEN_GATE", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
+           "MODEL_FREE_METHODS", "SCREEN_GATE", "TABLE_SCALE_SUFFIX", "UPPER_BOUNDS", "PosteriorPolicy", "make_policy"]
 
+TABLE_SCALE_SUFFIX = "_table_scale"
+"""A method's name with this suffix: the method on clouds with each frame's depth scale undone."""
+TABLE_SCALE_BASES = ("full", "full_margin_ghmc", "uniform_prior", "prior_only", "one_ratio")
 METHODS = ("full", "full_margin_ghmc", "full_margin", "full_checked", "full_robust", "full_occupancy", "full_likeliest",
            "full_hidden", "full_hidden_modes", "full_hidden_margin", "full_gated_hidden", "full_gated", "full_true_mask",
            "full_floor", "full_slid", "full_memory", "full_margin_prior", "full_margin_ascent", "full_autograd",
-           "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
+           "uniform_prior", "prior_only", "one_ratio", "best_sample",
+           *(m + TABLE_SCALE_SUFFIX for m in TABLE_SCALE_BASES), "random", "heuristic", "oracle")
 CANDIDATE_METHODS: tuple[str, ...] = ("full_likeliest", "full_hidden", "full_hidden_modes", "full_hidden_margin",
                                       "full_gated_hidden", "full_gated", "full_true_mask", "full_floor", "full_slid",
                                       "full_memory", "full_margin_prior", "full_margin_ascent", "full_autograd")
@@ -297,6 +307,11 @@ def make_policy(method: str, models: GraspModels | None, seed: int = 0) -> Polic
         return _model_free_policy(method, seed)
     if models is None:
         raise ValueError(f"method {method!r} needs the learned models")
+    if method.endswith(TABLE_SCALE_SUFFIX):
+        policy = make_policy(method.removesuffix(TABLE_SCALE_SUFFIX), models, seed)
+        table = TableScaleConfig(table_height_S_m=policy.config.table_height_m)
+        policy.config = replace(policy.config, cloud=replace(policy.config.cloud, table_scale=table))
+        return policy
     paper = PlanConfig(approach_weight=0.0, seed=seed)  # the paper's ranking: by log posterior, the MAP first
     map_only = replace(paper, posterior_chains=0)  # the MAP needs no gHMC samples
     if method == "full":
