@@ -95,3 +95,16 @@ def test_the_benchmarks_table_scale_methods_are_their_bases_on_undone_clouds() -
         assert policy.config.cloud.table_scale == TableScaleConfig(table_height_S_m=base.config.table_height_m)
         assert replace(policy.config, cloud=base.config.cloud) == base.config  # nothing else changed
         assert len(policy.models.ratio.members) == len(base.models.ratio.members)
+
+
+def test_a_configuration_that_cannot_measure_is_refused_with_the_reason() -> None:
+    from bayesgrasp_core.depth_scale import served_table_scale
+
+    for bad in ({"table_height_S_m": float("nan")}, {"band_m": 0.0}, {"pixel_stride": 0}, {"min_table_pixels": 0},
+                {"max_scale_error": -0.1}):
+        with pytest.raises(ValueError):
+            TableScaleConfig(**bad)
+    assert served_table_scale(False, 0.05) is None
+    assert served_table_scale(True, 0.07) == TableScaleConfig(table_height_S_m=0.07)
+    with pytest.raises(ValueError, match="table_height_S_m must be finite"):
+        served_table_scale(False, float("inf"))

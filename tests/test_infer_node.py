@@ -26,8 +26,9 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from builtin_interfaces.msg import Duration  # noqa: E402
 from bayesgrasp_core.frames import matrix_to_quat_xyzw  # noqa: E402
-from bayesgrasp_core.perception import depth_to_cloud_S  # noqa: E402
-from bayesgrasp_core.plan_types import PlanConfig  # noqa: E402
+from bayesgrasp_core.depth_scale import served_table_scale  # noqa: E402
+from bayesgrasp_core.perception import CloudConfig, depth_to_cloud_S  # noqa: E402
+from bayesgrasp_core.plan_types import SERVED_TABLE_SCALE, PlanConfig  # noqa: E402
 from bayesgrasp_interfaces.srv import RequestGrasp  # noqa: E402
 from bayesgrasp_ros.conversions import (  # noqa: E402
     depth_to_image,
@@ -41,6 +42,8 @@ from helpers.nodes import wait_until  # noqa: E402
 
 FIXTURE = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
 DEPTH = FIXTURE["depth_mm"].astype(np.float32) / 1000.0
+SERVED_CLOUD = CloudConfig(table_scale=served_table_scale(SERVED_TABLE_SCALE, PlanConfig().table_height_m))
+"""The cloud infer_node and segmentation_node cut by default (table_depth_scale)."""
 WAIT_S = 60.0
 SILENCE_S = 1.0
 """How long a silenced camera waits for the frames it already sent to land (5 of its periods)."""
@@ -180,7 +183,7 @@ def test_service_returns_a_grasp_on_the_fixture_scene(camera: Camera) -> None:
         assert c.score == pytest.approx(c.log_posterior - PlanConfig().approach_weight * c.approach_occupancy, abs=1e-6)
     best = msg_to_scored_grasp(resp.best)
     assert resp.best.pose.header.frame_id == "workspace"
-    truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+    truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], SERVED_CLOUD)
     assert np.linalg.norm(truth[:, :2] - np.array(best.x_S[:2]), axis=1).min() < 0.015  # above an object
     assert best.log_posterior == pytest.approx(best.log_ratio + best.log_prior, abs=1e-4)
     # and what it published
@@ -270,7 +273,8 @@ def test_segmentation_node_publishes_mask_and_object_cloud(camera: Camera) -> No
         assert iou > 0.6, iou
         points = cloud_msg_to_points(got["cloud"])
         assert points.shape == (2048, 3) and got["cloud"].header.frame_id == "workspace"
-        truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+        truth, _ = depth_to_cloud_S(DEPTH, FIXTURE["mask"], FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"],
+                                    SERVED_CLOUD)
         from scipy.spatial import cKDTree
 
         assert np.median(cKDTree(truth).query(points)[0]) < 0.005  # the cloud lies on the objects
@@ -417,7 +421,7 @@ def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_be
     assert resp.success, (resp.message, out)
     assert resp.best == resp.candidates[0]
     mask = GraspModels.load().segmenter.mask(DEPTH)
-    points_S, _ = depth_to_cloud_S(DEPTH, mask, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"])
+    points_S, _ = depth_to_cloud_S(DEPTH, mask, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], SERVED_CLOUD)
     check = UnseenSideCheck.of_cloud(points_S, camera_centre_S(FIXTURE["T_WC"], FIXTURE["T_WS"]),
                                      PlanConfig().table_height_m, HiddenSide(depth_m=0.03))
     grasps = [msg_to_scored_grasp(c) for c in resp.candidates]
@@ -427,31 +431,35 @@ def test_hidden_side_m_serves_the_first_candidate_free_of_the_cloud_continued_be
 
 
 def test_table_depth_scale_serves_the_plan_on_the_cloud_with_the_frames_scale_undone() -> None:
-    """With table_depth_scale the node's MAP is plan()'s on the same frame with CloudConfig.table_scale, and the
-    frame's (noisy) scale moves it from the raw cloud's."""
-    from bayesgrasp_core.depth_scale import TableScaleConfig, table_depth_scale
-    from bayesgrasp_core.perception import CloudConfig
+    """With table_depth_scale (served by default) the node's MAP is plan()'s on the same frame with
+    CloudConfig.table_scale, and the frame's (noisy) scale moves it from the raw cloud's; table_depth_scale false
+    serves the raw cloud's."""
+    from bayesgrasp_core.depth_scale import table_depth_scale
     from bayesgrasp_core.posterior import GraspModels, plan
 
-    service = "/bayesgrasp/request_grasp_table_scale"
-    proc = _start(["-p", "table_depth_scale:=true", "-p", "choose_by:=posterior", "-p", f"service:={service}"])
-    cam = Camera(service)
-    try:
-        resp = cam.request(map_only=True)
-    finally:
-        cam.close()
-        out = _stop(proc)
-    assert resp.success, (resp.message, out)
+    assert SERVED_TABLE_SCALE and SERVED_CLOUD.table_scale is not None
+    served = {}
+    for on in (True, False):
+        service = f"/bayesgrasp/request_grasp_table_scale_{str(on).lower()}"
+        extra = [] if on else ["-p", "table_depth_scale:=false"]  # on: the node's default
+        proc = _start(["-p", "choose_by:=posterior", "-p", f"service:={service}", *extra])
+        cam = Camera(service)
+        try:
+            resp = cam.request(map_only=True)
+        finally:
+            cam.close()
+            out = _stop(proc)
+        assert resp.success, (resp.message, out)
+        served[on] = np.asarray(msg_to_scored_grasp(resp.best).x_S)
     models = GraspModels.load()
     args = (DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models)
-    mask = models.segmenter.mask(DEPTH)
-    scale = table_depth_scale(DEPTH, mask, *args[1:4])
+    scale = table_depth_scale(DEPTH, models.segmenter.mask(DEPTH), *args[1:4])
     assert abs(scale - 1.0) > 1e-3, scale  # the fixture's frame has a scale error to undo
-    undone = plan(*args, PlanConfig(posterior_chains=0, cloud=CloudConfig(table_scale=TableScaleConfig())))
+    undone = plan(*args, PlanConfig(posterior_chains=0, cloud=SERVED_CLOUD))
     raw = plan(*args, PlanConfig(posterior_chains=0))
-    served = np.asarray(msg_to_scored_grasp(resp.best).x_S)
-    assert np.allclose(served, undone.h_map[:3], atol=1e-3)  # the node's one torch thread: rounding apart
-    assert np.linalg.norm(served - raw.h_map[:3]) > 0.01  # on this frame the raw cloud's MAP is on another object
+    assert np.allclose(served[True], undone.h_map[:3], atol=1e-3)  # the node's one torch thread: rounding apart
+    assert np.allclose(served[False], raw.h_map[:3], atol=1e-3)
+    assert np.linalg.norm(served[True] - served[False]) > 0.01  # on this frame the raw cloud's MAP is elsewhere
 
 
 def test_choose_by_success_odds_serves_the_candidate_of_highest_odds() -> None:
@@ -479,13 +487,13 @@ def test_choose_by_success_odds_serves_the_candidate_of_highest_odds() -> None:
     odds = answers["success_odds"]
     assert 0.0 < odds.best.success_probability < 1.0
     result = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models,
-                  PlanConfig(posterior_chains=0, choose_by="success_odds"))
+                  PlanConfig(posterior_chains=0, choose_by="success_odds", cloud=SERVED_CLOUD))
     chosen = result.map_modes[success_odds_choice(result)]
     assert np.allclose(msg_to_scored_grasp(odds.best).x_S, chosen[:3], atol=1e-4)
     paper = msg_to_scored_grasp(answers["posterior"].best)
     assert np.allclose(paper.x_S, result.h_map[:3], atol=1e-4)  # the same plan's MAP
     sampled = plan(DEPTH, FIXTURE["K"], FIXTURE["T_WC"], FIXTURE["T_WS"], models,
-                   PlanConfig(posterior_chains=0, choose_by="success_odds_sampled"))
+                   PlanConfig(posterior_chains=0, choose_by="success_odds_sampled", cloud=SERVED_CLOUD))
     best, _ = ranked_rows(sampled, 10)
     served = answers["success_odds_sampled"].best
     assert np.allclose(msg_to_scored_grasp(served).x_S, best.h[:3], atol=1e-4)

@@ -65,7 +65,7 @@ from bayesgrasp_core.candidates import DEFAULT_MAX_CANDIDATES, CandidateConfig
 from bayesgrasp_core.depth_scale import served_table_scale
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import CloudConfig
-from bayesgrasp_core.plan_types import SERVED_CHOICE
+from bayesgrasp_core.plan_types import SERVED_CHOICE, SERVED_TABLE_SCALE
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, WeightsError
 from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera
@@ -141,7 +141,7 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "for, else the prior's; bayesgrasp_core.candidates, the benchmark's full_margin_ghmc; alone, without a "
              "weight, gate or hidden side), 'success_odds', the same among the end points only (full_margin), or "
              "'posterior', the MAP (the paper's; with a weight, gate or hidden side the first of the ranking)"),
-            ("table_depth_scale", False,
+            ("table_depth_scale", SERVED_TABLE_SCALE,
              "read each depth frame's scale error off the table pixels and undo it before the cloud "
              "(bayesgrasp_core.depth_scale; the benchmark's *_table_scale methods); depth inputs only"),
             ("table_height_S_m", PlanConfig.table_height_m, "the table top's height in the workspace frame (metres)"),

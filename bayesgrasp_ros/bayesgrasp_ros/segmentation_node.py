@@ -26,6 +26,7 @@ from bayesgrasp_core.depth_scale import served_table_scale
 from bayesgrasp_core.frames import pose7_to_matrix
 from bayesgrasp_core.perception import (CloudConfig, EmptyMaskError, InsufficientPointsError, PerceptionError,
                                         depth_to_cloud_S)
+from bayesgrasp_core.plan_types import SERVED_TABLE_SCALE
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, WeightsError
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_IMAGE_PIXELS, DepthCamera, Frame
 from bayesgrasp_ros.camera_pose import CameraPose
@@ -52,7 +53,7 @@ class SegmentationNode(Node):
         self.workspace_frame = d("workspace_frame", "workspace")
         self.camera_pose = CameraPose(cam, d("world_frame", "world"), pose_topic)
         self.segmenter = GraspModels.load(weights).segmenter  # raises WeightsError with the reason
-        self.cloud_config = CloudConfig(table_scale=served_table_scale(d("table_depth_scale", False),
+        self.cloud_config = CloudConfig(table_scale=served_table_scale(d("table_depth_scale", SERVED_TABLE_SCALE),
                                                                        d("table_height_S_m", PlanConfig.table_height_m)))
         qos = camera_qos(d("camera_qos", "sensor_data"))
         self.mask_pub = self.create_publisher(Image, d("mask_topic", "/bayesgrasp/mask"), qos)

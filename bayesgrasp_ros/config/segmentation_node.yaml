@@ -9,7 +9,7 @@ segmentation_node:
     # camera_pose_W: [x, y, z, qx, qy, qz, qw]
     workspace_pose_W: [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]
     workspace_frame: workspace
-    table_depth_scale: false         # true: each frame's depth scale read off the table and undone (as infer_node's)
+    table_depth_scale: true          # each frame's depth scale read off the table and undone (as infer_node's; false: raw)
     table_height_S_m: 0.05           # the table top's height in the workspace frame (metres)
     world_frame: world
     camera_qos: sensor_data

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bayesgrasp_core.frame_errors import InsufficientPointsError, InvalidFrameError
-from bayesgrasp_core.frames import back_project, camera_centre_S, invert_transform, transform_points
+from bayesgrasp_core.frames import camera_centre_S, invert_transform
 
 __all__ = ["TableScaleConfig", "table_depth_scale", "rescale_points_S", "undo_table_scale", "served_table_scale"]
 
@@ -40,7 +40,16 @@ class TableScaleConfig:
     """Non-object pixels whose back-projected height lies within this of the table count as table pixels (the
     scale error moves a pixel by at most a few cm at the protocol's range)."""
     min_table_pixels: int = 500
-    """Fewer table pixels than this: no estimate (InsufficientPointsError)."""
+    """Fewer table pixels than this (among those looked at): no estimate (InsufficientPointsError)."""
+    pixel_stride: int = 2
+    """Every this-th row and column is looked at: 4x fewer pixels than all; on 4 test frames of 640 x 480 the
+    estimate moved by at most 5e-5 (the scales themselves spread by 0.03)."""
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.table_height_S_m):
+            raise ValueError(f"table_height_S_m must be finite, got {self.table_height_S_m}")
+        if not (self.band_m > 0 and self.max_scale_error > 0 and self.min_table_pixels >= 1 and self.pixel_stride >= 1):
+            raise ValueError(f"band_m and max_scale_error must be > 0, min_table_pixels and pixel_stride >= 1: {self}")
     max_scale_error: float = 0.15
     """:func:`undo_table_scale` trusts an estimate g with |g - 1| at most this (the simulator's noise: 3.2 % standard
     deviation, so 4.7 of them)."""
@@ -59,12 +68,20 @@ def table_depth_scale(depth_m: np.ndarray, object_mask: np.ndarray, K: np.ndarra
     height_m = cfg.table_height_S_m - centre_S[2]
     if abs(height_m) < 1e-6:
         raise InsufficientPointsError("the camera is level with the table: no pixel can measure the depth scale")
-    valid = ~object_mask.astype(bool) & np.isfinite(depth_m) & (depth_m > 0)
-    p_S = transform_points(invert_transform(T_WS) @ T_WC, back_project(depth_m.astype(np.float64), K, valid))
-    table = p_S[np.abs(p_S[:, 2] - cfg.table_height_S_m) < cfg.band_m]
+    # a pixel's back-projected height is z_S = c_z + d * rise(u, v): rise is the third row of R_SC times its ray
+    r = (invert_transform(T_WS) @ T_WC)[2, :3]
+    step = cfg.pixel_stride
+    h, w = depth_m.shape
+    u, v = np.arange(0, w, step), np.arange(0, h, step)
+    rise = (r[0] * (u - K[0, 2]) / K[0, 0])[None, :] + (r[1] * (v - K[1, 2]) / K[1, 1])[:, None] + r[2]
+    depth = depth_m[::step, ::step]
+    with np.errstate(invalid="ignore"):  # NaN depth: no reading, never within the band
+        drop_m = depth * rise  # z_S - c_z of every pixel looked at
+        near = (np.abs(drop_m - height_m) < cfg.band_m) & (depth > 0) & ~object_mask[::step, ::step].astype(bool)
+    table = drop_m[near].astype(np.float64)
     if len(table) < cfg.min_table_pixels:
         raise InsufficientPointsError(f"{len(table)} table pixels, fewer than {cfg.min_table_pixels}: no depth scale")
-    return float(np.median((table[:, 2] - centre_S[2]) / height_m))
+    return float(np.median(table) / height_m)
 
 
 def rescale_points_S(points_S: np.ndarray, centre_S: np.ndarray, scale: float) -> np.ndarray:
@@ -95,6 +112,5 @@ def undo_table_scale(points_S: np.ndarray, depth_m: np.ndarray, object_mask: np.
 def served_table_scale(enabled: bool, table_height_S_m: float) -> TableScaleConfig | None:
     """The nodes' ``table_depth_scale`` / ``table_height_S_m`` parameters as ``CloudConfig.table_scale``: None when
     off. Raises ValueError (with the reason) for a table height that is not finite."""
-    if not math.isfinite(table_height_S_m):
-        raise ValueError(f"table_height_S_m must be finite (metres in the workspace frame), got {table_height_S_m}")
-    return TableScaleConfig(table_height_S_m=float(table_height_S_m)) if enabled else None
+    config = TableScaleConfig(table_height_S_m=float(table_height_S_m))  # checked even when off
+    return config if enabled else None

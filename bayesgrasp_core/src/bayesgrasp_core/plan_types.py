@@ -75,7 +75,8 @@ from bayesgrasp_core.perception import CloudConfig
 from bayesgrasp_core.samplers import GHMCConfig
 
 __all__ = ["APPROACH_GATE", "APPROACH_WEIGHT", "CHOICES", "ODDS_CHOICES", "OCCUPANCY_RANKING_WEIGHT", "MISS_WEIGHT",
-           "PRIORS", "SAMPLED_ODDS_CHOICES", "SERVED_CHOICE", "PlanConfig", "PlanResult", "absolute_success_probability"]
+           "PRIORS", "SAMPLED_ODDS_CHOICES", "SERVED_CHOICE", "SERVED_TABLE_SCALE", "PlanConfig", "PlanResult",
+           "absolute_success_probability"]
 
 PRIORS = ("occupancy", "uniform")
 CHOICES = ("posterior", "success_odds", "success_odds_sampled", "success_odds_ascended")
@@ -92,6 +93,13 @@ odds among the MAP ascent's end points and the plan's samples (the gHMC samples,
 the end points alone (``success_odds``, served in session 28) on 400 packed and 200 pile development rounds and level
 or ahead on the report's scenes (docs/training.md, "Success odds among more candidates"). A PlanConfig keeps the
 paper's choice unless given another: the benchmark's ``full`` is the paper's method."""
+SERVED_TABLE_SCALE = True
+"""Whether infer_node and segmentation_node undo each frame's depth scale, read off the table (their
+``table_depth_scale`` parameter's default), since 2026-12-25 (session 40): on the report's 200 packed scenes the
+paper's MAP on the corrected clouds, ``full_table_scale``, 92.3 % success against ``full``'s 83.3 %, and the served
+choice ``full_margin_ghmc_table_scale`` ahead of ``full_margin_ghmc`` likewise (docs/benchmarks.md, "A second
+camera"). A CloudConfig keeps the raw depth unless given a TableScaleConfig: the benchmark's ``full`` is the paper's
+pipeline."""
 OCCUPANCY_RANKING_WEIGHT = 100.0
 """The lambda of the occupancy ranking (the benchmark's ``full_occupancy`` row), chosen on development scenes for
 the weights shipped until 2026-12-17 and served with them (docs/benchmarks.md, "Ranking the candidates by their

@@ -7,10 +7,11 @@ ROS) writes the cell's totals; then
 
 runs a benchmark method on the free hand (no arm, no ROS) on the same scene seeds, objects and scene type, and writes
 both side by side with the difference in success rate and percent cleared (percentage points). ``--method``
-(default: what infer_node serves, the candidates the cell executes: ``full_margin``, the MAP ascent's end point of
-highest success odds first, with the serving ``choose_by`` "success_odds"; else ``full``, the paper's MAP first, with
-the serving ``approach_weight`` 0, or ``full_occupancy``, the occupancy ranking) names it; ``full`` is run too and
-recorded as ``free_hand_full``.
+(default: what infer_node serves, the candidates the cell executes, :data:`SERVED_METHOD`: with the serving
+``choose_by`` "success_odds_sampled" and ``table_depth_scale`` true, ``full_margin_ghmc_table_scale``, the candidate
+of highest success odds among the MAP ascent's end points and the gHMC samples on the cloud with its depth scale
+undone; else ``full_margin``, ``full`` (the paper's MAP first, with ``approach_weight`` 0) or ``full_occupancy``)
+names it; ``full`` is run too and recorded as ``free_hand_full``.
 ``--other-cell SUMMARY [SETTING]`` adds cell runs of another setting on the same scenes (e.g. ``cell --push-through``,
 the arm without its contact stop, or a run with other infer_node parameters) as rows of their own, SETTING naming
 it in the table. A summary without ``abort_on_contact`` comes from a cell that had no
@@ -26,8 +27,9 @@ import sys
 from pathlib import Path
 
 from bayesgrasp_core.benchmarks.machine import machine_description
-from bayesgrasp_core.plan_types import APPROACH_WEIGHT, SERVED_CHOICE
+from bayesgrasp_core.plan_types import APPROACH_WEIGHT, SERVED_CHOICE, SERVED_TABLE_SCALE
 from sim_bridge.sim.benchmark import add_arguments, run_simulation
+from sim_bridge.sim.methods import TABLE_SCALE_SUFFIX
 
 __all__ = ["compare", "main"]
 
@@ -37,12 +39,15 @@ KEYS = ("success_rate", "success_rate_ci95", "percent_cleared", "percent_cleared
 SUMMARY_KEYS = ("rounds_requested", "first_seed", "objects", "num_objects", "scene_type", "success_rate",
                 "percent_cleared", "grasps")
 """What a cell summary (``cell --summary``) must hold to be compared."""
-FREE_HAND_METHODS = ("full_margin_ghmc", "full_margin", "full_occupancy", "full")
+FREE_HAND_METHODS = ("full_margin_ghmc_table_scale", "full_table_scale", "full_margin_ghmc", "full_margin",
+                     "full_occupancy", "full")
 """What the cell can be compared with: the success odds among the end points and the gHMC samples, among the end
-points alone, the occupancy ranking, or the paper's MAP."""
+points alone, the occupancy ranking, or the paper's MAP (``_table_scale``: on clouds with the depth scale undone)."""
 _ODDS_METHODS = {"success_odds_sampled": "full_margin_ghmc", "success_odds": "full_margin"}
-SERVED_METHOD = _ODDS_METHODS.get(SERVED_CHOICE, "full" if APPROACH_WEIGHT == 0.0 else "full_occupancy")
-"""The free-hand method of what infer_node serves (its default ``choose_by`` and ``approach_weight``)."""
+SERVED_METHOD = (_ODDS_METHODS.get(SERVED_CHOICE, "full" if APPROACH_WEIGHT == 0.0 else "full_occupancy")
+                 + (TABLE_SCALE_SUFFIX if SERVED_TABLE_SCALE else ""))
+"""The free-hand method of what infer_node serves (its default ``choose_by``, ``approach_weight`` and
+``table_depth_scale``)."""
 APPROACH_OUTCOMES = ("collision_pregrasp", "collision_on_approach")
 """The free hand's outcomes that the cell's approach failures (its contact stop, unreachable motions) stand for."""
 
