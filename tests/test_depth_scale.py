@@ -108,3 +108,24 @@ def test_a_configuration_that_cannot_measure_is_refused_with_the_reason() -> Non
     assert served_table_scale(True, 0.07) == TableScaleConfig(table_height_S_m=0.07)
     with pytest.raises(ValueError, match="table_height_S_m must be finite"):
         served_table_scale(False, float("inf"))
+
+
+def test_recloud_table_scale_cuts_the_training_clouds_as_served_and_never_mixes_them(tmp_path) -> None:  # noqa: ANN001
+    import json
+
+    from bayesgrasp_core.train.recloud import BEGUN_FILE, begun_by_another_unet, recloud_shard
+
+    arrays = block_shard(views=False)
+    arrays["depth_mm"] = np.round(arrays["depth_mm"] * 1.03).astype(np.uint16)  # the frame's depth scaled by 3 %
+    cfg = CloudConfig(num_points=64)
+    raw, _ = recloud_shard(arrays, BlockMask(), cfg)
+    fixed, _ = recloud_shard(arrays, BlockMask(), replace(cfg, table_scale=TableScaleConfig()))
+    assert np.allclose(fixed["points_S"][0][:, 2], BLOCK_TOP_S_M, atol=2e-3)  # millimetre depth rounding
+    assert np.abs(raw["points_S"][0][:, 2] - BLOCK_TOP_S_M).min() > 0.01
+    out = tmp_path / "clouds"
+    out.mkdir()
+    (out / BEGUN_FILE).write_text(json.dumps({"segmenter_sha256": "a" * 64, "views": "first", "table_scale": True}))
+    assert begun_by_another_unet(out, "a" * 64, "first", table_scale=True) is None
+    assert "depth-scale corrected" in begun_by_another_unet(out, "a" * 64, "first", table_scale=False)
+    (out / BEGUN_FILE).write_text(json.dumps({"segmenter_sha256": "a" * 64}))  # written before session 40: raw
+    assert "raw clouds" in begun_by_another_unet(out, "a" * 64, "first", table_scale=True)

@@ -1,5 +1,5 @@
-"""scripts/train_unet_round.sh and train_onpolicy_round.sh refuse a round they do not make, and train_two_view.sh
-weights or scene counts it cannot use, before they set anything up or run anything."""
+"""scripts/train_unet_round.sh and train_onpolicy_round.sh refuse a round they do not make, and train_two_view.sh and
+train_table_scale.sh weights or scene counts they cannot use, before they set anything up or run anything."""
 
 import os
 import subprocess
@@ -20,9 +20,10 @@ def test_refuses_a_round_before_13(tmp_path: Path, round_arg: str, script: str) 
     assert not any(tmp_path.iterdir())  # nothing made
 
 
+@pytest.mark.parametrize("script", ["train_two_view.sh", "train_table_scale.sh"])
 @pytest.mark.parametrize("env", [{"START": "no/such/weights"}, {"SCENES": "0"}, {"PILE_SCENES": "many"}])
-def test_the_two_view_recipe_refuses_what_it_cannot_use(tmp_path: Path, env: dict[str, str]) -> None:
-    result = subprocess.run(["bash", str(SCRIPTS / "train_two_view.sh")], capture_output=True, text=True, timeout=60,
+def test_the_fine_tune_recipes_refuse_what_they_cannot_use(tmp_path: Path, env: dict[str, str], script: str) -> None:
+    result = subprocess.run(["bash", str(SCRIPTS / script)], capture_output=True, text=True, timeout=60,
                             cwd=tmp_path, env={**os.environ, "START": str(SCRIPTS.parent / "weights/candidates/rollout1_tuned"), **env})
     assert result.returncode == 2
     assert ("no weights at" if "START" in env else "SCENES must be") in result.stderr

@@ -33,7 +33,7 @@ infer_node:
     plan_cache_size: 8               # plans kept: requests on the same frame and settings share one
     max_cloud_points: 65536          # object clouds with more points are dropped (logged)
     # camera_pose_W: [x, y, z, qx, qy, qz, qw]   # the camera calibration; set it on a real cell
-    table_depth_scale: true          # each depth frame's scale error read off the table pixels and undone before the cloud (false: the raw depth, the paper's) (docs/benchmarks.md, "A second camera")
+    table_depth_scale: true          # each depth frame's scale error read off the table pixels and undone before the cloud (false: the raw depth, the paper's) (docs/benchmarks.md, "The depth scale undone, on the report's scenes")
     table_height_S_m: 0.05           # the table top's height in the workspace frame: where table_depth_scale looks for it
     workspace_pose_W: [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]   # T_WS, as sim_bridge's WorkspaceConfig
     workspace_frame: workspace

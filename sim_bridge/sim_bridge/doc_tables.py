@@ -36,7 +36,9 @@ ROOT = Path(__file__).resolve().parents[1].parent
 """The repository root (sim_bridge/ is symlinked into the colcon workspace; resolve() follows the link)."""
 
 METHOD_ORDER = ("full", "full_margin_ghmc", "full_margin", "full_checked", "full_robust", "full_occupancy",
-                "uniform_prior", "prior_only", "one_ratio", "best_sample", "random", "heuristic", "oracle")
+                "uniform_prior", "prior_only", "one_ratio", "best_sample", "full_table_scale",
+                "full_margin_ghmc_table_scale", "uniform_prior_table_scale", "prior_only_table_scale",
+                "one_ratio_table_scale", "random", "heuristic", "oracle")
 
 
 
@@ -225,7 +227,7 @@ BLOCKS = (
     Block("plan_latency", "docs/benchmarks.md", "docs/benchmarks/plan_latency.json", plan_latency),
     Block("cell", "docs/benchmarks.md", "docs/benchmarks/cell.json", cell),
     Block("cell_readme", "README.md", "docs/benchmarks/cell.json", cell),
-    Block("first_grasp_readme", "README.md", "docs/benchmarks/scaling.json", first_grasp_readme),
+    Block("first_grasp_readme", "docs/training.md", "docs/benchmarks/scaling.json", first_grasp_readme),
     Block("planner_confusion", "docs/real_cell.md", "docs/benchmarks/planner_confusion.json", planner_confusion),
     Block("candidate_coverage", "docs/benchmarks.md", "docs/benchmarks/candidate_coverage.json", candidate_coverage),
     Block("approach_ranking", "docs/benchmarks.md", "docs/benchmarks/approach_ranking.json", approach_ranking),
@@ -396,12 +398,17 @@ BLOCKS = (
           "docs/benchmarks/table_scale_one_camera_packed_dev.json", paired_rounds),
     Block("table_scale_one_camera_pile_dev", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_camera_pile_dev.json",
           paired_rounds),
+    Block("table_scale_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_packed.json", paired_rounds),
+    Block("table_scale_served_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
+    Block("table_scale_one_ratio_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_ratio_report_packed.json", paired_rounds),
+    Block("table_scale_report_pile", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_pile.json", paired_rounds),
+    Block("table_scale_served_report_pile", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_pile.json", paired_rounds),
     Block("rollout_mix_parent_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_parent_packed_dev.json",
           paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
           report_progress),
-    Block("served_readme_packed", "README.md", "docs/benchmarks/served_report_packed_rollout1.json", paired_rounds),
-    Block("served_readme_pile", "README.md", "docs/benchmarks/served_report_pile_rollout1.json", paired_rounds),
+    Block("served_readme_packed", "README.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
+    Block("served_readme_pile", "README.md", "docs/benchmarks/table_scale_served_report_pile.json", paired_rounds),
 )
 
 

@@ -42,17 +42,18 @@ class TableScaleConfig:
     min_table_pixels: int = 500
     """Fewer table pixels than this (among those looked at): no estimate (InsufficientPointsError)."""
     pixel_stride: int = 2
-    """Every this-th row and column is looked at: 4x fewer pixels than all; on 4 test frames of 640 x 480 the
-    estimate moved by at most 5e-5 (the scales themselves spread by 0.03)."""
+    """Every this-th row and column is looked at: 4x fewer pixels than all; on the test split's 100 frames (640 x
+    480, the simulator's masks) the estimate moved by at most 1.0e-4 against every pixel's (0.06 mm at 0.6 m; the
+    scales themselves spread by 0.031)."""
+    max_scale_error: float = 0.15
+    """:func:`undo_table_scale` trusts an estimate g with |g - 1| at most this (the simulator's noise: 3.2 % standard
+    deviation, so 4.7 of them)."""
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.table_height_S_m):
             raise ValueError(f"table_height_S_m must be finite, got {self.table_height_S_m}")
         if not (self.band_m > 0 and self.max_scale_error > 0 and self.min_table_pixels >= 1 and self.pixel_stride >= 1):
             raise ValueError(f"band_m and max_scale_error must be > 0, min_table_pixels and pixel_stride >= 1: {self}")
-    max_scale_error: float = 0.15
-    """:func:`undo_table_scale` trusts an estimate g with |g - 1| at most this (the simulator's noise: 3.2 % standard
-    deviation, so 4.7 of them)."""
 
 
 def table_depth_scale(depth_m: np.ndarray, object_mask: np.ndarray, K: np.ndarray, T_WC: np.ndarray,

@@ -21,6 +21,10 @@ instead, as the posterior serves several cameras (:func:`bayesgrasp_core.multivi
 ``ray_origins_S`` (S, N, 3) float32: each point's own camera centre in S (the occupancy network's rays start there).
 A scene whose every mask is empty keeps its shard cloud, its rays from the first camera. ``recloud.json`` names the
 views too: one directory never mixes one-camera and pooled clouds.
+
+``--table-scale`` cuts each cloud as the served pipeline does since session 40, with each frame's depth scale read
+off the table and undone (``CloudConfig.table_scale``, :mod:`bayesgrasp_core.depth_scale`; the data engine's table
+top, 5 cm above S's origin); ``recloud.json`` names it, and one directory never mixes corrected and raw clouds.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from bayesgrasp_core.depth_scale import TableScaleConfig
 from bayesgrasp_core.frames import camera_centre_S
 from bayesgrasp_core.multiview import CameraFrame, fuse_frames
 from bayesgrasp_core.perception import CloudConfig, PerceptionError, depth_to_cloud_S
@@ -102,9 +107,10 @@ def segmenter_sha256(weights_dir: Path) -> str:
     return hashlib.sha256((weights_dir / SEGMENTER_FILE).read_bytes()).hexdigest()
 
 
-def begun_by_another_unet(out: Path, sha256: str, views: str = VIEWS[0]) -> str | None:
-    """The reason a resume into ``out`` would mix two U-Nets' clouds (or one-camera and pooled clouds), or None (a new
-    directory, the same U-Net and views, or one written before the U-Net was named)."""
+def begun_by_another_unet(out: Path, sha256: str, views: str = VIEWS[0], table_scale: bool = False) -> str | None:
+    """The reason a resume into ``out`` would mix two U-Nets' clouds (or one-camera and pooled clouds, or raw and
+    depth-scale corrected ones), or None (a new directory, the same U-Net, views and correction, or one written
+    before the U-Net was named)."""
     begun = out / BEGUN_FILE
     if not begun.is_file():
         return None
@@ -115,6 +121,9 @@ def begun_by_another_unet(out: Path, sha256: str, views: str = VIEWS[0]) -> str 
         return f"{begun} is not readable ({err!r}); remove {out} to re-make it"
     if record.get("views", VIEWS[0]) != views:
         return f"{out} holds clouds of --views {record.get('views', VIEWS[0])}, not {views}; choose another --out"
+    if bool(record.get("table_scale", False)) != table_scale:
+        held = "depth-scale corrected" if record.get("table_scale", False) else "raw"
+        return f"{out} holds {held} clouds (--table-scale {'given' if table_scale else 'not given'}); choose another --out"
     if before == sha256:
         return None
     return (f"{out} holds clouds of another U-Net (segmenter sha256 {before[:12]}..., these weights' {sha256[:12]}...);"
@@ -128,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--views", choices=VIEWS, default=VIEWS[0],
                         help="first: the shard's own frame (default); all: pooled with its extra cameras' frames")
+    parser.add_argument("--table-scale", action="store_true",
+                        help="undo each frame's depth scale, read off the table, as the served pipeline does")
     args = parser.parse_args(argv)
     shards = sorted(args.data.glob("shard_*.npz"))
     if not shards or not (args.data / "manifest.json").is_file():
@@ -141,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.weights / SEGMENTER_FILE).is_file():
         parser.error(f"{args.weights}: no {SEGMENTER_FILE} (the U-Net that makes the clouds)")
     sha256 = segmenter_sha256(args.weights)
-    reason = begun_by_another_unet(args.out, sha256, args.views)
+    reason = begun_by_another_unet(args.out, sha256, args.views, args.table_scale)
     if reason:
         parser.error(reason)
     if args.views == "all":
@@ -152,7 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     remake = recloud_shard_views if args.views == "all" else recloud_shard
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / BEGUN_FILE).write_text(json.dumps({"segmenter_sha256": sha256, "weights": str(args.weights),
-                                                   "views": args.views}))
+                                                   "views": args.views, "table_scale": args.table_scale}))
+    table = TableScaleConfig() if args.table_scale else None
     kept = 0
     for path in tqdm(shards, desc=f"recloud {args.data.name}", unit="shard"):
         target = args.out / path.name
@@ -160,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         with np.load(path) as data:
             arrays = {k: data[k] for k in data.files}
-        config = CloudConfig(num_points=arrays["points_S"].shape[1])
+        config = CloudConfig(num_points=arrays["points_S"].shape[1], table_scale=table)
         try:
             arrays, k = remake(arrays, models.segmenter, config)
         except KeyError as err:
@@ -171,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     manifest = json.loads((args.data / "manifest.json").read_text())
     manifest["recloud"] = {"source": str(args.data), "weights": str(args.weights),
                            "weights_fingerprint": models.fingerprint(), "segmenter_sha256": sha256,
-                           "views": args.views, "kept_true_mask_this_run": kept}
+                           "views": args.views, "table_scale": args.table_scale, "kept_true_mask_this_run": kept}
     (args.out / "manifest.json").write_text(json.dumps(manifest, indent=2))
     print(f"wrote {args.out}: {len(shards)} shards, {kept} scenes kept their shard cloud in this run")
     return 0
