@@ -328,7 +328,7 @@ def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     names = list(summaries)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(max(11.0, 0.75 * len(names)), 4.6))  # room for every name
     x = np.arange(len(names))
     for offset, key, ci_key, label, scale in ((-0.2, "success_rate", "success_rate_ci95", "success rate", 100.0),
                                               (0.2, "percent_cleared", "percent_cleared_ci95", "% cleared", 1.0)):
@@ -338,8 +338,8 @@ def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
     ax1.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax1.set_ylabel("%")
     ax1.set_ylim(0, 100)
-    ax1.legend()
-    ax1.set_title("clutter removal (95 % Wilson intervals)")
+    ax1.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=8, frameon=False)  # above the bars
+    ax1.set_title("clutter removal (95 % Wilson intervals)", pad=22)
     outcomes = sorted({o for s in summaries.values() for o in s["outcomes"]})
     bottom = np.zeros(len(names))
     for outcome in outcomes:
@@ -348,8 +348,8 @@ def plot_summaries(summaries: dict[str, dict], path: Path) -> None:
         bottom += counts
     ax2.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax2.set_ylabel("grasps")
-    ax2.set_title("outcome of every grasp")
-    ax2.legend(fontsize=7)
+    ax2.set_title("outcome of every grasp", pad=22)
+    ax2.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(outcomes), fontsize=7, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
