@@ -39,7 +39,8 @@ def test_quick_report_is_written_and_well_formed(tmp_path: Path, ros_env: dict[s
         lo, hi = summary["success_rate_ci95"]
         assert 0.0 <= lo <= summary["success_rate"] <= hi <= 1.0
     assert set(report["simulation"]["clutter"]["pile"]) == {"full", "full_margin_ghmc", "full_margin", "full_checked",
-                                                            "full_robust", "full_occupancy", "random", "heuristic",
+                                                            "full_robust", "full_occupancy", "full_table_scale",
+                                                            "full_margin_ghmc_table_scale", "random", "heuristic",
                                                             "oracle"}
     assert set(report["simulation"]["sample_efficiency"]["first_success"]) == {"uniform", "prior", "posterior"}
     ros = report["ros"]
