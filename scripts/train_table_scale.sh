@@ -7,8 +7,8 @@
 #      scenes, and test_v2) where they are missing: datagen resumes or skips what exists;
 #   2. re-makes their first camera's clouds under $START's U-Net with each frame's depth scale undone
 #      (train.recloud --table-scale, into DIR_unet_ts);
-#   3. fine-tunes $START's occupancy network on them ($OCC_STEPS steps of 8 scenes at $OCC_LR), then $START's six
-#      members over it ($STEPS steps at $LR, the sets drawing $SHARES of the scenes);
+#   3. fine-tunes $START's occupancy network on them ($OCC_STEPS steps of 8 scenes at $OCC_LR; OCC_STEPS=0 keeps
+#      $START's), then $START's six members over it ($STEPS steps at $LR, the sets drawing $SHARES of the scenes);
 #   4. exports them with $START's U-Net to $WEIGHTS, this script in the card.
 #   scripts/train_table_scale.sh    # writes runs/train_table_scale/weights
 # Environment overrides: DATA, RUNS, WEIGHTS, START, NAME, WORKERS, SCENES, PILE_SCENES, OCC_STEPS, OCC_LR, STEPS, LR,
@@ -31,6 +31,7 @@ THREADS="${THREADS:-$(OMP_NUM_THREADS= nproc)}"
 [[ -f "$START/configs.json" ]] || { echo "no weights at '$START' (no configs.json)" >&2; exit 2; }
 [[ "$SCENES" =~ ^[1-9][0-9]*$ && "$PILE_SCENES" =~ ^[1-9][0-9]*$ ]] || \
   { echo "SCENES and PILE_SCENES must be integers >= 1, got '$SCENES' and '$PILE_SCENES'" >&2; exit 2; }
+[[ "$OCC_STEPS" =~ ^[0-9]+$ ]] || { echo "OCC_STEPS must be an integer >= 0, got '$OCC_STEPS'" >&2; exit 2; }
 # shellcheck disable=SC1091
 source "$(dirname "${BASH_SOURCE[0]}")/activate.sh"
 TOP=posterior=0.6,informed=0.25,near_surface=0.1,uniform=0.05
@@ -51,14 +52,20 @@ done
 [[ "${DATA_ONLY:-0}" == 1 ]] && exit 0
 TRAIN=("$DATA/${NAME}_packed_unet_ts" "$DATA/${NAME}_pile_unet_ts")
 TEST="$DATA/test_v2_unet_ts"
-[[ -f "$RUNS/occupancy_metrics.json" ]] || python -m bayesgrasp_core.train.occupancy --train "${TRAIN[@]}" \
-  --test "$TEST" --out "$RUNS" --init-from "$START" --resolution 64 --learning-rate "$OCC_LR" \
-  --batch-size 8 --steps "$OCC_STEPS" --view-inputs --threads "$THREADS"
+OCCUPANCY=(--occupancy "$RUNS/occupancy.pt")  # the members read the fine-tuned network ...
+EXPORT_OCC=()
+if [[ "$OCC_STEPS" == 0 ]]; then  # ... or $START's
+  OCCUPANCY=()
+  EXPORT_OCC=(--occupancy-from "$START")
+elif [[ ! -f "$RUNS/occupancy_metrics.json" ]]; then
+  python -m bayesgrasp_core.train.occupancy --train "${TRAIN[@]}" --test "$TEST" --out "$RUNS" --init-from "$START" \
+    --resolution 64 --learning-rate "$OCC_LR" --batch-size 8 --steps "$OCC_STEPS" --view-inputs --threads "$THREADS"
+fi
 # shellcheck disable=SC2086
 python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHARES --test "$TEST" \
-  --out "$RUNS" --occupancy "$RUNS/occupancy.pt" --init-from "$START" --members 6 --steps "$STEPS" \
+  --out "$RUNS" "${OCCUPANCY[@]}" --init-from "$START" --members 6 --steps "$STEPS" \
   --learning-rate "$LR" --threads "$THREADS"
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
-  --members 6 --segmenter-from "$START" --train-data "${TRAIN[@]}" --test-data "$TEST" --recipe "$0" \
+  --members 6 --segmenter-from "$START" "${EXPORT_OCC[@]}" --train-data "${TRAIN[@]}" --test-data "$TEST" --recipe "$0" \
   --note "$START's networks fine-tuned on clouds with each frame's depth scale undone (scripts/train_table_scale.sh)"
 echo "wrote $WEIGHTS"

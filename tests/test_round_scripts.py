@@ -28,3 +28,11 @@ def test_the_fine_tune_recipes_refuse_what_they_cannot_use(tmp_path: Path, env: 
     assert result.returncode == 2
     assert ("no weights at" if "START" in env else "SCENES must be") in result.stderr
     assert not any(tmp_path.iterdir())  # nothing made
+
+
+def test_the_table_scale_recipe_refuses_negative_occupancy_steps(tmp_path: Path) -> None:
+    result = subprocess.run(["bash", str(SCRIPTS / "train_table_scale.sh")], capture_output=True, text=True, timeout=60,
+                            cwd=tmp_path, env={**os.environ, "OCC_STEPS": "-1",
+                                               "START": str(SCRIPTS.parent / "weights/candidates/rollout1_tuned")})
+    assert result.returncode == 2 and "OCC_STEPS must be" in result.stderr
+    assert not any(tmp_path.iterdir())
