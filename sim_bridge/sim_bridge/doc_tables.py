@@ -398,6 +398,8 @@ BLOCKS = (
           "docs/benchmarks/table_scale_one_camera_packed_dev.json", paired_rounds),
     Block("table_scale_one_camera_pile_dev", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_camera_pile_dev.json",
           paired_rounds),
+    Block("table_scale_finetune_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_finetune_packed_dev.json",
+          paired_rounds),
     Block("table_scale_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_packed.json", paired_rounds),
     Block("table_scale_served_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
     Block("table_scale_one_ratio_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_ratio_report_packed.json", paired_rounds),
