@@ -9,14 +9,18 @@
 #      (train.recloud --table-scale, into DIR_unet_ts);
 #   3. fine-tunes $START's occupancy network on them ($OCC_STEPS steps of 8 scenes at $OCC_LR; OCC_STEPS=0 keeps
 #      $START's), then $START's six members over it ($STEPS steps at $LR, the sets drawing $SHARES of the scenes);
-#   4. exports them with $START's U-Net to $WEIGHTS, this script in the card.
-#   scripts/train_table_scale.sh    # writes runs/train_table_scale/weights
-# Environment overrides: DATA, RUNS, WEIGHTS, START, NAME, WORKERS, SCENES, PILE_SCENES, OCC_STEPS, OCC_LR, STEPS, LR,
-# SHARES, THREADS; DATA_ONLY=1 stops after step 2.
+#   4. exports them with $START's U-Net to $WEIGHTS, this script in the card;
+#   5. averages each member with the $START member it was fine-tuned from (train.combine --how soup, weight $ALPHA
+#      on the fine-tuned one) into $SOUP.
+#   scripts/train_table_scale.sh    # writes runs/train_table_scale/{weights,soup}
+# Environment overrides: DATA, RUNS, WEIGHTS, SOUP, ALPHA, START, NAME, WORKERS, SCENES, PILE_SCENES, OCC_STEPS,
+# OCC_LR, STEPS, LR, SHARES, THREADS; DATA_ONLY=1 stops after step 2.
 set -euo pipefail
 DATA="${DATA:-data}"
 RUNS="${RUNS:-runs/train_table_scale}"
 WEIGHTS="${WEIGHTS:-$RUNS/weights}"
+SOUP="${SOUP:-$RUNS/soup}"
+ALPHA="${ALPHA:-0.5}"
 START="${START:-weights/candidates/rollout1_tuned}"
 NAME="${NAME:-rollout3_2v}"
 WORKERS="${WORKERS:-$(OMP_NUM_THREADS= nproc)}"  # nproc alone obeys OMP_NUM_THREADS
@@ -68,4 +72,6 @@ python -m bayesgrasp_core.train.ratio --train "${TRAIN[@]}" --train-shares $SHAR
 [[ -f "$WEIGHTS/configs.json" ]] || python -m bayesgrasp_core.train.export --runs "$RUNS" --to "$WEIGHTS" \
   --members 6 --segmenter-from "$START" "${EXPORT_OCC[@]}" --train-data "${TRAIN[@]}" --test-data "$TEST" --recipe "$0" \
   --note "$START's networks fine-tuned on clouds with each frame's depth scale undone (scripts/train_table_scale.sh)"
-echo "wrote $WEIGHTS"
+[[ -f "$SOUP/configs.json" ]] || python -m bayesgrasp_core.train.combine --base "$START" --tuned "$WEIGHTS" \
+  --to "$SOUP" --how soup --alpha "$ALPHA"
+echo "wrote $WEIGHTS and $SOUP"

@@ -402,6 +402,8 @@ BLOCKS = (
           paired_rounds),
     Block("table_scale_members_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_members_packed_dev.json",
           paired_rounds),
+    Block("table_scale_soup_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_soup_packed_dev.json",
+          paired_rounds),
     Block("table_scale_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_packed.json", paired_rounds),
     Block("table_scale_served_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
     Block("table_scale_one_ratio_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_ratio_report_packed.json", paired_rounds),
