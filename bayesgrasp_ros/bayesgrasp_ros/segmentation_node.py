@@ -2,15 +2,17 @@
 
 Subscribes the depth Image (32FC1 metres or 16UC1 millimetres, any size whose CameraInfo of the same stamp matches)
 and its CameraInfo; for every frame publishes ``/bayesgrasp/mask`` (mono8, 255 on objects, the image's header) and
-``/bayesgrasp/object_points`` (PointCloud2 in the workspace frame, exactly 2048 points: ``bayesgrasp_core.perception``).
-Both outputs use the input's ``camera_qos`` (sensor_data or reliable). ``infer_node`` with ``mask_topic`` set
-consumes the mask; ``infer_node`` with ``cloud_topic`` set consumes the cloud (docs/latency.md). The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is ``camera_pose_W``, or /tf_static
-(``world_frame`` -> the image's frame), or the latched PoseStamped on ``camera_pose_topic``
-(:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``. ``table_depth_scale`` undoes each
-frame's depth scale, read off the table at ``table_height_S_m`` (:mod:`bayesgrasp_core.depth_scale`). A frame without objects (or with
-fewer valid object points than the cloud needs) publishes the (empty) mask and an **empty cloud** (0 points, the
-frame's stamp: "no object", so that infer_node answers at once instead of waiting for a cloud), with a log line; bad
-input is logged and skipped (images beyond ``max_image_pixels`` included).
+``/bayesgrasp/object_points`` (PointCloud2 in the workspace frame, exactly 2048 points:
+``bayesgrasp_core.perception``). Both outputs use the input's ``camera_qos`` (sensor_data or reliable).
+``infer_node`` with ``mask_topic`` set consumes the mask; ``infer_node`` with ``cloud_topic`` set consumes the cloud
+(docs/latency.md). The segmenter is the shipped U-Net (``weights_dir`` to use others). The camera pose is
+``camera_pose_W``, or /tf_static (``world_frame`` -> the image's frame), or the latched PoseStamped on
+``camera_pose_topic`` (:mod:`bayesgrasp_ros.camera_pose`); the workspace pose ``workspace_pose_W``.
+``table_depth_scale`` (on by default, as infer_node's) undoes each frame's depth scale, read off the table at
+``table_height_S_m`` (:mod:`bayesgrasp_core.depth_scale`). A frame without objects (or with fewer valid object
+points than the cloud needs) publishes the (empty) mask and an **empty cloud** (0 points, the frame's stamp: "no
+object", so that infer_node answers at once instead of waiting for a cloud), with a log line; bad input is logged
+and skipped (images beyond ``max_image_pixels`` included).
 """
 
 from __future__ import annotations

@@ -60,8 +60,8 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   occupancy HMC's, yaw uniform), each by its success odds (``PlanConfig.choose_by = "success_odds_sampled"``
   without posterior sampling: the MAP's latency); a candidate method;
 * ``full_margin_ghmc``: the same among the end points and the gHMC samples (with posterior sampling, the 320 samples
-  the cell asks for); what infer_node serves since 2026-12-24 (session 30), ``choose_by`` ``success_odds_sampled``;
-  not the paper's;
+  the cell asks for); what infer_node served in sessions 30-39, ``choose_by`` ``success_odds_sampled`` (since then
+  on corrected clouds); not the paper's;
 * ``full_margin_ascent``: ``full_margin_ghmc`` with the points an ascent of the odds climbs to from the best 8 of
   those candidates among them (``choose_by = "success_odds_ascended"``, :mod:`bayesgrasp_core.odds_ascent`); a
   candidate method;
@@ -78,7 +78,8 @@ Methods (the learned ones are :func:`bayesgrasp_core.posterior.plan` with one th
   ``one_ratio_table_scale``: each method without the suffix with every frame's depth scale read off the table and
   undone before the cloud is cut (``CloudConfig.table_scale``, :mod:`bayesgrasp_core.depth_scale`): a perception
   step beyond the paper, whose Sec. II-A back-projects the raw depth; the simulator's noise scales each frame's
-  depth by ~3 % (docs/benchmarks.md, "A second camera");
+  depth by ~3 % (docs/benchmarks.md, "The depth scale undone, on the report's scenes");
+  ``full_margin_ghmc_table_scale`` is what infer_node serves since 2026-12-25 (session 40);
 * ``random``, ``heuristic``: the baselines of :mod:`sim_bridge.sim.policies`;
 * ``oracle``: NOT a method but the cell's ceiling, an upper bound that cheats (:mod:`sim_bridge.sim.oracle`: it
   simulates up to 96 proposals on a snapshot of the true state and executes the first that succeeds).
