@@ -129,3 +129,25 @@ def test_recloud_table_scale_cuts_the_training_clouds_as_served_and_never_mixes_
     assert "depth-scale corrected" in begun_by_another_unet(out, "a" * 64, "first", table_scale=False)
     (out / BEGUN_FILE).write_text(json.dumps({"segmenter_sha256": "a" * 64}))  # written before session 40: raw
     assert "raw clouds" in begun_by_another_unet(out, "a" * 64, "first", table_scale=True)
+
+
+def test_the_cost_benchmark_sets_every_pixel_beside_the_served_stride(tmp_path) -> None:  # noqa: ANN001
+    import json
+
+    from bayesgrasp_core.benchmarks.table_scale_cost import main, render
+
+    arrays = block_shard(views=False)
+    arrays["depth_mm"] = np.round(arrays["depth_mm"] * 1.02).astype(np.uint16)
+    arrays["mask"] = BlockMask().mask(arrays["depth_mm"][0])[None]
+    data = tmp_path / "data"
+    data.mkdir()
+    np.savez(data / "shard_00000.npz", **arrays)
+    out = tmp_path / "cost.json"
+    assert main(["--data", str(data), "--out", str(out), "--repeats", "2"]) == 0
+    result = json.loads(out.read_text())
+    assert result["frames"] == 1 and result["frames_without_table"] == 0 and result["pixel_stride"] == 2
+    assert result["max_abs_scale_difference"] < 1e-3  # a flat table: both see 1.02 to the millimetre rounding
+    assert set(result["ms"]) == {"served", "all"} and all(v["p50"] > 0 for v in result["ms"].values())
+    assert len(render(result)) == 4 + 2
+    with pytest.raises(SystemExit):
+        main(["--data", str(tmp_path / "none"), "--out", str(out)])

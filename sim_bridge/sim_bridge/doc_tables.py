@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bayesgrasp_core.benchmarks.table_scale_cost import render as table_scale_cost
 from bayesgrasp_core.train.table_scale_iou import render as table_scale_iou
 from bayesgrasp_core.train.test_figures import render as test_figures
 from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
@@ -404,6 +405,7 @@ BLOCKS = (
           paired_rounds),
     Block("table_scale_soup_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_soup_packed_dev.json",
           paired_rounds),
+    Block("table_scale_cost", "docs/benchmarks.md", "docs/benchmarks/table_scale_cost.json", table_scale_cost),
     Block("table_scale_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_packed.json", paired_rounds),
     Block("table_scale_served_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
     Block("table_scale_one_ratio_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_ratio_report_packed.json", paired_rounds),

@@ -42,9 +42,8 @@ class TableScaleConfig:
     min_table_pixels: int = 500
     """Fewer table pixels than this (among those looked at): no estimate (InsufficientPointsError)."""
     pixel_stride: int = 2
-    """Every this-th row and column is looked at: 4x fewer pixels than all; on the test split's 100 frames (640 x
-    480, the simulator's masks) the estimate moved by at most 1.0e-4 against every pixel's (0.06 mm at 0.6 m; the
-    scales themselves spread by 0.031)."""
+    """Every this-th row and column is looked at: 4x fewer pixels than all, about 9x faster, and on the test split's
+    100 frames the estimate moves by at most 1e-4 against every pixel's (docs/benchmarks/table_scale_cost.json)."""
     max_scale_error: float = 0.15
     """:func:`undo_table_scale` trusts an estimate g with |g - 1| at most this (the simulator's noise: 3.2 % standard
     deviation, so 4.7 of them)."""
