@@ -215,6 +215,11 @@ class Block:
     render: Callable[[dict], list[str]]
 
 
+def paired_block(name: str, markdown: str) -> Block:
+    """The block of a paired_rounds comparison whose JSON is docs/benchmarks/<name>.json."""
+    return Block(name, markdown, f"docs/benchmarks/{name}.json", paired_rounds)
+
+
 BLOCKS = (
     Block("headline", "README.md", "docs/report/report.json", headline),
     Block("report_progress", "docs/benchmarks.md", "docs/benchmarks/report_progress.json", report_progress),
@@ -399,18 +404,12 @@ BLOCKS = (
           "docs/benchmarks/table_scale_one_camera_packed_dev.json", paired_rounds),
     Block("table_scale_one_camera_pile_dev", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_camera_pile_dev.json",
           paired_rounds),
-    Block("table_scale_finetune_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_finetune_packed_dev.json",
-          paired_rounds),
-    Block("table_scale_members_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_members_packed_dev.json",
-          paired_rounds),
-    Block("table_scale_soup_packed_dev", "docs/training.md", "docs/benchmarks/table_scale_soup_packed_dev.json",
-          paired_rounds),
+    *(paired_block(name, "docs/training.md") for name in (
+        "table_scale_finetune_packed_dev", "table_scale_members_packed_dev", "table_scale_soup_packed_dev")),
     Block("table_scale_cost", "docs/benchmarks.md", "docs/benchmarks/table_scale_cost.json", table_scale_cost),
-    Block("table_scale_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_packed.json", paired_rounds),
-    Block("table_scale_served_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
-    Block("table_scale_one_ratio_report_packed", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_ratio_report_packed.json", paired_rounds),
-    Block("table_scale_report_pile", "docs/benchmarks.md", "docs/benchmarks/table_scale_report_pile.json", paired_rounds),
-    Block("table_scale_served_report_pile", "docs/benchmarks.md", "docs/benchmarks/table_scale_served_report_pile.json", paired_rounds),
+    *(paired_block(name, "docs/benchmarks.md") for name in (
+        "table_scale_report_packed", "table_scale_served_report_packed", "table_scale_one_ratio_report_packed",
+        "table_scale_report_pile", "table_scale_served_report_pile")),
     Block("rollout_mix_parent_packed_dev", "docs/training.md", "docs/benchmarks/rollout_mix_parent_packed_dev.json",
           paired_rounds),
     Block("rollout1_report_progress", "docs/training.md", "docs/benchmarks/report_progress_rollout1.json",
