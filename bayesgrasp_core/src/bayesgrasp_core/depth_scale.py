@@ -64,12 +64,12 @@ def table_depth_scale(depth_m: np.ndarray, object_mask: np.ndarray, K: np.ndarra
     cfg = config if config is not None else TableScaleConfig()
     if depth_m.ndim != 2 or object_mask.shape != depth_m.shape:
         raise InvalidFrameError(f"depth {depth_m.shape} and mask {object_mask.shape} must be the same (H, W)")
-    centre_S = camera_centre_S(T_WC, T_WS)
-    height_m = cfg.table_height_S_m - centre_S[2]
+    T_SC = invert_transform(T_WS) @ T_WC
+    height_m = cfg.table_height_S_m - T_SC[2, 3]  # the table below the camera centre c
     if abs(height_m) < 1e-6:
         raise InsufficientPointsError("the camera is level with the table: no pixel can measure the depth scale")
     # a pixel's back-projected height is z_S = c_z + d * rise(u, v): rise is the third row of R_SC times its ray
-    r = (invert_transform(T_WS) @ T_WC)[2, :3]
+    r = T_SC[2, :3]
     step = cfg.pixel_stride
     h, w = depth_m.shape
     u, v = np.arange(0, w, step), np.arange(0, h, step)

@@ -97,8 +97,8 @@ SERVED_TABLE_SCALE = True
 """Whether infer_node and segmentation_node undo each frame's depth scale, read off the table (their
 ``table_depth_scale`` parameter's default), since 2026-12-25 (session 40): on the report's 200 packed scenes the
 paper's MAP on the corrected clouds, ``full_table_scale``, 92.3 % success against ``full``'s 83.3 %, and the served
-choice ``full_margin_ghmc_table_scale`` ahead of ``full_margin_ghmc`` likewise (docs/benchmarks.md, "A second
-camera"). A CloudConfig keeps the raw depth unless given a TableScaleConfig: the benchmark's ``full`` is the paper's
+choice ``full_margin_ghmc_table_scale`` ahead of ``full_margin_ghmc`` likewise (docs/benchmarks.md, "The depth
+scale undone, on the report's scenes"). A CloudConfig keeps the raw depth unless given a TableScaleConfig: the benchmark's ``full`` is the paper's
 pipeline."""
 OCCUPANCY_RANKING_WEIGHT = 100.0
 """The lambda of the occupancy ranking (the benchmark's ``full_occupancy`` row), chosen on development scenes for

@@ -31,6 +31,16 @@ __all__ = ["measure", "render", "main"]
 MS = 1000.0
 
 
+def _timed(args: tuple, config: TableScaleConfig, repeats: int) -> tuple[float, list[float]]:
+    """table_depth_scale(*args, config) called ``repeats`` times: its scale and each call's wall time (ms)."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        scale = table_depth_scale(*args, config)
+        times.append(MS * (time.perf_counter() - t0))
+    return scale, times
+
+
 def measure(data: Path, repeats: int, config: TableScaleConfig | None = None) -> dict:
     """The figures of the module docstring over every frame of the data set's shards. Raises FileNotFoundError
     without shards."""
@@ -39,8 +49,9 @@ def measure(data: Path, repeats: int, config: TableScaleConfig | None = None) ->
     shards = sorted(data.glob("shard_*.npz"))
     if not shards:
         raise FileNotFoundError(f"{data}: no shard_*.npz")
-    scales: dict[str, list[float]] = {"served": [], "all": []}
-    times_ms: dict[str, list[float]] = {"served": [], "all": []}
+    settings = {"served": served, "all": every}
+    scales: dict[str, list[float]] = {name: [] for name in settings}
+    times_ms: dict[str, list[float]] = {name: [] for name in settings}
     skipped = 0
     for path in tqdm(shards, desc="table scale cost", unit="shard"):
         with np.load(path) as shard:
@@ -49,16 +60,13 @@ def measure(data: Path, repeats: int, config: TableScaleConfig | None = None) ->
             depth_m = arrays["depth_mm"][s].astype(np.float32) * np.float32(MM)
             args = (depth_m, arrays["mask"][s], arrays["K"][s], arrays["T_WC"][s], arrays["T_WS"][s])
             try:
-                for name, cfg in (("served", served), ("all", every)):
-                    scales[name].append(table_depth_scale(*args, cfg))
+                runs = {name: _timed(args, cfg, repeats) for name, cfg in settings.items()}
             except PerceptionError:
                 skipped += 1
                 continue
-            for name, cfg in (("served", served), ("all", every)):
-                for _ in range(repeats):
-                    t0 = time.perf_counter()
-                    table_depth_scale(*args, cfg)
-                    times_ms[name].append(MS * (time.perf_counter() - t0))
+            for name, (scale, ms) in runs.items():
+                scales[name].append(scale)
+                times_ms[name] += ms
     g_served, g_all = np.array(scales["served"]), np.array(scales["all"])
     return {"data": str(data), "frames": int(len(g_all)), "frames_without_table": skipped, "repeats": repeats,
             "pixel_stride": served.pixel_stride, "max_abs_scale_difference": float(np.max(np.abs(g_served - g_all))),
@@ -72,8 +80,8 @@ def render(result: dict) -> list[str]:
     lines = [f"Measured {result['date']} on {result['machine']}: `table_depth_scale` on the {result['frames']} frames "
              f"of `{result['data']}` ({result['repeats']} calls a frame; `python -m "
              f"bayesgrasp_core.benchmarks.table_scale_cost`). One pixel in {result['pixel_stride']} along rows and "
-             f"columns against every pixel: the scales differ by at most {result['max_abs_scale_difference']:.1e} (the scales spread "
-             f"by {result['scale_std']:.3f}).", "",
+             f"columns against every pixel: the scales differ by at most "
+             f"{result['max_abs_scale_difference']:.1e} (the scales spread by {result['scale_std']:.3f}).", "",
              "| pixels looked at | ms p50 | ms p95 |", "|---|---|---|"]
     for name, label in (("all", "every pixel"),
                         ("served", f"one in {result['pixel_stride']} along rows and columns (served)")):
