@@ -238,7 +238,15 @@ def test_empty_workspace_is_no_grasp_not_an_error(camera: Camera) -> None:
      "'success_odds_ascended'), got 'best'"),
     (["-p", "approach_weight:=100.0"], "configure failed: choose_by 'success_odds_sampled' ranks alone"),  # served
     (["-p", "choose_by:=posterior", "-p", "miss_weight:=-1.0"],
-     "configure failed: miss_weight must be finite and >= 0, got -1.0")])
+     "configure failed: miss_weight must be finite and >= 0, got -1.0"),
+    (["-p", "extra_cameras:=['/camera2/depth']", "-p", "mask_topic:=/bayesgrasp/mask"],
+     "configure failed: extra_cameras needs the depth input segmented here"),
+    (["-p", "extra_cameras:=['/camera2/depth', '/camera2/depth/']"], "configure failed: extra_cameras names a camera "
+     "twice"),
+    (["-p", "extra_cameras:=['/camera/depth']"], "configure failed: extra_cameras names the first camera"),
+    (["-p", "extra_cameras:=[1.5]"], "configure failed: parameter 'extra_cameras' needs a list of non-empty strings"),
+    (["-p", "extra_camera_wait_s:=-1.0"], "configure failed: timeout_s must be > 0, max_frame_age_s and "
+     "extra_camera_wait_s >= 0")])
 def test_bad_parameters_fail_configure_with_the_reason(params: list[str], reason: str) -> None:
     proc = _start([*params, "-p", "service:=/bayesgrasp/unconfigured"])
     try:

@@ -191,10 +191,10 @@ def test_a_cloud_counts_as_received_at_its_depth_frames_stamp(cloud: np.ndarray)
 @settings(max_examples=100, derandomize=True, deadline=None, suppress_health_check=list(HealthCheck))
 @given(request=grasp_requests(__import__("bayesgrasp_interfaces.srv", fromlist=["RequestGrasp"]).RequestGrasp.Request))
 def test_max_frame_age_is_refused_exactly_when_negative_or_malformed(request: object) -> None:
-    from bayesgrasp_ros.infer_node import _frame_age_error
+    from bayesgrasp_ros.request_limits import check_frame_age
 
     age = request.max_frame_age
     valid = age.sec >= 0 and 0 <= age.nanosec < 1_000_000_000
-    reason = _frame_age_error(request)
+    reason = check_frame_age(age.sec, age.nanosec)
     assert (reason is None) == valid
     assert reason is None or "max_frame_age" in reason

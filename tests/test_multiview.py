@@ -129,3 +129,22 @@ def test_the_extra_cameras_points_lie_where_the_protocol_cameras_do(world) -> No
     gap_m = cKDTree(p_front).query(p_back)[0]
     assert np.percentile(gap_m, 10) < 0.003  # the surfaces both cameras see (the tops) coincide
     assert abs(p_front[:, 2].max() - p_back[:, 2].max()) < 0.003
+
+
+def test_two_camera_latency_benchmark_times_both_settings_and_refuses_a_one_camera_frame(tmp_path) -> None:  # noqa: ANN001
+    import json
+    from pathlib import Path
+
+    from bayesgrasp_core.benchmarks import two_camera_latency
+
+    out = tmp_path / "two.json"
+    assert two_camera_latency.main(["--repeats", "1", "--threads", "1", "--num-samples", "0", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    for name in ("one_camera", "two_cameras"):
+        assert result[name]["stages_ms"]["frame_to_map"]["p50"] > 0.0
+    assert result["frame_to_map_p50_ratio"] > 0.0 and result["posterior_chains"] == 0
+    assert len(result["object_points_per_camera"]) == 2 and min(result["object_points_per_camera"]) > 0
+    one = np.load(Path(__file__).parent / "fixtures" / "scene_test_seed0.npz")
+    np.savez(tmp_path / "one.npz", depth_mm=one["depth_mm"], K=one["K"], T_WC=one["T_WC"], T_WS=one["T_WS"])
+    with pytest.raises(ValueError, match=r"needs depth_mm \(2, H, W\)"):
+        two_camera_latency.main(["--frame", str(tmp_path / "one.npz"), "--repeats", "1", "--out", str(out)])

@@ -53,8 +53,11 @@ class CameraPose:
     """T_WC of a camera frame by the rules of the module docstring."""
 
     def __init__(self, camera_pose_W: list[float] | None, world_frame: str, pose_topic: str,
-                 tf_wait_s: float = TF_WAIT_S) -> None:
+                 tf_wait_s: float = TF_WAIT_S, tf_from: "CameraPose | None" = None) -> None:
+        """tf_from: another camera's source whose TF listener this one shares (subscribed before this one; one that
+        has a fixed pose listens to nothing, so then this one listens itself)."""
         self.fixed = pose7_to_matrix(camera_pose_W) if camera_pose_W else None
+        self._tf_from = tf_from if tf_from is not None and tf_from.fixed is None else None
         self.world_frame = world_frame
         self.pose_topic = pose_topic
         self.tf_wait_s = tf_wait_s
@@ -74,6 +77,19 @@ class CameraPose:
             return []
         self._warn = lambda text: node.get_logger().warn(text, throttle_duration_sec=2.0)
         handles = []
+        if self._tf_from is not None:  # the shared listener's transforms
+            self.tree, self.tf2_buffer, self.tf_available = (self._tf_from.tree, self._tf_from.tf2_buffer,
+                                                             self._tf_from.tf_available)
+        else:
+            handles += self._subscribe_tf(node, callback_group)
+        if self.pose_topic:
+            handles.append(node.create_subscription(PoseStamped, self.pose_topic, self._on_pose, LATCHED,
+                                                    callback_group=callback_group))
+        return handles
+
+    def _subscribe_tf(self, node: Node, callback_group: object) -> list:
+        """tf2_ros' listener where it is importable, else this module's /tf and /tf_static subscriptions."""
+        handles = []
         try:
             import tf2_ros
         except ImportError:
@@ -91,9 +107,6 @@ class CameraPose:
                                                         TF_STATIC_QOS, callback_group=callback_group))
                 handles.append(node.create_subscription(TFMessage, "/tf", lambda m: self._on_tf(m, False), TF_QOS,
                                                         callback_group=callback_group))
-        if self.pose_topic:
-            handles.append(node.create_subscription(PoseStamped, self.pose_topic, self._on_pose, LATCHED,
-                                                    callback_group=callback_group))
         return handles
 
     def _reject(self, what: str, err: Exception) -> None:

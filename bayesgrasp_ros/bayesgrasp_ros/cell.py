@@ -15,6 +15,12 @@ The simulated arm stops at its first contact while approaching (sim_node's ``abo
 abort on contact); such a grasp fails in its approach and is counted (``approach_failures``, beside the free hand's
 collisions on the approach in ``sim_bridge.sim.cell_comparison``). ``--push-through`` turns the stop off: the arm then
 pushes through what it meets (the cell's behaviour before 2026-12-16).
+
+``--extra-camera-azimuths RAD ...`` adds further fixed cameras (beyond the protocol's one camera: a setting of its
+own): sim_node publishes each (its ``extra_camera_azimuths_rad``, under ``/camera2/depth``, ...; all cameras at
+``EXTRA_CAMERA_RATE_HZ``, so that rendering leaves the planner its cores) and infer_node pools them
+(``extra_cameras``; it then segments every frame itself, since segmentation_node masks the first camera only, whose
+object cloud still goes to planner_node).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -42,6 +49,7 @@ from bayesgrasp_interfaces.action import ExecuteGrasp
 from bayesgrasp_interfaces.srv import NewScene, RequestGrasp, SceneStatus
 from bayesgrasp_ros.controller_clients import RaceFreeActionClient
 from bayesgrasp_ros.conversions import msg_to_scored_grasp, seconds_to_duration
+from bayesgrasp_ros.extra_cameras import numbered_camera
 
 MAX_CONSECUTIVE_FAILURES = 2
 SERVER_GONE_S = 3.0
@@ -60,6 +68,10 @@ With 0, infer_node samples no posterior and ranks prior samples after the MAP, w
 REQUEST_MAX_CANDIDATES = 20
 """Ranked candidates handed to ExecuteGrasp; the planner takes the first it can reach collision-free
 (docs/benchmarks/planner_confusion.json measures how its verdicts match the simulator's)."""
+EXTRA_CAMERA_RATE_HZ = 2.5
+"""sim_node's camera rate with further cameras: every camera renders each tick (~140 ms a frame here)."""
+CAMERAS_NOTE = re.compile(r"; (\d+ of \d+ cameras.*)$")
+"""The end of infer_node's answer with extra cameras (bayesgrasp_ros.extra_cameras.ExtraViews.note)."""
 MASK_TOPIC = "/bayesgrasp/mask"
 """segmentation_node's output; infer_node plans on these masks in the cell (as launch/cell.launch.py sets it)."""
 WAIT_S = 120.0
@@ -84,13 +96,15 @@ def _config_file(package: str, name: str) -> str | None:
     return None
 
 
-def bringup(sim_args: list[str]) -> list[subprocess.Popen]:
-    """Start the four nodes; their output goes to ./cell_logs/<node>.log."""
+def bringup(sim_args: list[str], infer_args: list[str] | None = None) -> list[subprocess.Popen]:
+    """Start the four nodes; their output goes to ./cell_logs/<node>.log. infer_args replace infer_node's default
+    input (segmentation_node's masks)."""
     logs = Path("cell_logs")
     logs.mkdir(exist_ok=True)
     procs = []
     for package, exe, extra in (("sim_bridge", "sim_node", sim_args), ("bayesgrasp_ros", "segmentation_node", []),
-                                ("bayesgrasp_ros", "infer_node", ["-p", f"mask_topic:={MASK_TOPIC}"]),
+                                ("bayesgrasp_ros", "infer_node",
+                                 ["-p", f"mask_topic:={MASK_TOPIC}"] if infer_args is None else infer_args),
                                 ("bayesgrasp_ros", "planner_node", [])):
         cmd = ["ros2", "run", package, exe, "--ros-args"]
         yaml = _config_file(package, f"{exe}.yaml")
@@ -229,7 +243,8 @@ class CellDriver:
             failures = 0 if held else failures + 1
             approach_failures += APPROACH_FAILURE in motion.message
             g = msg_to_scored_grasp(order[motion.chosen])
-            print(f"  grasp {grasps}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
+            cameras = CAMERAS_NOTE.search(answer.message)  # infer_node's words on several cameras
+            print(f"  grasp {grasps}{' (' + cameras.group(1) + ')' if cameras else ''}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
                   f"{math.degrees(g.yaw_rad):.0f} deg, log p {g.log_posterior:.2f} -> "
                   f"{'held ' + after.last_grasp_object if held else 'failed'} ({motion.message[:80]}) "
                   f"[{' > '.join(PHASE_NAMES.get(p, str(p)) for p in dict.fromkeys(self.phases))}]", flush=True)
@@ -265,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera", type=Path, help="camera YAML for sim_node (docs/camera.md); default: its YAML's")
     parser.add_argument("--push-through", action="store_true",
                         help="the arm does not stop at a contact while approaching (sim_node abort_on_contact:=false)")
+    parser.add_argument("--extra-camera-azimuths", type=float, nargs="+", default=[], metavar="RAD",
+                        help="further fixed cameras, the camera turned by each angle about the workspace's vertical "
+                             "axis (pi: across it); infer_node pools them (a setting beyond the protocol)")
     args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:])
     if args.num_samples < 0 or args.max_candidates < 1:
         parser.error("--num-samples must be >= 0 and --max-candidates >= 1")
@@ -283,7 +301,16 @@ def main(argv: list[str] | None = None) -> int:
         except CameraConfigError as err:
             parser.error(str(err))
         sim_args += ["-p", f"camera_file:={args.camera.resolve()}"]
-    procs = [] if args.no_bringup else bringup(sim_args)
+    infer_args = None
+    if args.extra_camera_azimuths:
+        if args.no_bringup or not all(math.isfinite(a) for a in args.extra_camera_azimuths):
+            parser.error("--extra-camera-azimuths configures the nodes this command starts (finite radians); with "
+                         "--no-bringup set sim_node's extra_camera_azimuths_rad and infer_node's extra_cameras")
+        angles = ", ".join(repr(float(a)) for a in args.extra_camera_azimuths)
+        names = ", ".join(f"'{numbered_camera(k)[0]}'" for k in range(len(args.extra_camera_azimuths)))
+        sim_args += ["-p", f"extra_camera_azimuths_rad:=[{angles}]", "-p", f"camera_rate_hz:={EXTRA_CAMERA_RATE_HZ}"]
+        infer_args = ["-p", f"extra_cameras:=[{names}]"]
+    procs = [] if args.no_bringup else bringup(sim_args, infer_args)
     rclpy.init()
     driver = CellDriver(args.log, args.num_samples, args.max_candidates)
     totals = {"placed": 0, "grasps": 0, "successes": 0, "cleared": 0, "approach_failures": 0}
@@ -318,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         summary = {**totals, "rounds_requested": args.rounds, "first_seed": args.seed, "objects": args.objects,
                    "num_objects": args.num_objects, "scene_type": args.scene_type, "num_samples": args.num_samples,
                    "max_candidates": args.max_candidates, "abort_on_contact": not args.push_through,
+                   "extra_camera_azimuths_rad": list(args.extra_camera_azimuths),
                    "completed": code == 0, "success_rate": sr,
                    "success_rate_ci95": [lo, hi], "percent_cleared": 100 * pc,
                    "percent_cleared_ci95": [100 * clo, 100 * chi], "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),

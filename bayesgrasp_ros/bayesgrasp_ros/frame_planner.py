@@ -1,5 +1,6 @@
 """infer_node's planning on a frame: :func:`bayesgrasp_core.posterior.plan` on a depth frame (the camera pose at its
-stamp) or :func:`~bayesgrasp_core.posterior.plan_points` on an object cloud (the pose of ``cloud_camera_frame`` when
+stamp), :func:`~bayesgrasp_core.multiview.plan_frames` on it and the extra cameras' frames
+(:mod:`bayesgrasp_ros.extra_cameras`), or :func:`~bayesgrasp_core.posterior.plan_points` on an object cloud (the pose of ``cloud_camera_frame`` when
 the weights read the view or the unseen-side check needs it), one plan per frame and settings
 (:class:`bayesgrasp_ros.plan_cache.PlanCache`), one at a time, published with the ranked candidates
 (:func:`bayesgrasp_ros.visualisation.candidate_messages`). Every failure is a string reason, never an exception: the
@@ -14,10 +15,12 @@ from typing import TYPE_CHECKING
 
 from std_msgs.msg import Header
 
+from bayesgrasp_core.multiview import CameraFrame, plan_frames
 from bayesgrasp_core.perception import EmptyMaskError, InsufficientPointsError, PerceptionError
 from bayesgrasp_core.posterior import PlanConfig, PlanResult, camera_centre_S, plan, plan_points
 from bayesgrasp_core.visualisation import PlanImageWriter
 from bayesgrasp_ros.camera_input import Frame
+from bayesgrasp_ros.extra_cameras import ExtraViews
 from bayesgrasp_ros.plan_cache import PlanCache
 from bayesgrasp_ros.visualisation import candidate_messages
 
@@ -37,13 +40,16 @@ class FramePlanner:
         self.lock = threading.Lock()
         self._plan_images = PlanImageWriter(lambda text: node.get_logger().warn(text, throttle_duration_sec=5.0))
 
-    def plan(self, frame: Frame, num_samples: int) -> tuple[PlanResult | str, bool]:
-        """(the plan on the frame, or the reason there is none; True when another request computed it)."""
-        key = (frame.header.stamp.sec, frame.header.stamp.nanosec, frame.received_s, num_samples)
-        return self.cache.get(key, lambda: self._compute(frame, num_samples))
+    def plan(self, frame: Frame, num_samples: int, extra: ExtraViews | None = None) -> tuple[PlanResult | str, bool]:
+        """(the plan on the frame and the extra cameras' frames, or the reason there is none; True when another
+        request computed it)."""
+        key = (frame.header.stamp.sec, frame.header.stamp.nanosec, frame.received_s, num_samples,
+               extra.keys if extra is not None else ())
+        return self.cache.get(key, lambda: self._compute(frame, num_samples, extra))
 
-    def _compute(self, frame: Frame, num_samples: int) -> PlanResult | str:
-        """plan() on the frame (num_samples = 0: no posterior sampling) and publish it; a string says why not."""
+    def _compute(self, frame: Frame, num_samples: int, extra: ExtraViews | None) -> PlanResult | str:
+        """plan() on the frame (num_samples = 0: no posterior sampling), with the extra cameras' frames
+        plan_frames(), and publish it; a string says why not."""
         node = self.node
         models, results = node.models, node.results
         if models is None or results is None:
@@ -73,8 +79,13 @@ class FramePlanner:
                 viewpoint = camera_centre_S(T_cloud, node.T_WS)
         with self.lock:
             try:
-                result = (plan_points(points_S, models, cfg, viewpoint_S=viewpoint) if T_WC is None else
-                          plan(frame.depth_m, frame.K, T_WC, node.T_WS, models, cfg, mask=frame.mask))
+                if T_WC is None:
+                    result = plan_points(points_S, models, cfg, viewpoint_S=viewpoint)
+                elif extra is not None and extra.frames:  # segmented here (infer_node refuses masks with them)
+                    result = plan_frames([CameraFrame(frame.depth_m, frame.K, T_WC), *extra.frames], node.T_WS,
+                                         models, cfg)
+                else:
+                    result = plan(frame.depth_m, frame.K, T_WC, node.T_WS, models, cfg, mask=frame.mask)
             except (EmptyMaskError, InsufficientPointsError) as err:
                 return f"no grasp: no object in the workspace ({err})"
             except PerceptionError as err:

@@ -16,6 +16,10 @@
     cloud is computed here with the camera pose.
   - both empty (the node's own default): the depth image only; the node runs the shipped U-Net itself.
 
+  ``extra_cameras`` (namespaces ``N`` with ``N/image_raw``, ``N/camera_info``; depth input segmented here only) adds
+  further cameras: a plan pools every camera's object cloud (:mod:`bayesgrasp_ros.extra_cameras`), and a camera
+  without a frame within ``extra_camera_wait_s`` is left out with the reason in the answer.
+
   With ``autostart`` (default) the node configures and activates itself; otherwise drive the lifecycle services.
 * **Frame freshness**: a request is answered on a frame **received after the request** (at most the request's
   timeout, or ``timeout_s``): the safe default for a cell, where the arm must be out of view. A request's
@@ -71,12 +75,13 @@ from bayesgrasp_interfaces.srv import RequestGrasp
 from bayesgrasp_ros.camera_input import DEFAULT_MAX_CLOUD_POINTS, DEFAULT_MAX_IMAGE_PIXELS, DepthCamera
 from bayesgrasp_ros.camera_pose import CameraPose
 from bayesgrasp_ros.conversions import duration_to_seconds
+from bayesgrasp_ros.extra_cameras import DEFAULT_EXTRA_CAMERA_WAIT_S, ExtraCameras
 from bayesgrasp_ros.frame_planner import FramePlanner
 from bayesgrasp_ros.node_main import limit_torch_threads, run_node
-from bayesgrasp_ros.params import ParameterError, declare, get
+from bayesgrasp_ros.params import ParameterError, declare, get, string_list
 from bayesgrasp_ros.plan_cache import DEFAULT_CAPACITY
 from bayesgrasp_ros.qos import camera_qos
-from bayesgrasp_ros.request_limits import RequestLimits, check_request
+from bayesgrasp_ros.request_limits import RequestLimits, check_frame_age, check_request
 from bayesgrasp_ros.visualisation import ResultPublisher, candidate_messages
 
 EXECUTOR_THREADS = 16
@@ -145,6 +150,8 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "read each depth frame's scale error off the table pixels and undo it before the cloud "
              "(bayesgrasp_core.depth_scale; the benchmark's *_table_scale methods); depth inputs only"),
             ("table_height_S_m", PlanConfig.table_height_m, "the table top's height in the workspace frame (metres)"),
+            ("extra_camera_wait_s", DEFAULT_EXTRA_CAMERA_WAIT_S,
+             "how long a request waits for each extra camera's frame once the first camera's is in"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),
@@ -153,13 +160,6 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "only: a cloud frame has no image to draw); empty: off")):
         d(name, default, description)
     return defaults
-
-
-def _frame_age_error(request: RequestGrasp.Request) -> str | None:
-    age = request.max_frame_age
-    if age.sec < 0 or not 0 <= age.nanosec < 1_000_000_000:
-        return f"invalid request: negative or malformed max_frame_age (sec {age.sec}, nanosec {age.nanosec})"
-    return None
 
 
 class InferNode(LifecycleNode):
@@ -171,6 +171,8 @@ class InferNode(LifecycleNode):
         # typed without a default: unset means "from the topic" (its value is None until set)
         self._camera_pose_W = declare(self, "camera_pose_W", None, "[x, y, z, qx, qy, qz, qw] of the optical frame "
                                       "in world; unset: topic", float_array=True)
+        self._extra_namespaces = declare(self, "extra_cameras", None, "further depth cameras: namespaces N with "
+                                         "N/image_raw, N/camera_info (pose: TF, else N/pose); unset: none")
         self.models: GraspModels | None = None
         self.approach_weight: float = PlanConfig.approach_weight
         self.choose_by: str = SERVED_CHOICE
@@ -179,8 +181,9 @@ class InferNode(LifecycleNode):
         self.hidden_side: HiddenSide | None = PlanConfig.hidden_side
         self.cloud_config = CloudConfig()
         self.camera_pose: CameraPose | None = None
+        self.extra = ExtraCameras([], "world", self._warn, DEFAULT_MAX_IMAGE_PIXELS, None)
         self.results: ResultPublisher | None = None
-        self.camera = DepthCamera(lambda text: self.get_logger().warn(text, throttle_duration_sec=5.0))
+        self.camera = DepthCamera(self._warn)
         self.planner = FramePlanner(self, DEFAULT_CAPACITY)
         self._handles: list = []
         self._camera_group, self._timer_group = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
@@ -189,6 +192,9 @@ class InferNode(LifecycleNode):
         self._max_pending = min(int(self.p("max_pending_requests")), EXECUTOR_THREADS - THREADS_KEPT_FOR_CALLBACKS)
         self._pending = threading.BoundedSemaphore(max(1, self._max_pending))
         self._pending_count, self._count_lock = 0, threading.Lock()
+
+    def _warn(self, text: str) -> None:
+        self.get_logger().warn(text, throttle_duration_sec=5.0)
 
     def p(self, name: str):  # noqa: ANN201 - a parameter's value
         return get(self, name, self._defaults[name]) if name in self._defaults else self.get_parameter(name).value
@@ -202,6 +208,12 @@ class InferNode(LifecycleNode):
             self.T_WS = pose7_to_matrix(self.p("workspace_pose_W"))
             self._camera_qos = camera_qos(self.p("camera_qos"))
             self.camera_pose = CameraPose(self._camera_pose_W, self.p("world_frame"), self.p("camera_pose_topic"))
+            extra = string_list("extra_cameras", self._extra_namespaces)
+            if extra and (self.p("mask_topic") or self.p("cloud_topic")):
+                raise ValueError("extra_cameras needs the depth input segmented here: leave mask_topic and "
+                                 "cloud_topic empty")
+            self.extra = ExtraCameras(extra, self.p("world_frame"), self._warn, int(self.p("max_image_pixels")),
+                                      self.camera_pose, self.p("image_topic"))
             self.camera.require_mask = bool(self.p("mask_topic")) and not self.p("cloud_topic")
             self.camera.max_image_pixels = int(self.p("max_image_pixels"))
             self.camera.max_cloud_points = int(self.p("max_cloud_points"))
@@ -225,8 +237,8 @@ class InferNode(LifecycleNode):
             self.approach_weight, self.miss_weight = checked.approach_weight, checked.miss_weight
             self.approach_gate, self.hidden_side, self.choose_by = (checked.approach_gate, checked.hidden_side,
                                                                     checked.choose_by)
-            if not self.p("timeout_s") > 0 or not self.p("max_frame_age_s") >= 0:
-                raise ValueError("timeout_s must be > 0 and max_frame_age_s >= 0")
+            if not (self.p("timeout_s") > 0 and self.p("max_frame_age_s") >= 0 and self.p("extra_camera_wait_s") >= 0):
+                raise ValueError("timeout_s must be > 0, max_frame_age_s and extra_camera_wait_s >= 0")
         except (WeightsError, ValueError, OSError, ParameterError) as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
@@ -234,6 +246,7 @@ class InferNode(LifecycleNode):
                                        self.p("markers_topic"), int(self.p("max_markers")))
         source = (f"object cloud {self.p('cloud_topic')}" if self.p("cloud_topic") else
                   f"mask {self.p('mask_topic')}" if self.p("mask_topic") else "segmented here")
+        source += f", extra cameras {list(self.extra.namespaces)}" if len(self.extra) else ""
         self.get_logger().info(f"configured: weights {weights}, camera pose {self.camera_pose.describe()}, {source}")
         if self.p("cloud_topic") and self.models.reads_depth:
             self.get_logger().warning("these weights read the depth frame (depth_inputs), which the object cloud "
@@ -242,6 +255,7 @@ class InferNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.camera.resume()
+        self.extra.resume()
         sub = lambda kind, topic, cb: self.create_subscription(  # noqa: E731
             kind, self.p(topic), cb, self._camera_qos, callback_group=self._camera_group)
         self._handles = [self.create_service(RequestGrasp, self.p("service"), self._on_request,
@@ -256,6 +270,7 @@ class InferNode(LifecycleNode):
             if self.p("mask_topic"):
                 self._handles.append(sub(Image, "mask_topic", self.camera.on_mask))
             self._handles += self.camera_pose.subscribe(self, self._camera_group)
+            self._handles += self.extra.subscribe(self, self._camera_qos, self._camera_group)  # after: shares its TF
         if self.p("continuous"):
             self._handles.append(self.create_timer(CONTINUOUS_PERIOD_S, self._continuous,
                                                    callback_group=self._timer_group))
@@ -264,7 +279,9 @@ class InferNode(LifecycleNode):
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Answer the waiting requests ("deactivated", at once) before the service goes away."""
-        self.camera.interrupt("the node was deactivated (lifecycle); send the request again once it is active")
+        reason = "the node was deactivated (lifecycle); send the request again once it is active"
+        self.camera.interrupt(reason)
+        self.extra.interrupt(reason)
         end = time.monotonic() + DRAIN_S
         while self._pending_count > 0 and time.monotonic() < end:
             time.sleep(0.01)
@@ -290,7 +307,8 @@ class InferNode(LifecycleNode):
         """Answer one request; at most max_pending_requests wait at a time, so that the executor always has threads
         left for the camera callbacks (a request blocks its thread while it waits for a frame and for the plan)."""
         invalid = (check_request(request.num_samples, request.max_candidates, request.timeout.sec,
-                                 request.timeout.nanosec, self.limits) or _frame_age_error(request)
+                                 request.timeout.nanosec, self.limits)
+                   or check_frame_age(request.max_frame_age.sec, request.max_frame_age.nanosec)
                    if self.models is not None else None)
         if invalid:
             response.success, response.message = False, invalid
@@ -327,8 +345,13 @@ class InferNode(LifecycleNode):
         response.observation_stamp = frame.header.stamp
         wait_ms = 1000.0 * (time.monotonic() - t_request)
         num_samples = 0 if request.map_only else (request.num_samples or int(self.p("num_samples")))
+        t_extra = time.monotonic()
+        extra = (self.extra.views(t_request, max_age, min(float(self.p("extra_camera_wait_s")),
+                                                          max(0.0, t_request + timeout - t_extra)))
+                 if len(self.extra) else None)
+        extra_ms = {"wait_for_extra_cameras": 1000.0 * (time.monotonic() - t_extra)} if extra is not None else {}
         t0 = time.perf_counter()
-        outcome, response.shared_plan = self.planner.plan(frame, num_samples)
+        outcome, response.shared_plan = self.planner.plan(frame, num_samples, extra)
         if isinstance(outcome, str):
             response.success, response.message = False, outcome
             return response
@@ -338,8 +361,9 @@ class InferNode(LifecycleNode):
         elapsed_ms = 1000.0 * (time.perf_counter() - t0)
         response.success = True
         response.message = (f"ok: MAP log posterior {outcome.log_posterior_map:.2f}, {len(outcome.samples)} samples, "
-                            f"{elapsed_ms:.0f} ms" + (" (shared plan)" if response.shared_plan else ""))
-        stages = {"wait_for_frame": wait_ms, **{k: v for k, v in outcome.timings_ms.items() if k != "frame_to_map"},
+                            f"{elapsed_ms:.0f} ms" + (" (shared plan)" if response.shared_plan else "")
+                            + (extra.note() if extra is not None else ""))
+        stages = {"wait_for_frame": wait_ms, **extra_ms, **{k: v for k, v in outcome.timings_ms.items() if k != "frame_to_map"},
                   "plan_total": elapsed_ms}
         response.stage_names, response.stage_ms = list(stages), [float(v) for v in stages.values()]
         return response
@@ -349,7 +373,9 @@ class InferNode(LifecycleNode):
         if frame is None or frame.received_s == self._last_continuous_stamp or self.planner.lock.locked():
             return
         self._last_continuous_stamp = frame.received_s
-        outcome, _ = self.planner.plan(frame, int(self.p("num_samples")))
+        extra = (self.extra.views(frame.received_s, float(self.p("extra_camera_wait_s")), 0.0)  # the newest, no wait
+                 if len(self.extra) else None)
+        outcome, _ = self.planner.plan(frame, int(self.p("num_samples")), extra)
         if isinstance(outcome, str):
             self.get_logger().info(outcome, throttle_duration_sec=5.0)
 

@@ -13,7 +13,7 @@ import math
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-__all__ = ["ParameterError", "declare", "coerce", "get"]
+__all__ = ["ParameterError", "declare", "coerce", "get", "string_list"]
 
 
 class ParameterError(ValueError):
@@ -62,6 +62,18 @@ def declare(node: Node, name: str, default: object, description: str = "",
         return coerce(name, value, [0.0])
     value = node.declare_parameter(name, default, desc).value
     return coerce(name, value, default)
+
+
+def string_list(name: str, value: object) -> list[str]:
+    """A string-array parameter's value as a list (unset, None or an empty list: []); anything else but non-empty
+    strings raises :class:`ParameterError` naming the parameter."""
+    if value is None:
+        return []
+    items = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else None
+    if items is None or not all(isinstance(v, str) and v.strip() for v in items):
+        raise ParameterError(f"parameter {name!r} needs a list of non-empty strings (like ['/camera2/depth']), got "
+                             f"{value!r} ({type(value).__name__})")
+    return [v.strip() for v in items]
 
 
 def get(node: Node, name: str, default: object) -> object:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["RequestLimits", "check_request"]
+__all__ = ["RequestLimits", "check_frame_age", "check_request"]
 
 _NS_PER_S = 1_000_000_000
 
@@ -41,4 +41,11 @@ def check_request(num_samples: int, max_candidates: int, timeout_sec: int, timeo
     timeout_s = timeout_sec + timeout_nanosec / _NS_PER_S
     if timeout_s > limits.max_timeout_s:
         return f"invalid request: timeout {timeout_s:.3f} s is beyond max_timeout_s = {limits.max_timeout_s} s"
+    return None
+
+
+def check_frame_age(sec: int, nanosec: int) -> str | None:
+    """The reason a request's max_frame_age is refused (negative or malformed), or None."""
+    if sec < 0 or not 0 <= nanosec < _NS_PER_S:
+        return f"invalid request: negative or malformed max_frame_age (sec {sec}, nanosec {nanosec})"
     return None

@@ -48,4 +48,5 @@ sim_node:
     camera_mount: fixed              # fixed | hand (eye-in-hand: the camera on camera_hand_link, moving on /tf)
     camera_hand_link: panda_hand
     camera_pose_hand: [0.06, 0.0, 0.0, 0.0, 0.09983341664682815, 0.0, 0.9950041652780258]  # optical frame in the hand
+    # extra_camera_azimuths_rad: [3.141592653589793]   # further fixed cameras (the camera turned about the workspace's vertical axis), under /camera2/depth, ...; unset: none
     abort_on_contact: true           # the protocol's contact stop: an arm motion with no grasp pending stops at a new contact

@@ -10,7 +10,11 @@ are sim_node's parameters, :mod:`sim_bridge.sim_node_params`):
 * ``/tf_static`` where tf2_msgs is importable (a regular Jazzy install): ``world`` -> camera frame (fixed mount) or
   ``camera_hand_link`` -> camera frame (``camera_mount: hand``), and ``world`` -> ``workspace``;
 * ``/tf`` (eye-in-hand, where tf2_msgs is importable): ``world`` -> ``camera_hand_link`` from the arm's forward
-  kinematics, by :meth:`CameraPublisher.publish_hand_tf`, which also moves the renderer's camera to that pose.
+  kinematics, by :meth:`CameraPublisher.publish_hand_tf`, which also moves the renderer's camera to that pose;
+* further fixed cameras (``extra_camera_azimuths_rad``, each the camera turned by its angle about the workspace's
+  vertical axis, :func:`sim_bridge.sim.extra_views.turned_about_workspace`): camera k's image, CameraInfo and latched
+  pose under ``/camera<k>/depth`` (k = 2, 3, ...; frame ``camera<k>_depth_optical_frame``, on /tf_static too), a
+  frame of each beside every frame of the first camera, with the same stamp.
 """
 
 from __future__ import annotations
@@ -23,8 +27,10 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
 from bayesgrasp_core.frames import pose7_to_matrix
+from bayesgrasp_ros.extra_cameras import numbered_camera
 from sim_bridge.conversions import depth_to_image, intrinsics_to_camera_info, matrix_to_pose, transform_to_msg
 from sim_bridge.sim.cell import SimCell
+from sim_bridge.sim.extra_views import turned_about_workspace
 
 __all__ = ["LATCHED", "CameraPublisher"]
 
@@ -49,6 +55,14 @@ class CameraPublisher:
         self.image_pub = node.create_publisher(Image, params["image_topic"], qos_profile_sensor_data)
         self.info_pub = node.create_publisher(CameraInfo, params["camera_info_topic"], qos_profile_sensor_data)
         self.pose_pub = node.create_publisher(PoseStamped, params["camera_pose_topic"], LATCHED)
+        self.extra: list[tuple[str, object, object, object, object]] = []
+        """(optical frame, T_WC, image, CameraInfo and pose publishers) of each further camera."""
+        for k, offset in enumerate(params["extra_camera_azimuths_rad"]):
+            ns, frame = numbered_camera(k)
+            self.extra.append((frame, turned_about_workspace(cell.T_WC, cell.world.workspace, offset),
+                               node.create_publisher(Image, f"{ns}/image_raw", qos_profile_sensor_data),
+                               node.create_publisher(CameraInfo, f"{ns}/camera_info", qos_profile_sensor_data),
+                               node.create_publisher(PoseStamped, f"{ns}/pose", LATCHED)))
         self.tf_pub = None
         self.hand_tf_pub = None
         self._tf_message: type | None = None
@@ -61,6 +75,9 @@ class CameraPublisher:
         if not self.eye_in_hand:  # a moving camera's pose is on /tf only (a latched one would be stale)
             self.pose_pub.publish(PoseStamped(header=Header(stamp=stamp, frame_id=p["world_frame"]),
                                               pose=matrix_to_pose(self.cell.T_WC)))
+        for _, T_WC, _, _, pose_pub in self.extra:
+            pose_pub.publish(PoseStamped(header=Header(stamp=stamp, frame_id=p["world_frame"]),
+                                         pose=matrix_to_pose(T_WC)))
         try:
             from tf2_msgs.msg import TFMessage
         except ImportError:
@@ -77,6 +94,7 @@ class CameraPublisher:
         self.tf_pub.publish(TFMessage(transforms=[
             camera,
             transform_to_msg(self.cell.world.workspace.T_WS, p["world_frame"], p["workspace_frame"], stamp),
+            *(transform_to_msg(T_WC, p["world_frame"], frame, stamp) for frame, T_WC, _, _, _ in self.extra),
         ]))
 
     def publish_hand_tf(self, stamp: Time) -> None:
@@ -93,7 +111,11 @@ class CameraPublisher:
         stamp = self.node.get_clock().now().to_msg()
         if self.eye_in_hand:  # the pose this frame is rendered from, with its stamp
             self.publish_hand_tf(stamp)
-        frame = self.cell.render()
-        header = Header(stamp=stamp, frame_id=self.params["camera_frame"])
-        self.image_pub.publish(depth_to_image(frame.depth_m, header, self.params["depth_encoding"]))
-        self.info_pub.publish(intrinsics_to_camera_info(frame.K, frame.depth_m.shape[1], frame.depth_m.shape[0], header))
+        cameras = [(self.params["camera_frame"], None, self.image_pub, self.info_pub),
+                   *((frame_id, T_WC, image_pub, info_pub) for frame_id, T_WC, image_pub, info_pub, _ in self.extra)]
+        for frame_id, T_WC, image_pub, info_pub in cameras:
+            frame = self.cell.render(T_WC)
+            header = Header(stamp=stamp, frame_id=frame_id)
+            image_pub.publish(depth_to_image(frame.depth_m, header, self.params["depth_encoding"]))
+            info_pub.publish(intrinsics_to_camera_info(frame.K, frame.depth_m.shape[1], frame.depth_m.shape[0],
+                                                       header))

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bayesgrasp_core.benchmarks.table_scale_cost import render as table_scale_cost
+from bayesgrasp_core.benchmarks.two_camera_latency import render as two_camera_latency
 from bayesgrasp_core.train.table_scale_iou import render as table_scale_iou
 from bayesgrasp_core.train.test_figures import render as test_figures
 from sim_bridge.doc_tables_cell import cell, plan_latency, planner_confusion
@@ -416,6 +417,9 @@ BLOCKS = (
           report_progress),
     Block("served_readme_packed", "README.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
     Block("served_readme_pile", "README.md", "docs/benchmarks/table_scale_served_report_pile.json", paired_rounds),
+    *(paired_block(name, "docs/benchmarks.md") for name in ("served_two_cameras_packed_dev",
+                                                             "served_two_cameras_vs_map_packed_dev")),
+    Block("two_camera_latency", "docs/benchmarks.md", "docs/benchmarks/two_camera_latency.json", two_camera_latency),
 )
 
 

@@ -3,7 +3,8 @@
 :func:`declare_sim_parameters` declares every parameter with dynamic typing (an integer for a float parameter is
 accepted: :mod:`bayesgrasp_ros.params`) and raises ``ValueError`` with the reason on a bad configuration (the node
 then exits with that reason, :func:`bayesgrasp_ros.node_main.run_node`). The returned dict maps parameter names to
-values; ``camera_pose_W`` is ``[]`` when unset ("on the camera sphere").
+values; ``camera_pose_W`` is ``[]`` when unset ("on the camera sphere"), ``extra_camera_azimuths_rad`` ``[]`` when unset
+(no further camera).
 """
 
 from __future__ import annotations
@@ -44,9 +45,13 @@ SIM_NODE_DEFAULTS: dict[str, object] = {
     "feedback_period_s": ControllerConfig.feedback_period_s,
     "gripper_allow_stalling": ControllerConfig.gripper_allow_stalling,
     "camera_mount": "fixed", "camera_hand_link": "panda_hand", "camera_pose_hand": EYE_IN_HAND_POSE,
-    "abort_on_contact": CellConfig.abort_on_contact,
+    "abort_on_contact": CellConfig.abort_on_contact, "extra_camera_azimuths_rad": None,
 }
-"""Every sim_node parameter and its default, in declaration order (``camera_pose_W``: no default, a float list)."""
+"""Every sim_node parameter and its default, in declaration order (``camera_pose_W``, ``extra_camera_azimuths_rad``:
+no default, a float list)."""
+_FLOAT_LISTS = {"camera_pose_W": "[x, y, z, qx, qy, qz, qw] of the optical frame in world",
+                "extra_camera_azimuths_rad": "further cameras: the camera turned by each angle about the workspace's "
+                                             "vertical axis (pi: across it), as the benchmark's --extra-view-azimuths"}
 
 _POSITIVE = ("camera_rate_hz", "joint_state_rate_hz", "max_trajectory_duration_s", "max_trajectory_points",
              "trajectory_chunk_s")
@@ -56,9 +61,8 @@ def declare_sim_parameters(node: Node) -> dict:
     """Declare sim_node's parameters on ``node`` and return their values; ``ValueError`` names a bad one."""
     values = {}
     for name, default in SIM_NODE_DEFAULTS.items():
-        if name == "camera_pose_W":  # a float list, no default: unset means "on the camera sphere"
-            values[name] = declare(node, name, None, "[x, y, z, qx, qy, qz, qw] of the optical frame in world",
-                                   float_array=True) or []
+        if name in _FLOAT_LISTS:  # a float list, no default: unset means "on the camera sphere" / "none"
+            values[name] = declare(node, name, None, _FLOAT_LISTS[name], float_array=True) or []
         else:  # dynamic typing: an integer for a float parameter is accepted (bayesgrasp_ros.params)
             values[name] = declare(node, name, default)
     if values["depth_encoding"] not in DEPTH_ENCODINGS:
@@ -67,6 +71,10 @@ def declare_sim_parameters(node: Node) -> dict:
         raise ValueError("camera_mount must be 'fixed' or 'hand', camera_pose_hand 7 numbers")
     if values["camera_pose_W"] and len(values["camera_pose_W"]) != 7:
         raise ValueError("camera_pose_W needs 7 numbers [x, y, z, qx, qy, qz, qw] (or none)")
+    if values["extra_camera_azimuths_rad"] and (values["camera_mount"] != "fixed" or
+                                                not all(math.isfinite(a) for a in values["extra_camera_azimuths_rad"])):
+        raise ValueError("extra_camera_azimuths_rad needs camera_mount 'fixed' and finite radians, got "
+                         f"{values['extra_camera_azimuths_rad']}")
     for rate in _POSITIVE:
         if not values[rate] > 0:
             raise ValueError(f"{rate} must be > 0")

@@ -94,9 +94,9 @@ class SimCell:
         """Names (URDF stems) of the objects in the workspace."""
         return [Path(o.urdf).stem for o in self.world.objects.values()]
 
-    def render(self) -> DepthFrame:
-        """One noisy depth frame from the fixed camera."""
-        return self.world.render_depth(self.config.camera, self.T_WC, self.config.noise)
+    def render(self, T_WC: np.ndarray | None = None) -> DepthFrame:
+        """One noisy depth frame from the cell's camera, or from another camera of its intrinsics at T_WC (4, 4)."""
+        return self.world.render_depth(self.config.camera, self.T_WC if T_WC is None else T_WC, self.config.noise)
 
     # -------------------------------------------------------------------------------------------------- arm
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, list[str]]:

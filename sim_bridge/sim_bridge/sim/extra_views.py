@@ -25,10 +25,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from sim_bridge.sim import camera
-from sim_bridge.sim.geometry import CameraIntrinsics, camera_pose_on_sphere
+from bayesgrasp_core.frames import invert_transform, make_transform, rot_z
+from sim_bridge.sim.geometry import CameraIntrinsics, WorkspaceConfig, camera_pose_on_sphere
 from sim_bridge.sim.world import NoiseConfig, SimWorld
 
-__all__ = ["EXTRA_VIEW_STREAM", "VIEW_KEYS", "depth_mm_of", "extra_view_poses_W", "render_extra_views"]
+__all__ = ["EXTRA_VIEW_STREAM", "VIEW_KEYS", "depth_mm_of", "extra_view_poses_W", "render_extra_views",
+           "turned_about_workspace"]
 
 EXTRA_VIEW_STREAM = 2
 """Second word of the seed of the generator that draws the extra frames' noise (datagen.OBJECT_COUNT_STREAM is 1)."""
@@ -48,6 +50,16 @@ def extra_view_poses_W(world: SimWorld, radius_m: float, polar_rad: float, azimu
     offset (radians), in that order."""
     return [camera_pose_on_sphere(world.workspace, radius_m, polar_rad, azimuth_rad + offset)
             for offset in offsets_rad]
+
+
+def turned_about_workspace(T_WC: np.ndarray, workspace: WorkspaceConfig, offset_rad: float) -> np.ndarray:
+    """T_WC (4, 4) turned by offset_rad about the vertical line through the workspace's bottom centre (z of S): a
+    camera on the sphere about that centre moves to its azimuth plus offset_rad, as :func:`extra_view_poses_W`
+    places it (sim_node's ``extra_camera_azimuths_rad``)."""
+    T_WS = workspace.T_WS
+    about = make_transform(np.eye(3), workspace.centre_S)
+    turn_S = about @ make_transform(rot_z(offset_rad), np.zeros(3)) @ invert_transform(about)
+    return T_WS @ turn_S @ invert_transform(T_WS) @ np.asarray(T_WC, dtype=float)
 
 
 def render_extra_views(world: SimWorld, intrinsics: CameraIntrinsics, noise: NoiseConfig, poses_W: Sequence[np.ndarray],

@@ -45,12 +45,13 @@ FIXTURE = Path("tests") / "fixtures" / "scene_test_seed0.npz"
 """The repository's test frame, relative to the repository root."""
 
 
-def default_frame() -> Path | None:
-    """The repository's fixture frame (module docstring), or None where it cannot be found."""
+def default_frame(fixture: Path = FIXTURE) -> Path | None:
+    """The repository's fixture frame (module docstring; another fixture's relative path with fixture), or None where
+    it cannot be found."""
     roots = [Path.cwd(), Path(__file__).resolve().parents[4]]  # src/bayesgrasp_core/benchmarks -> the repository
     if os.environ.get("BAYESGRASP_ROOT"):
         roots.insert(0, Path(os.environ["BAYESGRASP_ROOT"]))
-    return next((root / FIXTURE for root in roots if (root / FIXTURE).is_file()), None)
+    return next((root / fixture for root in roots if (root / fixture).is_file()), None)
 
 
 def _load_frame(frame_path: Path) -> tuple[np.ndarray, dict]:
