@@ -77,6 +77,10 @@ def test_views_take_fresh_posed_frames_and_name_the_cameras_left_out() -> None:
     assert cameras.views(t_request, 0.0, 5.0).left_out[-1] == "/cam4 left out: deactivated"
     assert time.monotonic() - t0 < 4.0  # at once, not after each camera's 5 s
     cameras.resume()
+    silent = _cameras("/a", "/b", "/c")
+    t0 = time.monotonic()
+    assert len(silent.views(time.monotonic(), 0.0, 0.5).left_out) == 3
+    assert time.monotonic() - t0 < 1.25  # one wait of 0.5 s for them all, not 0.5 s each (1.5 s)
 
 
 def test_further_cameras_share_the_first_cameras_tf_listener_unless_it_has_a_fixed_pose() -> None:

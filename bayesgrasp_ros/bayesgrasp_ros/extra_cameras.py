@@ -32,7 +32,7 @@ from bayesgrasp_ros.camera_pose import CameraPose
 __all__ = ["DEFAULT_EXTRA_CAMERA_WAIT_S", "ExtraCameras", "ExtraViews", "camera_topics", "numbered_camera"]
 
 DEFAULT_EXTRA_CAMERA_WAIT_S = 0.5
-"""How long a request waits for each further camera's frame once the first camera's is in (15 periods at 30 Hz:
+"""How long a request waits for the further cameras' frames once the first camera's is in (15 periods at 30 Hz:
 cameras that are not triggered together still deliver; a camera that stopped costs each request at most this)."""
 
 
@@ -104,11 +104,11 @@ class ExtraCameras:
 
     def views(self, newer_than_s: float, max_age_s: float, wait_s: float) -> ExtraViews:
         """Each camera's frame received after the monotonic time newer_than_s (or at most max_age_s before it, with
-        max_age_s > 0), waiting at most wait_s from now for each, with its pose at its stamp (module docstring)."""
+        max_age_s > 0), waiting at most wait_s from now for them all, with its pose at its stamp (module docstring)."""
         frames, keys, left_out = [], [], []
+        deadline = time.monotonic() + wait_s
         for ns, camera, pose in zip(self.namespaces, self.cameras, self.poses):
-            timeout = max(0.0, time.monotonic() - newer_than_s) + wait_s
-            frame = camera.wait_for_frame(newer_than_s, timeout, max_age_s)
+            frame = camera.wait_for_frame(newer_than_s, max(0.0, deadline - newer_than_s), max_age_s)
             if frame is None:
                 why = camera.interrupted or f"no frame within {wait_s:.2f} s ({camera.staleness()})"
                 left_out.append(f"{ns} left out: {why}")

@@ -151,7 +151,7 @@ def declare_parameters(node: LifecycleNode) -> dict[str, object]:
              "(bayesgrasp_core.depth_scale; the benchmark's *_table_scale methods); depth inputs only"),
             ("table_height_S_m", PlanConfig.table_height_m, "the table top's height in the workspace frame (metres)"),
             ("extra_camera_wait_s", DEFAULT_EXTRA_CAMERA_WAIT_S,
-             "how long a request waits for each extra camera's frame once the first camera's is in"),
+             "how long a request waits for the extra cameras' frames once the first camera's is in"),
             ("workspace_pose_W", [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0], ""), ("workspace_frame", "workspace", ""),
             ("grasp_topic", "/bayesgrasp/grasp", ""), ("candidates_topic", "/bayesgrasp/grasp_candidates", ""),
             ("samples_topic", "/bayesgrasp/posterior_samples", ""), ("markers_topic", "/bayesgrasp/markers", ""),

@@ -36,7 +36,7 @@ infer_node:
     table_depth_scale: true          # each depth frame's scale error read off the table pixels and undone before the cloud (false: the raw depth, the paper's) (docs/benchmarks.md, "The depth scale undone, on the report's scenes")
     table_height_S_m: 0.05           # the table top's height in the workspace frame: where table_depth_scale looks for it
     # extra_cameras: ["/camera2/depth"]   # further depth cameras (N/image_raw, N/camera_info; pose from TF or N/pose): each plan pools their clouds; unset: none (depth input segmented here only)
-    extra_camera_wait_s: 0.5         # a request waits this long for each extra camera's frame once the first camera's is in; a camera without one is left out, named in the answer
+    extra_camera_wait_s: 0.5         # a request waits this long for the extra cameras' frames once the first camera's is in; a camera without one is left out, named in the answer
     workspace_pose_W: [0.35, -0.15, -0.05, 0.0, 0.0, 0.0, 1.0]   # T_WS, as sim_bridge's WorkspaceConfig
     workspace_frame: workspace
     grasp_topic: /bayesgrasp/grasp

@@ -406,7 +406,8 @@ BLOCKS = (
     Block("table_scale_one_camera_pile_dev", "docs/benchmarks.md", "docs/benchmarks/table_scale_one_camera_pile_dev.json",
           paired_rounds),
     *(paired_block(name, "docs/training.md") for name in (
-        "table_scale_finetune_packed_dev", "table_scale_members_packed_dev", "table_scale_soup_packed_dev")),
+        "table_scale_finetune_packed_dev", "table_scale_members_packed_dev", "table_scale_soup_packed_dev",
+        "raw_members_packed_dev", "raw_members_ts_vs_shipped_packed_dev", "raw_members_ts_packed_dev")),
     Block("table_scale_cost", "docs/benchmarks.md", "docs/benchmarks/table_scale_cost.json", table_scale_cost),
     *(paired_block(name, "docs/benchmarks.md") for name in (
         "table_scale_report_packed", "table_scale_served_report_packed", "table_scale_one_ratio_report_packed",
