@@ -1,12 +1,12 @@
 """infer_node with a second depth camera (``extra_cameras``): both cameras posed from /tf_static through one shared
 listener, the answer planned on both clouds (what :func:`bayesgrasp_core.multiview.plan_frames` gives on the same two
-frames), and a camera that goes silent left out with the reason while the first one is still served."""
+frames), and a camera that goes silent left out with the reason while the first one is still served; sim_node's
+second camera (``extra_camera_azimuths_rad``) feeding infer_node; the cell's ``--extra-camera-azimuths``."""
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import threading
 import time
@@ -104,28 +104,21 @@ class TwoCameras:
 
 
 @pytest.fixture
-def node_and_cameras() -> Iterator[tuple[subprocess.Popen, TwoCameras]]:
-    proc = subprocess.Popen(["ros2", "run", "bayesgrasp_ros", "infer_node", "--ros-args", "-p",
-                             "camera_pose_topic:=''", "-p", f"service:={SERVICE}", "-p", "choose_by:=posterior",
-                             "-p", f"extra_cameras:=['{NAMESPACES[1]}']"],
-                            env=dict(os.environ, PYTHONUNBUFFERED="1"), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+def node_and_cameras() -> Iterator[tuple[NodeProcess, TwoCameras]]:
+    node = NodeProcess("bayesgrasp_ros", "infer_node", ros_args=[
+        "-p", "camera_pose_topic:=''", "-p", f"service:={SERVICE}", "-p", "choose_by:=posterior",
+        "-p", f"extra_cameras:=['{NAMESPACES[1]}']"])
     cameras = TwoCameras()
     try:
-        yield proc, cameras
+        yield node, cameras
     finally:
         cameras.close()
-        proc.terminate()
-        try:
-            out, _ = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-        print(out)
+        node.stop()
+        print(node.output())
 
 
 def test_two_cameras_plan_on_both_clouds_and_a_silent_camera_is_left_out_with_the_reason(
-        node_and_cameras: tuple[subprocess.Popen, TwoCameras]) -> None:
+        node_and_cameras: tuple[NodeProcess, TwoCameras]) -> None:
     _, cameras = node_and_cameras
     deadline = time.monotonic() + WAIT_S  # /tf_static reaches the node asynchronously
     both = cameras.request()
