@@ -1,7 +1,8 @@
 """infer_node's planning on a frame: :func:`bayesgrasp_core.posterior.plan` on a depth frame (the camera pose at its
 stamp), :func:`~bayesgrasp_core.multiview.plan_frames` on it and the extra cameras' frames
-(:mod:`bayesgrasp_ros.extra_cameras`), or :func:`~bayesgrasp_core.posterior.plan_points` on an object cloud (the pose of ``cloud_camera_frame`` when
-the weights read the view or the unseen-side check needs it), one plan per frame and settings
+(:mod:`bayesgrasp_ros.extra_cameras`), or :func:`~bayesgrasp_core.posterior.plan_points` on an object cloud (the
+pose of ``cloud_camera_frame`` when the weights read the view or the unseen-side check needs it), one plan per frame
+and settings
 (:class:`bayesgrasp_ros.plan_cache.PlanCache`), one at a time, published with the ranked candidates
 (:func:`bayesgrasp_ros.visualisation.candidate_messages`). Every failure is a string reason, never an exception: the
 service answers it with ``success = false``.

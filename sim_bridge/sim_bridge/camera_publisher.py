@@ -19,6 +19,9 @@ are sim_node's parameters, :mod:`sim_bridge.sim_node_params`):
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -40,6 +43,16 @@ _TF_DEPTH = 100
 """History depth of the eye-in-hand /tf publisher."""
 
 
+class _ExtraCamera(NamedTuple):
+    """A further fixed camera: its optical frame, pose (4, 4) in world and publishers."""
+
+    frame_id: str
+    T_WC: np.ndarray
+    image_pub: object
+    info_pub: object
+    pose_pub: object
+
+
 class CameraPublisher:
     """The simulated camera's publishers on ``node``; publishes the camera pose once at construction.
 
@@ -55,14 +68,15 @@ class CameraPublisher:
         self.image_pub = node.create_publisher(Image, params["image_topic"], qos_profile_sensor_data)
         self.info_pub = node.create_publisher(CameraInfo, params["camera_info_topic"], qos_profile_sensor_data)
         self.pose_pub = node.create_publisher(PoseStamped, params["camera_pose_topic"], LATCHED)
-        self.extra: list[tuple[str, object, object, object, object]] = []
-        """(optical frame, T_WC, image, CameraInfo and pose publishers) of each further camera."""
+        self.extra: list[_ExtraCamera] = []
+        """The further cameras (``extra_camera_azimuths_rad``), in order."""
         for k, offset in enumerate(params["extra_camera_azimuths_rad"]):
             ns, frame = numbered_camera(k)
-            self.extra.append((frame, turned_about_workspace(cell.T_WC, cell.world.workspace, offset),
-                               node.create_publisher(Image, f"{ns}/image_raw", qos_profile_sensor_data),
-                               node.create_publisher(CameraInfo, f"{ns}/camera_info", qos_profile_sensor_data),
-                               node.create_publisher(PoseStamped, f"{ns}/pose", LATCHED)))
+            self.extra.append(_ExtraCamera(
+                frame, turned_about_workspace(cell.T_WC, cell.world.workspace, offset),
+                node.create_publisher(Image, f"{ns}/image_raw", qos_profile_sensor_data),
+                node.create_publisher(CameraInfo, f"{ns}/camera_info", qos_profile_sensor_data),
+                node.create_publisher(PoseStamped, f"{ns}/pose", LATCHED)))
         self.tf_pub = None
         self.hand_tf_pub = None
         self._tf_message: type | None = None
@@ -75,9 +89,9 @@ class CameraPublisher:
         if not self.eye_in_hand:  # a moving camera's pose is on /tf only (a latched one would be stale)
             self.pose_pub.publish(PoseStamped(header=Header(stamp=stamp, frame_id=p["world_frame"]),
                                               pose=matrix_to_pose(self.cell.T_WC)))
-        for _, T_WC, _, _, pose_pub in self.extra:
-            pose_pub.publish(PoseStamped(header=Header(stamp=stamp, frame_id=p["world_frame"]),
-                                         pose=matrix_to_pose(T_WC)))
+        for extra in self.extra:
+            extra.pose_pub.publish(PoseStamped(header=Header(stamp=stamp, frame_id=p["world_frame"]),
+                                               pose=matrix_to_pose(extra.T_WC)))
         try:
             from tf2_msgs.msg import TFMessage
         except ImportError:
@@ -94,7 +108,7 @@ class CameraPublisher:
         self.tf_pub.publish(TFMessage(transforms=[
             camera,
             transform_to_msg(self.cell.world.workspace.T_WS, p["world_frame"], p["workspace_frame"], stamp),
-            *(transform_to_msg(T_WC, p["world_frame"], frame, stamp) for frame, T_WC, _, _, _ in self.extra),
+            *(transform_to_msg(e.T_WC, p["world_frame"], e.frame_id, stamp) for e in self.extra),
         ]))
 
     def publish_hand_tf(self, stamp: Time) -> None:
@@ -112,7 +126,7 @@ class CameraPublisher:
         if self.eye_in_hand:  # the pose this frame is rendered from, with its stamp
             self.publish_hand_tf(stamp)
         cameras = [(self.params["camera_frame"], None, self.image_pub, self.info_pub),
-                   *((frame_id, T_WC, image_pub, info_pub) for frame_id, T_WC, image_pub, info_pub, _ in self.extra)]
+                   *((e.frame_id, e.T_WC, e.image_pub, e.info_pub) for e in self.extra)]
         for frame_id, T_WC, image_pub, info_pub in cameras:
             frame = self.cell.render(T_WC)
             header = Header(stamp=stamp, frame_id=frame_id)
