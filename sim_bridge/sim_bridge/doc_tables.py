@@ -418,8 +418,9 @@ BLOCKS = (
           report_progress),
     Block("served_readme_packed", "README.md", "docs/benchmarks/table_scale_served_report_packed.json", paired_rounds),
     Block("served_readme_pile", "README.md", "docs/benchmarks/table_scale_served_report_pile.json", paired_rounds),
-    *(paired_block(name, "docs/benchmarks.md") for name in ("served_two_cameras_packed_dev",
-                                                             "served_two_cameras_vs_map_packed_dev")),
+    *(paired_block(name, "docs/benchmarks.md") for name in (
+        "served_two_cameras_packed_dev", "served_two_cameras_vs_map_packed_dev", "report_two_cameras_served_packed",
+        "report_two_cameras_map_packed")),
     Block("two_camera_latency", "docs/benchmarks.md", "docs/benchmarks/two_camera_latency.json", two_camera_latency),
 )
 
