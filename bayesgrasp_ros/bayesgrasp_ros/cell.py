@@ -244,7 +244,8 @@ class CellDriver:
             approach_failures += APPROACH_FAILURE in motion.message
             g = msg_to_scored_grasp(order[motion.chosen])
             cameras = CAMERAS_NOTE.search(answer.message)  # infer_node's words on several cameras
-            print(f"  grasp {grasps}{' (' + cameras.group(1) + ')' if cameras else ''}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
+            seen_by = f" ({cameras.group(1)})" if cameras else ""
+            print(f"  grasp {grasps}{seen_by}: x_S = ({g.x_S[0]:.3f}, {g.x_S[1]:.3f}, {g.x_S[2]:.3f}) m, yaw "
                   f"{math.degrees(g.yaw_rad):.0f} deg, log p {g.log_posterior:.2f} -> "
                   f"{'held ' + after.last_grasp_object if held else 'failed'} ({motion.message[:80]}) "
                   f"[{' > '.join(PHASE_NAMES.get(p, str(p)) for p in dict.fromkeys(self.phases))}]", flush=True)

@@ -363,8 +363,8 @@ class InferNode(LifecycleNode):
         response.message = (f"ok: MAP log posterior {outcome.log_posterior_map:.2f}, {len(outcome.samples)} samples, "
                             f"{elapsed_ms:.0f} ms" + (" (shared plan)" if response.shared_plan else "")
                             + (extra.note() if extra is not None else ""))
-        stages = {"wait_for_frame": wait_ms, **extra_ms, **{k: v for k, v in outcome.timings_ms.items() if k != "frame_to_map"},
-                  "plan_total": elapsed_ms}
+        stages = {"wait_for_frame": wait_ms, **extra_ms,
+                  **{k: v for k, v in outcome.timings_ms.items() if k != "frame_to_map"}, "plan_total": elapsed_ms}
         response.stage_names, response.stage_ms = list(stages), [float(v) for v in stages.values()]
         return response
 
