@@ -98,8 +98,8 @@ SERVED_TABLE_SCALE = True
 ``table_depth_scale`` parameter's default), since 2026-12-25 (session 40): on the report's 200 packed scenes the
 paper's MAP on the corrected clouds, ``full_table_scale``, 92.3 % success against ``full``'s 83.3 %, and the served
 choice ``full_margin_ghmc_table_scale`` ahead of ``full_margin_ghmc`` likewise (docs/benchmarks.md, "The depth
-scale undone, on the report's scenes"). A CloudConfig keeps the raw depth unless given a TableScaleConfig: the benchmark's ``full`` is the paper's
-pipeline."""
+scale undone, on the report's scenes"). A CloudConfig keeps the raw depth unless given a TableScaleConfig: the
+benchmark's ``full`` is the paper's pipeline."""
 OCCUPANCY_RANKING_WEIGHT = 100.0
 """The lambda of the occupancy ranking (the benchmark's ``full_occupancy`` row), chosen on development scenes for
 the weights shipped until 2026-12-17 and served with them (docs/benchmarks.md, "Ranking the candidates by their

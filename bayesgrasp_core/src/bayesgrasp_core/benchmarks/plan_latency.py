@@ -39,7 +39,7 @@ import torch
 from bayesgrasp_core.benchmarks.machine import machine_description
 from bayesgrasp_core.posterior import DEFAULT_WEIGHTS_DIR, GraspModels, PlanConfig, plan
 
-__all__ = ["FIXTURE", "default_frame", "measure", "measure_many", "main"]
+__all__ = ["FIXTURE", "default_frame", "measure", "measure_many", "p50_p95", "main"]
 
 FIXTURE = Path("tests") / "fixtures" / "scene_test_seed0.npz"
 """The repository's test frame, relative to the repository root."""
@@ -59,14 +59,18 @@ def _load_frame(frame_path: Path) -> tuple[np.ndarray, dict]:
     return frame["depth_mm"].astype(np.float32) / 1000.0, {k: frame[k] for k in ("K", "T_WC", "T_WS")}
 
 
+def p50_p95(values: list[float]) -> dict[str, float]:
+    """The median and 95th percentile of timings (the benchmarks' JSON entries)."""
+    return {"p50": float(np.percentile(values, 50)), "p95": float(np.percentile(values, 95))}
+
+
 def _summary(frame_path: Path, totals: list[float], stages: dict[str, list[float]], cfg: PlanConfig,
              repeats: int) -> dict:
     transitions = cfg.posterior_hmc.num_transitions
     stages.setdefault("posterior_sampling", [0.0])
-    pct = lambda v: {"p50": float(np.percentile(v, 50)), "p95": float(np.percentile(v, 95))}  # noqa: E731
     return {
         "frame": str(frame_path), "torch_threads": torch.get_num_threads(), "repeats": repeats,
-        "total_ms": pct(totals), "stages_ms": {k: pct(v) for k, v in stages.items()},
+        "total_ms": p50_p95(totals), "stages_ms": {k: p50_p95(v) for k, v in stages.items()},
         "ghmc_ms_per_transition_p50": float(np.percentile(stages["posterior_sampling"], 50)) / transitions,
         "ghmc_chains": cfg.posterior_chains, "ghmc_leapfrog_steps": cfg.posterior_hmc.num_steps,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from bayesgrasp_core.benchmarks.plan_latency import p50_p95
 from bayesgrasp_core.depth_scale import TableScaleConfig, table_depth_scale
 from bayesgrasp_core.frame_errors import PerceptionError
 from bayesgrasp_core.train.common import MM, save_measurement
@@ -71,8 +72,7 @@ def measure(data: Path, repeats: int, config: TableScaleConfig | None = None) ->
     return {"data": str(data), "frames": int(len(g_all)), "frames_without_table": skipped, "repeats": repeats,
             "pixel_stride": served.pixel_stride, "max_abs_scale_difference": float(np.max(np.abs(g_served - g_all))),
             "scale_std": float(np.std(g_all)),
-            "ms": {name: {"p50": float(np.percentile(t, 50)), "p95": float(np.percentile(t, 95))}
-                   for name, t in times_ms.items()}}
+            "ms": {name: p50_p95(t) for name, t in times_ms.items()}}
 
 
 def render(result: dict) -> list[str]:

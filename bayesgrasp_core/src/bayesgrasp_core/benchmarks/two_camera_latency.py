@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from bayesgrasp_core.benchmarks.machine import machine_description
-from bayesgrasp_core.benchmarks.plan_latency import default_frame
+from bayesgrasp_core.benchmarks.plan_latency import default_frame, p50_p95
 from bayesgrasp_core.depth_scale import served_table_scale
 from bayesgrasp_core.multiview import CameraFrame, fuse_frames, plan_frames
 from bayesgrasp_core.perception import CloudConfig
@@ -49,10 +49,6 @@ def _frames(path: Path) -> tuple[list[CameraFrame], np.ndarray]:
             raise ValueError(f"{path}: needs depth_mm (2, H, W) and T_WC (2, 4, 4), got {depth.shape}, "
                              f"{f['T_WC'].shape}")
         return [CameraFrame(d, f["K"], T) for d, T in zip(depth, f["T_WC"])], f["T_WS"]
-
-
-def _pct(values: list[float]) -> dict[str, float]:
-    return {"p50": float(np.percentile(values, 50)), "p95": float(np.percentile(values, 95))}
 
 
 def measure(path: Path, repeats: int, threads: int, num_samples: int | None,
@@ -81,8 +77,8 @@ def measure(path: Path, repeats: int, threads: int, num_samples: int | None,
                 stages[name].setdefault(k, []).append(v)
     masks = [models.segmenter.mask(f.depth_m) for f in frames]
     fused = fuse_frames(frames, masks, T_WS, cloud)
-    summary = {name: {"total_ms": _pct(totals[name]), "stages_ms": {k: _pct(v) for k, v in stages[name].items()}}
-               for name in SETTINGS}
+    summary = {name: {"total_ms": p50_p95(totals[name]),
+                      "stages_ms": {k: p50_p95(v) for k, v in stages[name].items()}} for name in SETTINGS}
     f2m = [summary[name]["stages_ms"]["frame_to_map"]["p50"] for name in SETTINGS]
     return {**summary, "frame": str(path), "repeats": repeats, "torch_threads": torch.get_num_threads(),
             "posterior_chains": config.posterior_chains, "table_depth_scale": SERVED_TABLE_SCALE,
