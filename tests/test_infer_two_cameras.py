@@ -99,6 +99,7 @@ class TwoCameras:
 
     def close(self) -> None:
         self.executor.shutdown()
+        self.thread.join(timeout=WAIT_S)  # no timer callback may still be publishing when the node goes
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
 
